@@ -1,0 +1,97 @@
+//! `sdfbake info MESH [--json]`: size, bounds and topology of a mesh.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use serde_json::json;
+
+use super::Outcome;
+use sdfbake::mesh::{self, Topology};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Mesh file (.obj, .gltf, .glb).
+    mesh: PathBuf,
+    /// Print one JSON object instead of the human summary.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(args: Args) -> Result<Outcome> {
+    let t0 = std::time::Instant::now();
+    let (m, report) = mesh::load(&args.mesh)?;
+    let load_seconds = t0.elapsed().as_secs_f64();
+    let topo = Topology::compute(&m);
+    let b = m.bounds();
+    let volume = m.signed_volume();
+    if args.json {
+        super::print_json(&json!({
+            "file": args.mesh.display().to_string(),
+            "format": report.format,
+            "triangles": m.num_triangles(),
+            "vertices": m.num_vertices(),
+            "welded_vertices": topo.welded_vertices,
+            "bbox_min": b.min.to_array(),
+            "bbox_max": b.max.to_array(),
+            "watertight": topo.watertight,
+            "boundary_edges": topo.boundary_edges,
+            "nonmanifold_edges": topo.nonmanifold_edges,
+            "misoriented_edges": topo.misoriented_edges,
+            "unbalanced_edges": topo.unbalanced_edges,
+            "components": topo.components,
+            "degenerate_triangles": topo.zero_area_triangles,
+            "degenerate_index_triangles": topo.degenerate_index_triangles,
+            "duplicate_triangles": topo.duplicate_triangles,
+            "euler_characteristic": topo.euler_characteristic,
+            "genus": topo.genus,
+            "signed_volume": volume,
+            "surface_area": m.surface_area(),
+            "primitives": report.primitives,
+            "instances": report.instances,
+            "polygons_triangulated": report.polygons_triangulated,
+            "skipped_primitives": report.skipped_primitives,
+            "notes": report.notes,
+            "load_seconds": load_seconds,
+        }));
+    } else {
+        println!("{}", args.mesh.display());
+        println!(
+            "  {} triangles, {} vertices ({} after exact weld), format {}",
+            m.num_triangles(),
+            m.num_vertices(),
+            topo.welded_vertices,
+            report.format
+        );
+        println!(
+            "  bbox [{:.6}, {:.6}, {:.6}] .. [{:.6}, {:.6}, {:.6}]",
+            b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z
+        );
+        println!(
+            "  watertight: {}   boundary / non-manifold / misoriented edges: {} / {} / {}",
+            if topo.watertight { "yes" } else { "no" },
+            topo.boundary_edges,
+            topo.nonmanifold_edges,
+            topo.misoriented_edges
+        );
+        println!(
+            "  components: {}   zero-area triangles: {}   duplicates: {}   signed volume: {:.6e}{}",
+            topo.components,
+            topo.zero_area_triangles,
+            topo.duplicate_triangles,
+            volume,
+            if volume < 0.0 && topo.watertight {
+                " (inside-out)"
+            } else {
+                ""
+            }
+        );
+        if let Some(g) = topo.genus {
+            println!("  genus: {g}");
+        }
+        for n in &report.notes {
+            println!("  note: {n}");
+        }
+        println!("  loaded in {:.3} s", load_seconds);
+    }
+    Ok(Outcome::Ok)
+}

@@ -1,0 +1,74 @@
+//! Command-line interface: one file per subcommand. The only place that prints or exits.
+//!
+//! Exit codes for every subcommand: 0 ok, 1 a requested threshold was exceeded, 2 error (the
+//! message goes to stderr; a panic is reported as an internal error, also with code 2).
+
+mod info;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// What a subcommand reports back to `main`.
+pub enum Outcome {
+    /// Everything asked for was done and met.
+    Ok,
+    /// The work was done, but a threshold the user set (e.g. `--max-error`) was exceeded.
+    ThresholdExceeded,
+}
+
+#[derive(Parser)]
+#[command(
+    name = "sdfbake",
+    version,
+    about = "Bake triangle meshes into exact signed distance fields, render them, measure the error"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Load a mesh and report its size, bounds and topology.
+    Info(info::Args),
+}
+
+/// Parses the command line, runs it and maps the outcome to an exit code.
+pub fn main() -> ExitCode {
+    std::panic::set_hook(Box::new(|info| {
+        let loc = info
+            .location()
+            .map(|l| format!(" at {}:{}", l.file(), l.line()))
+            .unwrap_or_default();
+        let msg = info
+            .payload()
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| info.payload().downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "unknown panic".into());
+        eprintln!("sdfbake: internal error (a bug, please report it): {msg}{loc}");
+    }));
+    let cli = Cli::parse();
+    let result = std::panic::catch_unwind(|| run(cli.command));
+    match result {
+        Ok(Ok(Outcome::Ok)) => ExitCode::SUCCESS,
+        Ok(Ok(Outcome::ThresholdExceeded)) => ExitCode::from(1),
+        Ok(Err(e)) => {
+            eprintln!("sdfbake: error: {e:#}");
+            ExitCode::from(2)
+        }
+        Err(_) => ExitCode::from(2),
+    }
+}
+
+fn run(command: Command) -> anyhow::Result<Outcome> {
+    match command {
+        Command::Info(a) => info::run(a),
+    }
+}
+
+/// Prints a value as one line of JSON on stdout.
+pub fn print_json(value: &serde_json::Value) {
+    println!("{value}");
+}

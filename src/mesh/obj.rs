@@ -1,0 +1,310 @@
+//! Wavefront OBJ loading through `tobj`.
+//!
+//! Every `o`/`g`/material group becomes part of one mesh (tobj renumbers vertices per group, so
+//! indices are offset while flattening). Polygons are triangulated here by ear clipping in their
+//! best-fit plane, which is right for concave polygons where tobj's fan is not. Points (`p`) and
+//! lines (`l`) carry no area: they are counted in the [`LoadReport`] and dropped. Materials are
+//! never read (geometry only), so a missing `.mtl` is not an error. Bytes that are not UTF-8
+//! (Latin-1 comments and names are common) are replaced rather than refused.
+
+use std::io::Cursor;
+use std::path::Path;
+
+use glam::{Vec2, Vec3};
+
+use super::{LoadReport, TriMesh};
+use crate::error::{Error, Result};
+
+/// Loads an OBJ file into one world-space mesh.
+pub fn load_obj(path: &Path) -> Result<(TriMesh, LoadReport)> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    parse_obj(&bytes).map_err(|e| e.with_path(path))
+}
+
+/// Parses OBJ text (the path in errors is `<memory>`).
+pub fn parse_obj(bytes: &[u8]) -> Result<(TriMesh, LoadReport)> {
+    let text = String::from_utf8_lossy(bytes);
+    let mut report = LoadReport {
+        format: "obj".into(),
+        ..LoadReport::default()
+    };
+    let (points, lines) = count_point_and_line_elements(&text);
+    report.skipped_primitives = points + lines;
+    if points + lines > 0 {
+        report.notes.push(format!(
+            "ignored {points} point and {lines} line elements (no surface)"
+        ));
+    }
+
+    let options = tobj::LoadOptions {
+        single_index: false,
+        triangulate: false,
+        ignore_points: true,
+        ignore_lines: true,
+        ..Default::default()
+    };
+    // Geometry only: every material library is reported as empty, so none is opened.
+    let (models, _materials) =
+        tobj::load_obj_buf(&mut Cursor::new(text.as_bytes()), &options, |_| {
+            Ok((Vec::new(), Default::default()))
+        })
+        .map_err(|e| describe_tobj_error(e, &text))?;
+
+    let mut positions: Vec<Vec3> = Vec::new();
+    let mut triangles: Vec<[u32; 3]> = Vec::new();
+    let mut small_polygons = 0usize;
+    for model in &models {
+        let m = &model.mesh;
+        let offset = positions.len() as u32;
+        positions.extend(
+            m.positions
+                .chunks_exact(3)
+                .map(|c| Vec3::new(c[0], c[1], c[2])),
+        );
+        let local = &positions[offset as usize..];
+        if m.face_arities.is_empty() {
+            for f in m.indices.chunks_exact(3) {
+                triangles.push([f[0] + offset, f[1] + offset, f[2] + offset]);
+                report.primitives += 1;
+            }
+        } else {
+            let mut start = 0usize;
+            for &arity in &m.face_arities {
+                let face = &m.indices[start..start + arity as usize];
+                start += arity as usize;
+                report.primitives += 1;
+                match face.len() {
+                    0..=2 => small_polygons += 1,
+                    3 => triangles.push([face[0] + offset, face[1] + offset, face[2] + offset]),
+                    _ => {
+                        report.polygons_triangulated += 1;
+                        for [a, b, c] in triangulate_polygon(local, face) {
+                            triangles.push([a + offset, b + offset, c + offset]);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    if small_polygons > 0 {
+        report.skipped_primitives += small_polygons;
+        report.notes.push(format!(
+            "ignored {small_polygons} faces with fewer than 3 corners"
+        ));
+    }
+    let mesh = TriMesh::new(positions, triangles)?;
+    Ok((mesh, report))
+}
+
+/// Counts `p` and `l` element lines, which tobj drops silently when told to ignore them.
+fn count_point_and_line_elements(text: &str) -> (usize, usize) {
+    let mut points = 0;
+    let mut lines = 0;
+    for line in text.lines() {
+        let t = line.trim_start();
+        if t.starts_with("p ") || t.starts_with("p\t") {
+            points += 1;
+        } else if t.starts_with("l ") || t.starts_with("l\t") {
+            lines += 1;
+        }
+    }
+    (points, lines)
+}
+
+/// Turns a tobj error (which carries no line number) into a message that points at the line,
+/// found by a second, cheap scan that only runs on failure.
+fn describe_tobj_error(e: tobj::LoadError, text: &str) -> Error {
+    use tobj::LoadError as L;
+    let find = |pred: &dyn Fn(&str, usize) -> bool| -> Option<(usize, String)> {
+        let mut nv = 0usize;
+        for (no, line) in text.lines().enumerate() {
+            let t = line.trim();
+            if t.starts_with("v ") || t.starts_with("v\t") {
+                nv += 1;
+            }
+            if pred(t, nv) {
+                return Some((no + 1, t.chars().take(80).collect()));
+            }
+        }
+        None
+    };
+    let at = |hit: Option<(usize, String)>| match hit {
+        Some((no, l)) => format!(" (line {no}: '{l}')"),
+        None => String::new(),
+    };
+    match e {
+        L::FaceVertexOutOfBounds => {
+            let hit = find(&|t, nv| {
+                t.starts_with("f ")
+                    && t.split_whitespace().skip(1).any(|tok| {
+                        let v = tok.split('/').next().unwrap_or("");
+                        match v.parse::<i64>() {
+                            Ok(i) if i > 0 => i as usize > nv,
+                            Ok(i) if i < 0 => (-i) as usize > nv,
+                            _ => true,
+                        }
+                    })
+            });
+            Error::invalid_mesh(
+                "<memory>",
+                format!("a face uses a vertex index that does not exist{}", at(hit)),
+            )
+        }
+        L::PositionParseError => {
+            let hit = find(&|t, _| {
+                (t.starts_with("v ") || t.starts_with("v\t"))
+                    && t.split_whitespace()
+                        .skip(1)
+                        .take(3)
+                        .filter(|s| s.parse::<f32>().is_ok())
+                        .count()
+                        < 3
+            });
+            Error::parse(
+                "<memory>",
+                format!("a vertex position is not three numbers{}", at(hit)),
+            )
+        }
+        other => Error::parse("<memory>", format!("OBJ parser: {other}")),
+    }
+}
+
+/// Triangulates one polygon (indices into `positions`) by ear clipping in the plane of its
+/// Newell normal. Always returns `n - 2` triangles, the fan from corner 0 when that is valid; if no ear can be found (self-overlapping or
+/// degenerate polygon) the rest is fanned, which is what other tools do with such input.
+#[must_use]
+pub fn triangulate_polygon(positions: &[Vec3], face: &[u32]) -> Vec<[u32; 3]> {
+    let n = face.len();
+    let p3: Vec<Vec3> = face.iter().map(|&i| positions[i as usize]).collect();
+    let mut normal = Vec3::ZERO;
+    for i in 0..n {
+        let a = p3[i];
+        let b = p3[(i + 1) % n];
+        normal += Vec3::new(
+            (a.y - b.y) * (a.z + b.z),
+            (a.z - b.z) * (a.x + b.x),
+            (a.x - b.x) * (a.y + b.y),
+        );
+    }
+    let mut out = Vec::with_capacity(n - 2);
+    let Some(nrm) = normal.try_normalize() else {
+        fan(face, &mut out);
+        return out;
+    };
+    let u = nrm.any_orthonormal_vector();
+    let v = nrm.cross(u);
+    let centroid = p3.iter().copied().sum::<Vec3>() / n as f32;
+    let p2: Vec<Vec2> = p3
+        .iter()
+        .map(|&p| Vec2::new((p - centroid).dot(u), (p - centroid).dot(v)))
+        .collect();
+    let cross = |o: Vec2, a: Vec2, b: Vec2| (a - o).perp_dot(b - o);
+    let mut ring: Vec<usize> = (0..n).collect();
+    while ring.len() > 3 {
+        let m = ring.len();
+        let mut clipped = false;
+        // Trying corner 1 first, then 2, ... makes the result the fan (0, k, k+1) whenever the fan
+        // is valid (every convex polygon), so convex input triangulates like every other tool.
+        for k in (1..m).chain(0..1) {
+            let (ia, ib, ic) = (ring[(k + m - 1) % m], ring[k], ring[(k + 1) % m]);
+            let (a, b, c) = (p2[ia], p2[ib], p2[ic]);
+            if cross(a, b, c) <= 0.0 {
+                continue; // reflex or flat corner: not an ear
+            }
+            let blocked = ring.iter().any(|&j| {
+                j != ia
+                    && j != ib
+                    && j != ic
+                    && cross(a, b, p2[j]) >= 0.0
+                    && cross(b, c, p2[j]) >= 0.0
+                    && cross(c, a, p2[j]) >= 0.0
+            });
+            if !blocked {
+                out.push([face[ia], face[ib], face[ic]]);
+                ring.remove(k);
+                clipped = true;
+                break;
+            }
+        }
+        if !clipped {
+            let rest: Vec<u32> = ring.iter().map(|&j| face[j]).collect();
+            fan(&rest, &mut out);
+            return out;
+        }
+    }
+    out.push([face[ring[0]], face[ring[1]], face[ring[2]]]);
+    out
+}
+
+fn fan(face: &[u32], out: &mut Vec<[u32; 3]>) {
+    for k in 1..face.len() - 1 {
+        out.push([face[0], face[k], face[k + 1]]);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn groups_are_flattened_with_offsets() {
+        let src =
+            b"o a\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\no b\nv 0 0 1\nv 1 0 1\nv 0 1 1\nf 4 5 6\n";
+        let (m, r) = parse_obj(src).unwrap();
+        assert_eq!(m.num_triangles(), 2);
+        assert_eq!(m.triangle(1)[0], Vec3::new(0.0, 0.0, 1.0));
+        assert_eq!(r.primitives, 2);
+    }
+
+    #[test]
+    fn points_and_lines_are_counted_not_triangulated() {
+        let src = b"v 0 0 0\nv 1 0 0\nv 0 1 0\np 1\nl 1 2\nf 1 2 3\n";
+        let (m, r) = parse_obj(src).unwrap();
+        assert_eq!(m.num_triangles(), 1);
+        assert_eq!(r.skipped_primitives, 2);
+    }
+
+    #[test]
+    fn concave_polygon_is_ear_clipped_not_fanned() {
+        // An arrow-head (concave at vertex 3): a fan from vertex 1 would leave the polygon.
+        let src = b"v 0 0 0\nv 2 1 0\nv 0 2 0\nv 1 1 0\nf 1 2 3 4\n";
+        let (m, r) = parse_obj(src).unwrap();
+        assert_eq!(r.polygons_triangulated, 1);
+        assert_eq!(m.num_triangles(), 2);
+        // Both triangles keep the polygon's orientation (+z) and together cover its area, 1.
+        let mut area = 0.0;
+        for t in 0..2 {
+            let [a, b, c] = m.triangle(t);
+            let z = (b - a).cross(c - a).z;
+            assert!(z > 0.0, "triangle {t} flipped");
+            area += 0.5 * z;
+        }
+        assert!((area - 1.0).abs() < 1e-6, "area {area}");
+    }
+
+    #[test]
+    fn bad_index_names_the_line() {
+        let e = parse_obj(b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n").unwrap_err();
+        assert!(matches!(e, Error::InvalidMesh { .. }), "{e}");
+        assert!(e.to_string().contains("line 4"), "{e}");
+    }
+
+    #[test]
+    fn nan_vertex_is_refused() {
+        let e = parse_obj(b"v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n").unwrap_err();
+        assert!(e.to_string().contains("vertex 1 has a NaN"), "{e}");
+    }
+
+    #[test]
+    fn empty_file_has_no_triangles() {
+        let e = parse_obj(b"").unwrap_err();
+        assert!(matches!(e, Error::InvalidMesh { .. }));
+    }
+
+    #[test]
+    fn non_utf8_bytes_do_not_stop_the_load() {
+        let mut src = b"# caf\xe9\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n".to_vec();
+        src.extend_from_slice(b"g \xff\xfe\n");
+        assert_eq!(parse_obj(&src).unwrap().0.num_triangles(), 1);
+    }
+}
