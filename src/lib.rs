@@ -42,6 +42,7 @@ pub mod bake;
 pub mod error;
 pub mod grid;
 pub mod mesh;
+pub mod query;
 pub mod sdf;
 
 pub use aabb::Aabb;

@@ -1,0 +1,318 @@
+//! The bounding volume hierarchy every mesh query runs on.
+//!
+//! The tree *topology* comes from `obvhs` (PLOC build); sdfbake re-lays it out in depth-first
+//! order, so that every subtree covers one contiguous range of triangles (which makes per-node
+//! aggregates such as the fast-winding-number moments cheap to compute) and adds a tight
+//! oriented box per node. For closest-point queries far from the surface the axis-aligned boxes
+//! of curved patches reach much closer to the query than the triangles do; the oriented box of
+//! the same triangles (axes from their covariance) does not, so far queries visit far fewer
+//! nodes. A node's lower bound is the larger of the two box distances.
+
+use glam::{DMat3, DVec3, Vec3};
+use rayon::prelude::*;
+
+use crate::mesh::TriMesh;
+
+/// Sentinel in [`Node::right`] for leaves.
+pub(crate) const LEAF: u32 = u32::MAX;
+
+/// One node in depth-first order. An inner node's left child is the next node; its right child
+/// is `right`. Every node covers triangles `start..end` of [`MeshBvh::tris`].
+#[derive(Clone, Copy, Debug)]
+pub struct Node {
+    /// Axis-aligned box of the node's triangles.
+    pub min: Vec3,
+    /// Axis-aligned box of the node's triangles.
+    pub max: Vec3,
+    /// Right child, or `LEAF`.
+    pub right: u32,
+    /// First triangle (in tree order).
+    pub start: u32,
+    /// One past the last triangle (in tree order).
+    pub end: u32,
+}
+
+impl Node {
+    /// True for leaves.
+    #[must_use]
+    #[inline]
+    pub fn is_leaf(&self) -> bool {
+        self.right == LEAF
+    }
+}
+
+/// An oriented box: `center + sum(axis[i] * s_i)` with `|s_i| <= half[i]`.
+#[derive(Clone, Copy, Debug)]
+pub struct Obb {
+    /// Centre.
+    pub center: Vec3,
+    /// Orthonormal axes.
+    pub axes: [Vec3; 3],
+    /// Half extents along the axes (slightly inflated so rounding never makes the bound exceed
+    /// the true distance).
+    pub half: Vec3,
+}
+
+impl Obb {
+    /// Squared distance from `p` to the box (0 inside).
+    #[must_use]
+    #[inline]
+    pub fn distance_squared(&self, p: Vec3) -> f32 {
+        let d = p - self.center;
+        let local = Vec3::new(
+            d.dot(self.axes[0]),
+            d.dot(self.axes[1]),
+            d.dot(self.axes[2]),
+        );
+        (local.abs() - self.half).max(Vec3::ZERO).length_squared()
+    }
+}
+
+/// A mesh's BVH with triangles stored in tree order.
+#[derive(Clone, Debug)]
+pub struct MeshBvh {
+    /// Nodes in depth-first order; `nodes[0]` is the root.
+    pub nodes: Vec<Node>,
+    /// Oriented box of every node (same index as `nodes`).
+    pub obbs: Vec<Obb>,
+    /// Triangle corners in tree order.
+    pub tris: Vec<[Vec3; 3]>,
+    /// Original triangle index of every tree-order triangle.
+    pub tri_ids: Vec<u32>,
+}
+
+/// Squared distance from `p` to the box `[min, max]`.
+#[must_use]
+#[inline]
+pub fn aabb_distance_squared(p: Vec3, min: Vec3, max: Vec3) -> f32 {
+    (min - p).max(p - max).max(Vec3::ZERO).length_squared()
+}
+
+impl MeshBvh {
+    /// Builds the tree (obvhs `fast_build` preset with up to 4 triangles per leaf, no spatial
+    /// splits: splits would put a triangle in several leaves, which per-node aggregates such as
+    /// winding-number moments must not see).
+    #[must_use]
+    pub fn build(mesh: &TriMesh) -> MeshBvh {
+        let tris: Vec<obvhs::triangle::Triangle> = (0..mesh.num_triangles())
+            .map(|t| {
+                let [a, b, c] = mesh.triangle(t);
+                obvhs::triangle::Triangle {
+                    v0: a.into(),
+                    v1: b.into(),
+                    v2: c.into(),
+                }
+            })
+            .collect();
+        let mut params = obvhs::BvhBuildParams::fast_build();
+        params.max_prims_per_leaf = 4;
+        params.pre_split = false;
+        let mut t = std::time::Duration::ZERO;
+        let bvh2 = obvhs::bvh2::builder::build_bvh2_from_tris(&tris, params, &mut t);
+
+        // Depth-first relayout with an explicit stack: degenerate inputs can make trees
+        // hundreds of levels deep.
+        let mut nodes: Vec<Node> = Vec::with_capacity(bvh2.nodes.len());
+        let mut order: Vec<u32> = Vec::with_capacity(mesh.num_triangles());
+        // (obvhs node, parent slot to patch with our index as right child, or none)
+        enum Step {
+            Enter(usize, Option<usize>),
+            Close(usize),
+        }
+        let mut stack = vec![Step::Enter(0, None)];
+        while let Some(step) = stack.pop() {
+            match step {
+                Step::Enter(src, patch) => {
+                    let n = &bvh2.nodes[src];
+                    let me = nodes.len();
+                    if let Some(parent) = patch {
+                        nodes[parent].right = me as u32;
+                    }
+                    nodes.push(Node {
+                        min: n.aabb.min.into(),
+                        max: n.aabb.max.into(),
+                        right: LEAF,
+                        start: order.len() as u32,
+                        end: 0,
+                    });
+                    if n.prim_count > 0 {
+                        let f = n.first_index as usize;
+                        order.extend_from_slice(
+                            &bvh2.primitive_indices[f..f + n.prim_count as usize],
+                        );
+                        nodes[me].end = order.len() as u32;
+                    } else {
+                        let l = n.first_index as usize;
+                        // Mark inner (patched to the real index when the right child is entered).
+                        nodes[me].right = 0;
+                        stack.push(Step::Close(me));
+                        stack.push(Step::Enter(l + 1, Some(me)));
+                        stack.push(Step::Enter(l, None));
+                    }
+                }
+                Step::Close(me) => nodes[me].end = order.len() as u32,
+            }
+        }
+
+        let tri_corners: Vec<[Vec3; 3]> =
+            order.iter().map(|&t| mesh.triangle(t as usize)).collect();
+        let obbs = nodes
+            .par_iter()
+            .map(|n| fit_obb(&tri_corners[n.start as usize..n.end as usize], n))
+            .collect();
+        MeshBvh {
+            nodes,
+            obbs,
+            tris: tri_corners,
+            tri_ids: order,
+        }
+    }
+
+    /// Lower bound on the squared distance from `p` to any triangle of node `n`.
+    #[must_use]
+    #[inline]
+    pub fn node_distance_squared(&self, n: usize, p: Vec3) -> f32 {
+        let node = &self.nodes[n];
+        aabb_distance_squared(p, node.min, node.max).max(self.obbs[n].distance_squared(p))
+    }
+
+    /// Checks the structural invariants; tests call it after every build. Returns a description
+    /// of the first violation.
+    pub fn validate(&self, mesh: &TriMesh) -> Result<(), String> {
+        if self.tris.len() != mesh.num_triangles() {
+            return Err(format!(
+                "{} triangles in tree, mesh has {}",
+                self.tris.len(),
+                mesh.num_triangles()
+            ));
+        }
+        let mut seen = vec![false; mesh.num_triangles()];
+        for &t in &self.tri_ids {
+            if std::mem::replace(&mut seen[t as usize], true) {
+                return Err(format!("triangle {t} appears twice"));
+            }
+        }
+        for (i, n) in self.nodes.iter().enumerate() {
+            if n.start >= n.end {
+                return Err(format!("node {i} covers no triangles"));
+            }
+            for t in n.start..n.end {
+                for &v in &self.tris[t as usize] {
+                    if !(v.cmpge(n.min).all() && v.cmple(n.max).all()) {
+                        return Err(format!("node {i}: triangle {t} outside its box"));
+                    }
+                    if self.obbs[i].distance_squared(v) > 0.0 {
+                        return Err(format!("node {i}: triangle {t} outside its oriented box"));
+                    }
+                }
+            }
+            if !n.is_leaf() {
+                let (l, r) = (&self.nodes[i + 1], &self.nodes[n.right as usize]);
+                if l.start != n.start || l.end != r.start || r.end != n.end {
+                    return Err(format!("node {i}: children do not partition its range"));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Oriented box of a set of triangles: axes are the eigenvectors of the covariance of their
+/// corners (Jacobi rotations, f64), extents the exact projections of the corners.
+fn fit_obb(tris: &[[Vec3; 3]], node: &Node) -> Obb {
+    let n = (tris.len() * 3) as f64;
+    let mut mean = DVec3::ZERO;
+    for t in tris {
+        for v in t {
+            mean += v.as_dvec3();
+        }
+    }
+    mean /= n;
+    let mut cov = [[0.0f64; 3]; 3];
+    for t in tris {
+        for v in t {
+            let d = v.as_dvec3() - mean;
+            for (r, row) in cov.iter_mut().enumerate() {
+                for (c, x) in row.iter_mut().enumerate() {
+                    *x += d[r] * d[c];
+                }
+            }
+        }
+    }
+    let axes = symmetric_eigenvectors(cov);
+    let mut lo = DVec3::splat(f64::INFINITY);
+    let mut hi = DVec3::splat(f64::NEG_INFINITY);
+    for t in tris {
+        for v in t {
+            let d = v.as_dvec3() - mean;
+            let l = DVec3::new(d.dot(axes.x_axis), d.dot(axes.y_axis), d.dot(axes.z_axis));
+            lo = lo.min(l);
+            hi = hi.max(l);
+        }
+    }
+    let mid = (lo + hi) * 0.5;
+    let center = mean + axes.x_axis * mid.x + axes.y_axis * mid.y + axes.z_axis * mid.z;
+    let half = (hi - lo) * 0.5;
+    // Inflate by a little more than f32 rounding of the projections, relative to the node's
+    // size and position, so the bound stays a bound.
+    let scale = (node.max - node.min)
+        .max_element()
+        .max(node.max.abs().max(node.min.abs()).max_element()) as f64;
+    let half = half + DVec3::splat(scale * 4e-7);
+    Obb {
+        center: center.as_vec3(),
+        axes: [
+            axes.x_axis.as_vec3(),
+            axes.y_axis.as_vec3(),
+            axes.z_axis.as_vec3(),
+        ],
+        half: half.as_vec3(),
+    }
+}
+
+/// Orthonormal eigenvectors (as matrix columns) of a symmetric 3x3 matrix, by cyclic Jacobi
+/// rotations. Any orthonormal basis is a valid box frame, so accuracy only affects tightness.
+#[allow(clippy::needless_range_loop)] // textbook index form of the rotation
+fn symmetric_eigenvectors(m: [[f64; 3]; 3]) -> DMat3 {
+    let mut a = m;
+    let mut v = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    for _sweep in 0..16 {
+        let off = a[0][1].abs() + a[0][2].abs() + a[1][2].abs();
+        let diag = a[0][0].abs() + a[1][1].abs() + a[2][2].abs();
+        if off <= 1e-15 * diag || off == 0.0 {
+            break;
+        }
+        for (p, q) in [(0usize, 1usize), (0, 2), (1, 2)] {
+            if a[p][q] == 0.0 {
+                continue;
+            }
+            let theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
+            let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+            let t = if theta == 0.0 { 1.0 } else { t };
+            let c = 1.0 / (t * t + 1.0).sqrt();
+            let s = t * c;
+            for k in 0..3 {
+                let (akp, akq) = (a[k][p], a[k][q]);
+                a[k][p] = c * akp - s * akq;
+                a[k][q] = s * akp + c * akq;
+            }
+            for k in 0..3 {
+                let (apk, aqk) = (a[p][k], a[q][k]);
+                a[p][k] = c * apk - s * aqk;
+                a[q][k] = s * apk + c * aqk;
+            }
+            for row in &mut v {
+                let (vp, vq) = (row[p], row[q]);
+                row[p] = c * vp - s * vq;
+                row[q] = s * vp + c * vq;
+            }
+        }
+    }
+    let x = DVec3::new(v[0][0], v[1][0], v[2][0]).normalize_or(DVec3::X);
+    let y0 = DVec3::new(v[0][1], v[1][1], v[2][1]);
+    let y = (y0 - x * x.dot(y0))
+        .try_normalize()
+        .unwrap_or_else(|| x.any_orthonormal_vector());
+    let z = x.cross(y);
+    DMat3::from_cols(x, y, z)
+}

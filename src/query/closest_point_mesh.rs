@@ -1,0 +1,142 @@
+//! Exact closest point on a mesh: best-first descent of the [`MeshBvh`], nearer child first,
+//! pruned by the best distance found so far (obvhs ships no nearest query). The brute-force
+//! twin [`closest_point_mesh_brute`] is the oracle the tests compare against.
+
+use glam::Vec3;
+
+use super::bvh::MeshBvh;
+use super::closest_point_triangle::{Feature, closest_point_triangle};
+use crate::mesh::TriMesh;
+
+/// The closest point of a mesh to a query point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MeshClosest {
+    /// The closest point on the surface.
+    pub point: Vec3,
+    /// Squared distance from the query point to `point`.
+    pub distance_squared: f32,
+    /// Index of the triangle `point` lies on (in the mesh's own numbering).
+    pub triangle: u32,
+    /// Which feature of that triangle.
+    pub feature: Feature,
+}
+
+impl MeshClosest {
+    /// Distance from the query point to `point`.
+    #[must_use]
+    pub fn distance(&self) -> f32 {
+        self.distance_squared.sqrt()
+    }
+}
+
+/// Reusable traversal stack, so repeated queries do not allocate. It grows as needed: degenerate
+/// inputs can make trees very deep.
+#[derive(Default, Debug)]
+pub struct QueryScratch {
+    stack: Vec<(u32, f32)>,
+}
+
+/// Counters for one query (for measuring traversal cost).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct QueryStats {
+    /// Nodes whose bounds were tested.
+    pub nodes: u32,
+    /// Triangles tested exactly.
+    pub triangles: u32,
+}
+
+impl MeshBvh {
+    /// Closest point of the mesh to `p`.
+    #[must_use]
+    pub fn closest_point(&self, p: Vec3, scratch: &mut QueryScratch) -> MeshClosest {
+        self.closest_point_within(p, f32::INFINITY, scratch, &mut QueryStats::default())
+            .expect("an unbounded query always finds a triangle")
+    }
+
+    /// Closest point of the mesh to `p` if one is strictly closer than `sqrt(max_d2)`, else
+    /// `None`. A good bound (e.g. a neighbour's distance plus the spacing) prunes most of the
+    /// tree. `stats` accumulates traversal counts.
+    #[must_use]
+    pub fn closest_point_within(
+        &self,
+        p: Vec3,
+        max_d2: f32,
+        scratch: &mut QueryScratch,
+        stats: &mut QueryStats,
+    ) -> Option<MeshClosest> {
+        let mut best_d2 = max_d2;
+        let mut best: Option<(u32, super::closest_point_triangle::TriangleClosest)> = None;
+        let stack = &mut scratch.stack;
+        stack.clear();
+        stats.nodes += 1;
+        let root_lb = self.node_distance_squared(0, p);
+        if root_lb < best_d2 {
+            stack.push((0, root_lb));
+        }
+        while let Some((n, lb)) = stack.pop() {
+            if lb >= best_d2 {
+                continue;
+            }
+            let node = self.nodes[n as usize];
+            if node.is_leaf() {
+                for t in node.start..node.end {
+                    let [a, b, c] = self.tris[t as usize];
+                    stats.triangles += 1;
+                    let r = closest_point_triangle(p, a, b, c);
+                    if r.distance_squared < best_d2 {
+                        best_d2 = r.distance_squared;
+                        best = Some((t, r));
+                    }
+                }
+            } else {
+                let (l, r) = (n + 1, node.right);
+                stats.nodes += 2;
+                let dl = self.node_distance_squared(l as usize, p);
+                let dr = self.node_distance_squared(r as usize, p);
+                // Push the farther child first so the nearer one is popped next.
+                let (near, dn, far, df) = if dl <= dr {
+                    (l, dl, r, dr)
+                } else {
+                    (r, dr, l, dl)
+                };
+                if df < best_d2 {
+                    stack.push((far, df));
+                }
+                if dn < best_d2 {
+                    stack.push((near, dn));
+                }
+            }
+        }
+        best.map(|(t, r)| MeshClosest {
+            point: r.point,
+            distance_squared: r.distance_squared,
+            triangle: self.tri_ids[t as usize],
+            feature: r.feature,
+        })
+    }
+}
+
+/// Closest point by testing every triangle: the slow, obviously right twin of
+/// [`MeshBvh::closest_point`]. Ties go to the lowest triangle index.
+#[must_use]
+pub fn closest_point_mesh_brute(mesh: &TriMesh, p: Vec3) -> MeshClosest {
+    let mut best = MeshClosest {
+        point: Vec3::ZERO,
+        distance_squared: f32::INFINITY,
+        triangle: 0,
+        feature: Feature::Face,
+    };
+    for t in 0..mesh.num_triangles() {
+        let [a, b, c] = mesh.triangle(t);
+        let r = closest_point_triangle(p, a, b, c);
+        if r.distance_squared < best.distance_squared {
+            best = MeshClosest {
+                point: r.point,
+                distance_squared: r.distance_squared,
+                triangle: t as u32,
+                feature: r.feature,
+            };
+        }
+    }
+    best
+}
