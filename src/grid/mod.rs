@@ -5,6 +5,8 @@
 //! centre of its voxel (the cube of side `voxel_size` around it), so `origin` is the centre of
 //! voxel `[0, 0, 0]`, not its corner. Storage is x fastest: index `i + nx * (j + ny * k)`.
 
+pub mod io;
+
 use glam::{UVec3, Vec3};
 
 use crate::aabb::Aabb;

@@ -1,0 +1,612 @@
+//! Grid files: the versioned native format, NPY and EXR, one `save` / `load` over all three, and
+//! the atomic-write and output-path helpers every writer in the crate uses.
+//!
+//! | format | extension | values | spec (origin, voxel size) | read back |
+//! |---|---|---|---|---|
+//! | [`GridFormat::Native`] ([`native`]) | `.sdfb` | f32 or f16, CRC-32 checked | in the header | bit-exact |
+//! | [`GridFormat::Npy`] ([`npy`]) | `.npy` | `<f4` or `<f2`, shape `(nz, ny, nx)` | JSON sidecar `FILE.npy.json` | bit-exact |
+//! | [`GridFormat::Exr`] ([`exr`]) | `.exr` | one `sdf` channel, f32 or f16, tall atlas of z-slices | header attributes | bit-exact |
+//!
+//! "Bit-exact" means: a grid saved as f32 loads with exactly the same `f32` bits; a grid saved
+//! as f16 loads with exactly the f16-rounded values ([`ValueType::quantize`]), each as an `f32`.
+//!
+//! [`load`] finds the format from the file's first bytes (its magic number), not from its name,
+//! so a renamed file still loads and a mislabelled one gives a clear error.
+//!
+//! Every writer goes through [`write_atomic`]: the bytes go to a temporary file in the target's
+//! directory, are flushed to disk, and only then renamed over the target. A failed or interrupted
+//! write never leaves a half-written file behind and never damages a file already at the path.
+
+pub mod exr;
+pub mod native;
+pub mod npy;
+
+use std::fmt;
+use std::fs::{self, File, OpenOptions};
+use std::io::{BufWriter, Read};
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use crate::error::{Error, Result};
+use crate::grid::{DenseGrid, GridSpec};
+
+/// The sign convention every sdfbake grid file declares: distances are negative inside the
+/// surface, positive outside. Written verbatim into the EXR attributes and the NPY sidecar.
+pub const SIGN_CONVENTION: &str = "negative inside";
+
+/// The three grid file formats.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum GridFormat {
+    /// sdfbake's own versioned format ([`native`]): spec, metadata and a checksum in one file.
+    Native,
+    /// NumPy `.npy` ([`npy`]), shape `(nz, ny, nx)`, with a JSON sidecar holding the spec.
+    Npy,
+    /// OpenEXR ([`exr`]): a tall atlas of z-slices, spec in header attributes.
+    Exr,
+}
+
+impl GridFormat {
+    /// Every format, in the order the docs list them.
+    pub const ALL: [GridFormat; 3] = [GridFormat::Native, GridFormat::Npy, GridFormat::Exr];
+
+    /// The format a file name asks for, by its extension (case-insensitive): `.sdfb` native,
+    /// `.npy`, `.exr`. Any other extension is an error naming the path and the known ones.
+    pub fn from_path(path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref();
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        match ext.as_deref() {
+            Some("sdfb") => Ok(GridFormat::Native),
+            Some("npy") => Ok(GridFormat::Npy),
+            Some("exr") => Ok(GridFormat::Exr),
+            _ => Err(Error::InvalidArgument(format!(
+                "{}: cannot tell the grid format from the file name; use the extension .sdfb \
+                 (native), .npy or .exr, or name the format explicitly",
+                path.display()
+            ))),
+        }
+    }
+
+    /// The format's usual file extension, without the dot.
+    #[must_use]
+    pub const fn extension(self) -> &'static str {
+        match self {
+            GridFormat::Native => "sdfb",
+            GridFormat::Npy => "npy",
+            GridFormat::Exr => "exr",
+        }
+    }
+
+    /// The name [`FromStr`] accepts: `native`, `npy` or `exr`.
+    #[must_use]
+    pub const fn name(self) -> &'static str {
+        match self {
+            GridFormat::Native => "native",
+            GridFormat::Npy => "npy",
+            GridFormat::Exr => "exr",
+        }
+    }
+}
+
+impl fmt::Display for GridFormat {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for GridFormat {
+    type Err = Error;
+
+    /// `native`, `npy` or `exr` (case-insensitive).
+    fn from_str(s: &str) -> Result<Self> {
+        GridFormat::ALL
+            .into_iter()
+            .find(|f| f.name().eq_ignore_ascii_case(s))
+            .ok_or_else(|| {
+                Error::InvalidArgument(format!(
+                    "unknown grid format '{s}'; expected native, npy or exr"
+                ))
+            })
+    }
+}
+
+/// How values are stored on disk. Values are always `f32` in memory.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+pub enum ValueType {
+    /// IEEE 754 binary32: lossless.
+    #[default]
+    F32,
+    /// IEEE 754 binary16 ([`half::f16`]), rounded to nearest even: half the size.
+    ///
+    /// Error introduced: f16 keeps 11 significant bits, so a value `v` with
+    /// `6.1e-5 <= |v| <= 65504` is stored with a relative error of at most `2^-11`
+    /// (about `4.9e-4 * |v|`); smaller values (f16 subnormals) with an absolute error of at most
+    /// `2^-25` (about `3e-8`). For distances this means the error grows with the distance from
+    /// the surface: near the surface, where sphere tracing and contouring need precision, it is
+    /// tiny; a value 10 units away may be off by 0.005. Finite values beyond the f16 range
+    /// (`|v| > 65504`) would become infinite, so writers refuse them.
+    F16,
+}
+
+impl ValueType {
+    /// Bytes per value on disk.
+    #[must_use]
+    pub const fn size_bytes(self) -> usize {
+        match self {
+            ValueType::F32 => 4,
+            ValueType::F16 => 2,
+        }
+    }
+
+    /// `f32` or `f16`, the name [`FromStr`] accepts.
+    #[must_use]
+    pub const fn name(self) -> &'static str {
+        match self {
+            ValueType::F32 => "f32",
+            ValueType::F16 => "f16",
+        }
+    }
+
+    /// The value a reader gets back after storing `v` with this type: `v` itself for f32, `v`
+    /// rounded to the nearest f16 (ties to even) for f16.
+    #[must_use]
+    #[inline]
+    pub fn quantize(self, v: f32) -> f32 {
+        match self {
+            ValueType::F32 => v,
+            ValueType::F16 => half::f16::from_f32(v).to_f32(),
+        }
+    }
+}
+
+impl fmt::Display for ValueType {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for ValueType {
+    type Err = Error;
+
+    /// `f32` or `f16` (case-insensitive).
+    fn from_str(s: &str) -> Result<Self> {
+        match s.to_ascii_lowercase().as_str() {
+            "f32" => Ok(ValueType::F32),
+            "f16" => Ok(ValueType::F16),
+            _ => Err(Error::InvalidArgument(format!(
+                "unknown value type '{s}'; expected f32 or f16"
+            ))),
+        }
+    }
+}
+
+/// What a grid file says about where its values came from, carried alongside the grid.
+#[derive(Clone, Debug, PartialEq, Eq, Default)]
+pub struct GridMeta {
+    /// Name of the source: usually the mesh file name, or a description of an analytic field.
+    pub source: String,
+    /// Name of the sign method used by the bake (e.g. `winding-number`); empty when not known.
+    pub sign_method: String,
+    /// Bake parameters as ordered key/value pairs (e.g. `("res", "128")`). Order is kept.
+    pub params: Vec<(String, String)>,
+    /// How the values were stored. [`load`] fills it from the file; [`save`] writes with its own
+    /// `value_type` argument and ignores this field.
+    pub value_type: ValueType,
+}
+
+impl GridMeta {
+    /// Metadata naming a source, with no sign method and no parameters.
+    #[must_use]
+    pub fn new(source: impl Into<String>) -> Self {
+        GridMeta {
+            source: source.into(),
+            ..GridMeta::default()
+        }
+    }
+
+    /// This metadata with a sign method name.
+    #[must_use]
+    pub fn with_sign_method(mut self, name: impl Into<String>) -> Self {
+        self.sign_method = name.into();
+        self
+    }
+
+    /// This metadata with one more bake parameter appended.
+    #[must_use]
+    pub fn with_param(mut self, key: impl Into<String>, value: impl ToString) -> Self {
+        self.params.push((key.into(), value.to_string()));
+        self
+    }
+
+    /// The value of the first parameter named `key`.
+    #[must_use]
+    pub fn param(&self, key: &str) -> Option<&str> {
+        self.params
+            .iter()
+            .find(|(k, _)| k == key)
+            .map(|(_, v)| v.as_str())
+    }
+}
+
+/// The JSON form of the descriptive part of [`GridMeta`], shared by the native header and the
+/// NPY sidecar. Parameters are an array of `[key, value]` pairs so their order survives.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct MetaJson {
+    source: String,
+    sign_method: String,
+    params: Vec<(String, String)>,
+}
+
+impl MetaJson {
+    fn from_meta(m: &GridMeta) -> Self {
+        MetaJson {
+            source: m.source.clone(),
+            sign_method: m.sign_method.clone(),
+            params: m.params.clone(),
+        }
+    }
+
+    fn into_meta(self, value_type: ValueType) -> GridMeta {
+        GridMeta {
+            source: self.source,
+            sign_method: self.sign_method,
+            params: self.params,
+            value_type,
+        }
+    }
+}
+
+/// Writes `grid` to `path` in `format`, values stored as `value_type`, atomically. For NPY it
+/// also writes the sidecar `path.json` ([`npy::sidecar_path`]).
+///
+/// Refused before anything is written: NaN values (a grid nobody can use) and, for f16, finite
+/// values beyond the f16 range.
+pub fn save(
+    path: impl AsRef<Path>,
+    grid: &DenseGrid,
+    meta: &GridMeta,
+    format: GridFormat,
+    value_type: ValueType,
+) -> Result<()> {
+    let path = path.as_ref();
+    match format {
+        GridFormat::Native => native::write(path, grid, meta, value_type),
+        GridFormat::Npy => npy::write_grid(path, grid, meta, value_type),
+        GridFormat::Exr => exr::write(path, grid, meta, value_type),
+    }
+}
+
+/// Reads a grid file of any of the three formats, found from its magic bytes. An NPY grid needs
+/// its sidecar `path.json`; loading fails with an error naming it when it is absent.
+pub fn load(path: impl AsRef<Path>) -> Result<(DenseGrid, GridMeta)> {
+    let path = path.as_ref();
+    match detect_format(path)? {
+        GridFormat::Native => native::read(path),
+        GridFormat::Npy => npy::read_grid(path),
+        GridFormat::Exr => exr::read(path),
+    }
+}
+
+/// The format of an existing file, from its first bytes: `SDFBGRID` native, `\x93NUMPY` NPY,
+/// `76 2f 31 01` EXR.
+pub fn detect_format(path: impl AsRef<Path>) -> Result<GridFormat> {
+    let path = path.as_ref();
+    let mut head = [0u8; 8];
+    let mut f = File::open(path).map_err(|e| Error::io(path, e))?;
+    let mut n = 0;
+    while n < head.len() {
+        match f.read(&mut head[n..]) {
+            Ok(0) => break,
+            Ok(k) => n += k,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(Error::io(path, e)),
+        }
+    }
+    let head = &head[..n];
+    if head.starts_with(&native::MAGIC) {
+        Ok(GridFormat::Native)
+    } else if head.starts_with(npy::MAGIC) {
+        Ok(GridFormat::Npy)
+    } else if head.starts_with(&exr::MAGIC) {
+        Ok(GridFormat::Exr)
+    } else if head.is_empty() {
+        Err(Error::parse(path, "not a grid file: the file is empty"))
+    } else if head.len() < 8
+        && (native::MAGIC.starts_with(head)
+            || npy::MAGIC.starts_with(head)
+            || exr::MAGIC.starts_with(head))
+    {
+        Err(Error::parse(
+            path,
+            format!(
+                "truncated: the file is {} bytes, too short to be a grid file",
+                head.len()
+            ),
+        ))
+    } else {
+        Err(Error::parse(
+            path,
+            format!(
+                "not a grid file: the first bytes {} are not the magic of a native (SDFBGRID), \
+                 NPY or EXR file",
+                hex(head)
+            ),
+        ))
+    }
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// Checks, before long work starts, that a file can later be written at `path`: the path names
+/// a file (not a directory), its directory exists, and a file can be created there (tested by
+/// creating and removing a probe file, which is the only reliable test across platforms,
+/// permissions and read-only mounts). Nothing at `path` itself is touched.
+pub fn check_writable(path: impl AsRef<Path>) -> Result<()> {
+    let path = path.as_ref();
+    if path.file_name().is_none() {
+        return Err(Error::InvalidArgument(format!(
+            "{}: output path does not name a file",
+            path.display()
+        )));
+    }
+    if path.is_dir() {
+        return Err(Error::InvalidArgument(format!(
+            "{}: output path is a directory",
+            path.display()
+        )));
+    }
+    let dir = parent_dir(path);
+    if !dir.is_dir() {
+        return Err(Error::InvalidArgument(format!(
+            "{}: the output directory {} does not exist",
+            path.display(),
+            dir.display()
+        )));
+    }
+    let (probe, file) = create_temp_in(&dir, path)?;
+    drop(file);
+    fs::remove_file(&probe).map_err(|e| Error::io(&probe, e))?;
+    Ok(())
+}
+
+/// The directory a file at `path` lives in (`.` for a bare file name).
+fn parent_dir(path: &Path) -> PathBuf {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
+/// Creates a fresh temporary file next to `target` (same directory, so the final rename never
+/// crosses file systems). The name is hidden, carries the process id and a counter, and is
+/// created with `create_new` so two writers never share one.
+fn create_temp_in(dir: &Path, target: &Path) -> Result<(PathBuf, File)> {
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
+    let stem = target
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    for _ in 0..100 {
+        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+        let tmp = dir.join(format!(".{stem}.{}.{n}.tmp", std::process::id()));
+        match OpenOptions::new().write(true).create_new(true).open(&tmp) {
+            Ok(f) => return Ok((tmp, f)),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+            Err(e) => {
+                return Err(Error::io(
+                    target,
+                    std::io::Error::new(
+                        e.kind(),
+                        format!("cannot create a file in {}: {e}", dir.display()),
+                    ),
+                ));
+            }
+        }
+    }
+    Err(Error::io(
+        target,
+        std::io::Error::other(format!(
+            "could not find a free temporary file name in {}",
+            dir.display()
+        )),
+    ))
+}
+
+/// Writes a file atomically: `write` fills a buffered temporary file in the same directory as
+/// `path`; on success the file is flushed, synced to disk and renamed over `path`. On any error
+/// (from `write`, the flush, the sync or the rename) the temporary file is removed and whatever
+/// was at `path` before is left untouched.
+///
+/// The writer is a `BufWriter<File>`, so it is `Write + Seek` (EXR needs to seek); pass it on as
+/// `&mut dyn Write` where only writing is needed. Errors `write` returns should name `path`
+/// (e.g. `Error::io(path, e)`); they are passed through unchanged.
+pub fn write_atomic<F>(path: impl AsRef<Path>, write: F) -> Result<()>
+where
+    F: FnOnce(&mut BufWriter<File>) -> Result<()>,
+{
+    let path = path.as_ref();
+    if path.is_dir() {
+        return Err(Error::InvalidArgument(format!(
+            "{}: output path is a directory",
+            path.display()
+        )));
+    }
+    let dir = parent_dir(path);
+    let (tmp, file) = create_temp_in(&dir, path)?;
+    let result = (|| {
+        let mut w = BufWriter::with_capacity(1 << 16, file);
+        write(&mut w)?;
+        let file = w
+            .into_inner()
+            .map_err(|e| Error::io(path, e.into_error()))?;
+        file.sync_all().map_err(|e| Error::io(path, e))?;
+        drop(file);
+        fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+    })();
+    match result {
+        Ok(()) => {
+            // Make the rename itself durable. Best effort: not every platform can open or sync
+            // a directory, and the data is already safe in the file.
+            #[cfg(unix)]
+            if let Ok(d) = File::open(&dir) {
+                let _ = d.sync_all();
+            }
+            Ok(())
+        }
+        Err(e) => {
+            let _ = fs::remove_file(&tmp);
+            Err(e)
+        }
+    }
+}
+
+/// Checks that every value can be stored as `value_type` and read back as a usable grid: no
+/// NaN, and for f16 no finite value beyond the f16 range. Names the first bad sample.
+fn check_values(path: &Path, grid: &DenseGrid, value_type: ValueType) -> Result<()> {
+    let spec = grid.spec();
+    for (n, &v) in grid.values().iter().enumerate() {
+        let bad = if v.is_nan() {
+            Some("is NaN".to_string())
+        } else if value_type == ValueType::F16 && v.is_finite() && v.abs() > half::f16::MAX.to_f32()
+        {
+            Some(format!(
+                "is {v}, beyond the f16 range (±65504); store as f32"
+            ))
+        } else {
+            None
+        };
+        if let Some(why) = bad {
+            let c = spec.coords(n);
+            return Err(Error::InvalidArgument(format!(
+                "{}: cannot write the grid: sample [{}, {}, {}] {why}",
+                path.display(),
+                c.x,
+                c.y,
+                c.z
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Readers call this on decoded values: a NaN sample makes a file unusable, so it is refused with
+/// the sample named rather than handed on to kernels.
+fn check_no_nan(path: &Path, spec: &GridSpec, values: &[f32]) -> Result<()> {
+    match values.iter().position(|v| v.is_nan()) {
+        None => Ok(()),
+        Some(n) => {
+            let c = spec.coords(n);
+            Err(Error::parse(
+                path,
+                format!("sample [{}, {}, {}] is NaN", c.x, c.y, c.z),
+            ))
+        }
+    }
+}
+
+/// Validates a spec read from a file, turning the constructor's argument error into a parse
+/// error that names the file.
+fn spec_from_file(
+    path: &Path,
+    origin: glam::Vec3,
+    voxel_size: f32,
+    dims: glam::UVec3,
+) -> Result<GridSpec> {
+    GridSpec::new(origin, voxel_size, dims).map_err(|e| match e {
+        Error::InvalidArgument(msg) => Error::parse(path, format!("bad grid header: {msg}")),
+        other => other,
+    })
+}
+
+/// Length of an open file, as a `u64`.
+fn file_len(path: &Path, f: &File) -> Result<u64> {
+    Ok(f.metadata().map_err(|e| Error::io(path, e))?.len())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::io::Write;
+
+    #[test]
+    fn format_names_and_extensions_round_trip() {
+        for f in GridFormat::ALL {
+            assert_eq!(f.name().parse::<GridFormat>().unwrap(), f);
+            assert_eq!(
+                GridFormat::from_path(format!("a/b.{}", f.extension())).unwrap(),
+                f
+            );
+            assert_eq!(
+                GridFormat::from_path(format!("B.{}", f.extension().to_uppercase())).unwrap(),
+                f
+            );
+        }
+        assert!("vdb".parse::<GridFormat>().is_err());
+        let e = GridFormat::from_path("grid.vdb").unwrap_err().to_string();
+        assert!(e.contains("grid.vdb"), "{e}");
+        assert!(GridFormat::from_path("noext").is_err());
+        assert_eq!("F16".parse::<ValueType>().unwrap(), ValueType::F16);
+        assert!("f64".parse::<ValueType>().is_err());
+    }
+
+    #[test]
+    fn f16_quantize_matches_half_round_trip_and_bounds_its_error() {
+        for &v in &[0.0f32, -0.0, 1.0, 0.1, -3.7, 1e-6, 65504.0, 1234.567] {
+            let q = ValueType::F16.quantize(v);
+            assert_eq!(q, half::f16::from_f32(v).to_f32());
+            // The documented error bound: relative 2^-11 for normals, absolute 2^-25 below.
+            let bound = (v.abs() * 2f32.powi(-11)).max(2f32.powi(-25));
+            assert!((q - v).abs() <= bound, "{v} -> {q}");
+            assert_eq!(ValueType::F32.quantize(v).to_bits(), v.to_bits());
+        }
+    }
+
+    #[test]
+    fn meta_params_keep_order_and_are_found_by_key() {
+        let m = GridMeta::new("bunny.obj")
+            .with_sign_method("winding-number")
+            .with_param("res", 64)
+            .with_param("pad", 2.5);
+        assert_eq!(m.param("pad"), Some("2.5"));
+        assert_eq!(m.param("nope"), None);
+        assert_eq!(m.params[0].0, "res");
+    }
+
+    #[test]
+    fn check_writable_refuses_missing_dirs_and_directories() {
+        let d = tempfile::tempdir().unwrap();
+        check_writable(d.path().join("out.sdfb")).unwrap();
+        // The probe is gone again.
+        assert_eq!(fs::read_dir(d.path()).unwrap().count(), 0);
+        let e = check_writable(d.path().join("missing/out.sdfb")).unwrap_err();
+        assert!(e.to_string().contains("does not exist"), "{e}");
+        let e = check_writable(d.path()).unwrap_err();
+        assert!(e.to_string().contains("directory"), "{e}");
+    }
+
+    #[test]
+    fn write_atomic_replaces_on_success_and_cleans_up_on_failure() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("f.bin");
+        write_atomic(&p, |w| w.write_all(b"first").map_err(|e| Error::io(&p, e))).unwrap();
+        assert_eq!(fs::read(&p).unwrap(), b"first");
+        let e = write_atomic(&p, |w| {
+            w.write_all(&[7u8; 100_000]).map_err(|e| Error::io(&p, e))?;
+            Err(Error::parse(&p, "writer gave up midway"))
+        })
+        .unwrap_err();
+        assert!(e.to_string().contains("midway"));
+        assert_eq!(fs::read(&p).unwrap(), b"first");
+        // Only the target remains: the temporary file was removed.
+        assert_eq!(fs::read_dir(d.path()).unwrap().count(), 1);
+    }
+}

@@ -1,0 +1,602 @@
+//! The native grid format (`.sdfb`): a versioned little-endian header with the grid spec, sign
+//! convention, value type and bake metadata, the values, and a CRC-32 over everything.
+//!
+//! # Byte layout (format version 1)
+//!
+//! All integers and floats are little-endian. Offsets are in bytes.
+//!
+//! | offset | size | type | field |
+//! |---|---|---|---|
+//! | 0 | 8 | bytes | magic `SDFBGRID` (`53 44 46 42 47 52 49 44`) |
+//! | 8 | 4 | u32 | format version, `1` |
+//! | 12 | 4 | u32 | layout: `0` dense; `1` reserved for sparse bricks (narrow band) |
+//! | 16 | 4 | u32 | value type: `0` f32, `1` f16 (IEEE binary16) |
+//! | 20 | 4 | u32 | sign convention: `0` = negative inside, positive outside |
+//! | 24 | 12 | 3 × u32 | dims `nx, ny, nz` (each 2 ..= [`MAX_DIM`](crate::grid::MAX_DIM)) |
+//! | 36 | 12 | 3 × f32 | origin: world position of sample `[0, 0, 0]` |
+//! | 48 | 4 | f32 | voxel size (spacing of samples, all axes) |
+//! | 52 | 4 | u32 | `M`, length of the metadata block (at most [`MAX_META_BYTES`]) |
+//! | 56 | 8 | u64 | `P`, length of the payload |
+//! | 64 | `M` | UTF-8 | metadata: JSON `{"source": .., "sign_method": .., "params": [[k, v], ..]}`, padded with spaces so the payload starts at a multiple of 8 |
+//! | 64 + `M` | `P` | values | payload; for the dense layout `nx·ny·nz` values of the value type, x fastest (index `i + nx·(j + ny·k)`), so `P = nx·ny·nz·size` |
+//! | 64 + `M` + `P` | 4 | u32 | CRC-32 of bytes `0 .. 64 + M + P` |
+//!
+//! The file is exactly `68 + M + P` bytes. The checksum is CRC-32 as in zlib, gzip and PNG
+//! (IEEE 802.3 polynomial, reflected `0xEDB88320`, initial value and final xor `0xFFFFFFFF`;
+//! Python's `zlib.crc32`). It catches truncation, any burst error up to 32 bits and all but
+//! 2^-32 of other corruptions; it is not a defence against deliberate tampering.
+//!
+//! # Evolving the format
+//!
+//! The layout code says how the payload is organised; dims, origin, voxel size, value type and
+//! metadata mean the same for every layout. A sparse brick layout for narrow-band grids is a new
+//! layout value (`1`, reserved) with its own payload structure, under the same version. The
+//! version changes only when the header itself changes; readers refuse versions they do not
+//! know. The committed fixtures in `data/fixtures/` and the test that rewrites them byte for
+//! byte guard against accidental changes.
+//!
+//! # f16
+//!
+//! With value type f16 each value is rounded to the nearest binary16 (ties to even) on writing,
+//! and reading returns exactly those rounded values; see [`ValueType::F16`] for the error.
+
+use std::fs::File;
+use std::io::{BufReader, Read, Write};
+use std::path::Path;
+
+use glam::{UVec3, Vec3};
+
+use super::{GridMeta, MetaJson, ValueType, check_no_nan, check_values, file_len, spec_from_file};
+use crate::error::{Error, Result};
+use crate::grid::{DenseGrid, GridSpec};
+
+/// First eight bytes of every native grid file.
+pub const MAGIC: [u8; 8] = *b"SDFBGRID";
+
+/// The format version this build writes and the only one it reads.
+pub const VERSION: u32 = 1;
+
+/// Bytes of the fixed header, before the metadata block.
+pub const FIXED_HEADER_BYTES: usize = 64;
+
+/// Largest metadata block a reader accepts (1 MiB): a bigger declared length is corruption, and
+/// is refused before anything is allocated.
+pub const MAX_META_BYTES: u32 = 1 << 20;
+
+/// Code of the "negative inside" sign convention (the only one sdfbake uses).
+const SIGN_NEGATIVE_INSIDE: u32 = 0;
+
+/// How the payload is organised.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Layout {
+    /// Every sample, x fastest.
+    Dense,
+    /// Reserved for the sparse brick layout of narrow-band grids; not readable yet.
+    SparseBricks,
+}
+
+impl Layout {
+    /// The code stored at offset 12.
+    #[must_use]
+    pub const fn code(self) -> u32 {
+        match self {
+            Layout::Dense => 0,
+            Layout::SparseBricks => 1,
+        }
+    }
+}
+
+/// The header of a native file, as read by [`read_header`]: everything but the payload.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Header {
+    /// Format version (always [`VERSION`] for a header this build accepts).
+    pub version: u32,
+    /// Payload layout.
+    pub layout: Layout,
+    /// Where the samples are.
+    pub spec: GridSpec,
+    /// Source, sign method, parameters and value type.
+    pub meta: GridMeta,
+    /// Length of the payload in bytes.
+    pub payload_len: u64,
+}
+
+fn value_type_code(v: ValueType) -> u32 {
+    match v {
+        ValueType::F32 => 0,
+        ValueType::F16 => 1,
+    }
+}
+
+/// A writer that feeds every byte it passes on into a CRC-32.
+struct CrcWriter<'a, W: Write + ?Sized> {
+    inner: &'a mut W,
+    crc: crc32fast::Hasher,
+}
+
+impl<W: Write + ?Sized> Write for CrcWriter<'_, W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.crc.update(&buf[..n]);
+        Ok(n)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
+}
+
+/// The metadata block: compact JSON padded with spaces (valid JSON whitespace) so that
+/// `64 + M` is a multiple of 8.
+fn meta_block(meta: &GridMeta) -> Vec<u8> {
+    let mut m = serde_json::to_vec(&MetaJson::from_meta(meta)).expect("strings always serialise");
+    while !m.len().is_multiple_of(8) {
+        m.push(b' ');
+    }
+    m
+}
+
+/// Writes a header, a payload produced by `payload` (which must write exactly `payload_len`
+/// bytes) and the checksum to `path`, atomically. Every layout writes through this.
+fn write_file(
+    path: &Path,
+    spec: &GridSpec,
+    meta: &GridMeta,
+    value_type: ValueType,
+    layout: Layout,
+    payload_len: u64,
+    payload: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> Result<()> {
+    let meta = meta_block(meta);
+    if meta.len() > MAX_META_BYTES as usize {
+        return Err(Error::InvalidArgument(format!(
+            "{}: metadata is {} bytes, more than the {MAX_META_BYTES} a native file may hold",
+            path.display(),
+            meta.len()
+        )));
+    }
+    let mut head = Vec::with_capacity(FIXED_HEADER_BYTES);
+    head.extend_from_slice(&MAGIC);
+    head.extend_from_slice(&VERSION.to_le_bytes());
+    head.extend_from_slice(&layout.code().to_le_bytes());
+    head.extend_from_slice(&value_type_code(value_type).to_le_bytes());
+    head.extend_from_slice(&SIGN_NEGATIVE_INSIDE.to_le_bytes());
+    for d in spec.dims.to_array() {
+        head.extend_from_slice(&d.to_le_bytes());
+    }
+    for o in spec.origin.to_array() {
+        head.extend_from_slice(&o.to_le_bytes());
+    }
+    head.extend_from_slice(&spec.voxel_size.to_le_bytes());
+    head.extend_from_slice(&(meta.len() as u32).to_le_bytes());
+    head.extend_from_slice(&payload_len.to_le_bytes());
+    debug_assert_eq!(head.len(), FIXED_HEADER_BYTES);
+
+    super::write_atomic(path, |w| {
+        let io = |e| Error::io(path, e);
+        let mut cw = CrcWriter {
+            inner: w,
+            crc: crc32fast::Hasher::new(),
+        };
+        cw.write_all(&head).map_err(io)?;
+        cw.write_all(&meta).map_err(io)?;
+        let mut counted = CountingWriter {
+            inner: &mut cw,
+            count: 0,
+        };
+        payload(&mut counted).map_err(io)?;
+        if counted.count != payload_len {
+            // A bug in a layout writer, caught before a file with a lying header exists.
+            return Err(Error::InvalidArgument(format!(
+                "{}: payload writer produced {} bytes, header declares {payload_len}",
+                path.display(),
+                counted.count
+            )));
+        }
+        let crc = cw.crc.finalize();
+        w.write_all(&crc.to_le_bytes()).map_err(io)
+    })
+}
+
+struct CountingWriter<'a, W: Write + ?Sized> {
+    inner: &'a mut W,
+    count: u64,
+}
+
+impl<W: Write + ?Sized> Write for CountingWriter<'_, W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.count += n as u64;
+        Ok(n)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
+}
+
+/// Writes `grid` as a dense native file at `path`, values stored as `value_type`, atomically.
+/// `meta.value_type` is ignored. Refuses NaN values and, for f16, finite values beyond its range.
+pub fn write(
+    path: impl AsRef<Path>,
+    grid: &DenseGrid,
+    meta: &GridMeta,
+    value_type: ValueType,
+) -> Result<()> {
+    let path = path.as_ref();
+    check_values(path, grid, value_type)?;
+    let values = grid.values();
+    let payload_len = values.len() as u64 * value_type.size_bytes() as u64;
+    write_file(
+        path,
+        grid.spec(),
+        meta,
+        value_type,
+        Layout::Dense,
+        payload_len,
+        |w| write_values_le(w, values, value_type),
+    )
+}
+
+/// Writes values little-endian in the given type, in chunks (no copy of the whole grid).
+pub(crate) fn write_values_le(
+    w: &mut dyn Write,
+    values: &[f32],
+    value_type: ValueType,
+) -> std::io::Result<()> {
+    const CHUNK: usize = 8192;
+    let mut buf = Vec::with_capacity(CHUNK * 4);
+    for chunk in values.chunks(CHUNK) {
+        buf.clear();
+        match value_type {
+            ValueType::F32 => {
+                for v in chunk {
+                    buf.extend_from_slice(&v.to_le_bytes());
+                }
+            }
+            ValueType::F16 => {
+                for v in chunk {
+                    buf.extend_from_slice(&half::f16::from_f32(*v).to_bits().to_le_bytes());
+                }
+            }
+        }
+        w.write_all(&buf)?;
+    }
+    Ok(())
+}
+
+/// A reader that feeds every byte it passes on into a CRC-32.
+struct CrcReader<R: Read> {
+    inner: R,
+    crc: crc32fast::Hasher,
+}
+
+impl<R: Read> Read for CrcReader<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        self.crc.update(&buf[..n]);
+        Ok(n)
+    }
+}
+
+/// Reads as many bytes as the file has, up to `buf.len()`; returns how many.
+fn read_up_to(r: &mut impl Read, buf: &mut [u8]) -> std::io::Result<usize> {
+    let mut n = 0;
+    while n < buf.len() {
+        match r.read(&mut buf[n..]) {
+            Ok(0) => break,
+            Ok(k) => n += k,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(n)
+}
+
+fn u32_at(b: &[u8], off: usize) -> u32 {
+    u32::from_le_bytes(b[off..off + 4].try_into().expect("4 bytes"))
+}
+
+fn f32_at(b: &[u8], off: usize) -> f32 {
+    f32::from_le_bytes(b[off..off + 4].try_into().expect("4 bytes"))
+}
+
+/// What the fixed header says, validated against the file length before anything is allocated.
+struct Fixed {
+    layout: Layout,
+    value_type: ValueType,
+    spec: GridSpec,
+    meta_len: usize,
+    payload_len: u64,
+}
+
+fn parse_fixed(path: &Path, head: &[u8], got: usize, len: u64) -> Result<Fixed> {
+    let have = &head[..got];
+    if !MAGIC.starts_with(&have[..got.min(8)]) || got == 0 {
+        return Err(Error::parse(
+            path,
+            "not a native sdfbake grid file (the magic bytes SDFBGRID are missing)",
+        ));
+    }
+    if got < FIXED_HEADER_BYTES {
+        return Err(Error::parse(
+            path,
+            format!(
+                "truncated: the file is {len} bytes, shorter than the {FIXED_HEADER_BYTES}-byte header"
+            ),
+        ));
+    }
+    let version = u32_at(head, 8);
+    if version != VERSION {
+        return Err(Error::unsupported(
+            path,
+            format!("native grid format version {version}; this build reads version {VERSION}"),
+        ));
+    }
+    let layout = match u32_at(head, 12) {
+        0 => Layout::Dense,
+        1 => {
+            return Err(Error::unsupported(
+                path,
+                "sparse brick layout (layout 1): this build reads only dense grids",
+            ));
+        }
+        c => {
+            return Err(Error::unsupported(
+                path,
+                format!("unknown grid layout code {c}"),
+            ));
+        }
+    };
+    let value_type = match u32_at(head, 16) {
+        0 => ValueType::F32,
+        1 => ValueType::F16,
+        c => {
+            return Err(Error::unsupported(
+                path,
+                format!("unknown value type code {c} (0 is f32, 1 is f16)"),
+            ));
+        }
+    };
+    let sign = u32_at(head, 20);
+    if sign != SIGN_NEGATIVE_INSIDE {
+        return Err(Error::unsupported(
+            path,
+            format!("unknown sign convention code {sign} (0 is negative inside)"),
+        ));
+    }
+    let dims = UVec3::new(u32_at(head, 24), u32_at(head, 28), u32_at(head, 32));
+    let origin = Vec3::new(f32_at(head, 36), f32_at(head, 40), f32_at(head, 44));
+    let voxel = f32_at(head, 48);
+    let spec = spec_from_file(path, origin, voxel, dims)?;
+    let meta_len = u32_at(head, 52);
+    if meta_len > MAX_META_BYTES {
+        return Err(Error::parse(
+            path,
+            format!("metadata length {meta_len} exceeds the limit of {MAX_META_BYTES} bytes"),
+        ));
+    }
+    let payload_len = u64::from_le_bytes(head[56..64].try_into().expect("8 bytes"));
+    let expected_payload = spec
+        .num_samples()
+        .checked_mul(value_type.size_bytes() as u64)
+        .expect("dims <= 2^16 per axis: at most 2^51 bytes");
+    if payload_len != expected_payload {
+        return Err(Error::parse(
+            path,
+            format!(
+                "payload length {payload_len} does not match a dense {}x{}x{} {value_type} grid \
+                 ({expected_payload} bytes)",
+                dims.x, dims.y, dims.z
+            ),
+        ));
+    }
+    let total = (FIXED_HEADER_BYTES as u64 + meta_len as u64 + 4)
+        .checked_add(payload_len)
+        .expect("bounded above");
+    if len < total {
+        return Err(Error::parse(
+            path,
+            format!(
+                "truncated: the header declares {total} bytes ({}x{}x{} {value_type} values), \
+                 the file has {len}",
+                dims.x, dims.y, dims.z
+            ),
+        ));
+    }
+    if len > total {
+        return Err(Error::parse(
+            path,
+            format!(
+                "{} unexpected bytes after the checksum (header declares {total} bytes)",
+                len - total
+            ),
+        ));
+    }
+    if usize::try_from(payload_len).is_err() {
+        return Err(Error::TooLarge(format!(
+            "{}: {payload_len} bytes of grid values do not fit in memory on this platform",
+            path.display()
+        )));
+    }
+    Ok(Fixed {
+        layout,
+        value_type,
+        spec,
+        meta_len: meta_len as usize,
+        payload_len,
+    })
+}
+
+fn parse_meta(path: &Path, bytes: &[u8], value_type: ValueType) -> Result<GridMeta> {
+    let json: MetaJson = serde_json::from_slice(bytes)
+        .map_err(|e| Error::parse(path, format!("metadata block is not valid JSON: {e}")))?;
+    Ok(json.into_meta(value_type))
+}
+
+/// Reads only the header (fixed part and metadata) of a native file: cheap, for inspecting big
+/// grids. The checksum is **not** verified (that needs the whole file); [`read()`] verifies it.
+pub fn read_header(path: impl AsRef<Path>) -> Result<Header> {
+    let path = path.as_ref();
+    let f = File::open(path).map_err(|e| Error::io(path, e))?;
+    let len = file_len(path, &f)?;
+    let mut r = BufReader::new(f);
+    let mut head = [0u8; FIXED_HEADER_BYTES];
+    let got = read_up_to(&mut r, &mut head).map_err(|e| Error::io(path, e))?;
+    let fx = parse_fixed(path, &head, got, len)?;
+    let mut meta = vec![0u8; fx.meta_len];
+    r.read_exact(&mut meta).map_err(|e| Error::io(path, e))?;
+    Ok(Header {
+        version: VERSION,
+        layout: fx.layout,
+        spec: fx.spec,
+        meta: parse_meta(path, &meta, fx.value_type)?,
+        payload_len: fx.payload_len,
+    })
+}
+
+/// Reads a native grid file, verifying every header field against the file length before
+/// allocating, and the checksum over the whole file before trusting any of it.
+pub fn read(path: impl AsRef<Path>) -> Result<(DenseGrid, GridMeta)> {
+    let path = path.as_ref();
+    let io = |e| Error::io(path, e);
+    let f = File::open(path).map_err(io)?;
+    let len = file_len(path, &f)?;
+    let mut r = CrcReader {
+        inner: BufReader::with_capacity(1 << 16, f),
+        crc: crc32fast::Hasher::new(),
+    };
+    let mut head = [0u8; FIXED_HEADER_BYTES];
+    let got = read_up_to(&mut r, &mut head).map_err(io)?;
+    let fx = parse_fixed(path, &head, got, len)?;
+    let mut meta = vec![0u8; fx.meta_len];
+    r.read_exact(&mut meta).map_err(io)?;
+
+    let n = fx.spec.num_samples() as usize;
+    let mut values = Vec::with_capacity(n);
+    let mut buf = vec![0u8; 1 << 16];
+    let mut left = fx.payload_len as usize;
+    let size = fx.value_type.size_bytes();
+    while left > 0 {
+        // Whole values per chunk: the chunk is a multiple of 4, hence of every value size.
+        let take = left.min(buf.len());
+        r.read_exact(&mut buf[..take]).map_err(io)?;
+        match fx.value_type {
+            ValueType::F32 => values.extend(
+                buf[..take]
+                    .chunks_exact(size)
+                    .map(|b| f32::from_le_bytes(b.try_into().expect("4 bytes"))),
+            ),
+            ValueType::F16 => values.extend(buf[..take].chunks_exact(size).map(|b| {
+                half::f16::from_bits(u16::from_le_bytes(b.try_into().expect("2 bytes"))).to_f32()
+            })),
+        }
+        left -= take;
+    }
+    let computed = r.crc.clone().finalize();
+    let mut stored = [0u8; 4];
+    r.inner.read_exact(&mut stored).map_err(io)?;
+    let stored = u32::from_le_bytes(stored);
+    if stored != computed {
+        return Err(Error::parse(
+            path,
+            format!(
+                "checksum mismatch (stored CRC-32 {stored:08x}, computed {computed:08x}): the file \
+                 is corrupted"
+            ),
+        ));
+    }
+    let meta = parse_meta(path, &meta, fx.value_type)?;
+    check_no_nan(path, &fx.spec, &values)?;
+    let grid = DenseGrid::new(fx.spec, values).expect("payload length checked against the spec");
+    Ok((grid, meta))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The CRC-32 of the zlib / PNG family, bit by bit: the slow twin of crc32fast.
+    fn crc32_bitwise(bytes: &[u8]) -> u32 {
+        let mut c = 0xFFFF_FFFFu32;
+        for &b in bytes {
+            c ^= b as u32;
+            for _ in 0..8 {
+                c = if c & 1 != 0 {
+                    (c >> 1) ^ 0xEDB8_8320
+                } else {
+                    c >> 1
+                };
+            }
+        }
+        !c
+    }
+
+    #[test]
+    fn crc32fast_is_the_documented_crc() {
+        // The standard check value of CRC-32/ISO-HDLC.
+        assert_eq!(crc32_bitwise(b"123456789"), 0xCBF4_3926);
+        let data: Vec<u8> = (0..10_000u32)
+            .map(|i| (i.wrapping_mul(2_654_435_761) >> 13) as u8)
+            .collect();
+        let mut h = crc32fast::Hasher::new();
+        h.update(&data);
+        assert_eq!(h.finalize(), crc32_bitwise(&data));
+    }
+
+    fn small_grid() -> DenseGrid {
+        let spec = GridSpec::new(Vec3::new(-1.0, 0.5, 2.0), 0.25, UVec3::new(3, 4, 2)).unwrap();
+        let v = (0..spec.num_samples())
+            .map(|n| n as f32 * 0.37 - 2.0)
+            .collect();
+        DenseGrid::new(spec, v).unwrap()
+    }
+
+    #[test]
+    fn header_fields_sit_at_the_documented_offsets_and_the_crc_covers_the_rest() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("g.sdfb");
+        let g = small_grid();
+        let meta = GridMeta::new("src").with_param("a", "b");
+        write(&p, &g, &meta, ValueType::F16).unwrap();
+        let b = std::fs::read(&p).unwrap();
+        assert_eq!(&b[..8], b"SDFBGRID");
+        assert_eq!(u32_at(&b, 8), 1);
+        assert_eq!(u32_at(&b, 12), 0);
+        assert_eq!(u32_at(&b, 16), 1);
+        assert_eq!(u32_at(&b, 20), 0);
+        assert_eq!([u32_at(&b, 24), u32_at(&b, 28), u32_at(&b, 32)], [3, 4, 2]);
+        assert_eq!(f32_at(&b, 36), -1.0);
+        assert_eq!(f32_at(&b, 48), 0.25);
+        let m = u32_at(&b, 52) as usize;
+        assert_eq!((FIXED_HEADER_BYTES + m) % 8, 0);
+        let p_len = u64::from_le_bytes(b[56..64].try_into().unwrap()) as usize;
+        assert_eq!(p_len, 24 * 2);
+        assert_eq!(b.len(), 68 + m + p_len);
+        let json: serde_json::Value = serde_json::from_slice(&b[64..64 + m]).unwrap();
+        assert_eq!(json["source"], "src");
+        assert_eq!(json["params"][0][1], "b");
+        let body = &b[..b.len() - 4];
+        assert_eq!(
+            u32::from_le_bytes(b[b.len() - 4..].try_into().unwrap()),
+            crc32_bitwise(body)
+        );
+        // The payload holds the f16 bits of the values, x fastest.
+        let v5 = u16::from_le_bytes(b[64 + m + 10..64 + m + 12].try_into().unwrap());
+        assert_eq!(v5, half::f16::from_f32(g.values()[5]).to_bits());
+        let h = read_header(&p).unwrap();
+        assert_eq!(h.spec, *g.spec());
+        assert_eq!(h.meta.value_type, ValueType::F16);
+    }
+
+    #[test]
+    fn sparse_layout_is_refused_as_unsupported_not_as_garbage() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("g.sdfb");
+        write(&p, &small_grid(), &GridMeta::default(), ValueType::F32).unwrap();
+        let mut b = std::fs::read(&p).unwrap();
+        b[12] = 1;
+        std::fs::write(&p, &b).unwrap();
+        let e = read(&p).unwrap_err();
+        assert!(matches!(e, Error::Unsupported { .. }), "{e}");
+        assert!(e.to_string().contains("sparse"), "{e}");
+    }
+}
