@@ -535,7 +535,11 @@ fn native_huge_dims_nan_header_and_corruption_are_errors() {
     std::fs::write(&p, &b).unwrap();
     must_fail(&p, "meta length 2^32-1");
 
-    // Any single corrupted byte is caught; in the values it is the checksum that says so.
+    // Any single corrupted byte is caught; in the values it is the checksum that says so. A
+    // small grid keeps the byte-by-byte loop quick.
+    let small = bake_field(&FIXTURE_SPHERE, &fixture_spec(), None);
+    io::save(&p, &small, &test_meta(), GridFormat::Native, ValueType::F32).unwrap();
+    let good = std::fs::read(&p).unwrap();
     let m = u32::from_le_bytes(good[52..56].try_into().unwrap()) as usize;
     let value_byte = 64 + m + 4 * 17 + 1;
     for at in 0..good.len() {
@@ -654,7 +658,9 @@ fn exr_huge_dims_nan_attributes_and_contradictions_are_errors() {
     put_u32(&mut b, window_at + 8, 65_535);
     put_u32(&mut b, window_at + 12, 131_071);
     std::fs::write(&p, &b).unwrap();
-    must_fail(&p, "huge consistent dims");
+    let e = must_fail(&p, "huge consistent dims");
+    // Refused by the size check, before the exr crate allocates a pixel buffer.
+    assert!(e.contains("more than a"), "{e}");
 
     // Dims that disagree with the image size.
     let mut b = good.clone();
@@ -905,4 +911,46 @@ fn the_writer_still_produces_the_committed_fixtures_byte_for_byte() {
             fixture_path(vt).display()
         );
     }
+}
+
+#[test]
+fn nan_samples_in_files_are_refused_on_load_naming_the_sample() {
+    let d = tempfile::tempdir().unwrap();
+    let g = test_grid();
+    let nan = f32::NAN.to_le_bytes();
+
+    // Native: a NaN value with a checksum that agrees, so only the NaN check can catch it.
+    let p = d.path().join("g.sdfb");
+    io::save(&p, &g, &test_meta(), GridFormat::Native, ValueType::F32).unwrap();
+    let mut b = std::fs::read(&p).unwrap();
+    let m = u32::from_le_bytes(b[52..56].try_into().unwrap()) as usize;
+    let at = 64 + m + 4 * 17;
+    b[at..at + 4].copy_from_slice(&nan);
+    let n = b.len();
+    let crc = crc32fast::hash(&b[..n - 4]);
+    b[n - 4..].copy_from_slice(&crc.to_le_bytes());
+    std::fs::write(&p, &b).unwrap();
+    let e = must_fail(&p, "NaN in native values");
+    // Index 17 of a 13 x 11 x 9 grid is sample [4, 1, 0].
+    assert!(e.contains("[4, 1, 0] is NaN"), "{e}");
+
+    // NPY: the data section is plain floats.
+    let p = d.path().join("g.npy");
+    io::save(&p, &g, &test_meta(), GridFormat::Npy, ValueType::F32).unwrap();
+    let mut b = std::fs::read(&p).unwrap();
+    let data = b.len() - 4 * g.values().len();
+    b[data + 4 * 17..data + 4 * 17 + 4].copy_from_slice(&nan);
+    std::fs::write(&p, &b).unwrap();
+    let e = must_fail(&p, "NaN in NPY values");
+    assert!(e.contains("[4, 1, 0] is NaN"), "{e}");
+
+    // EXR, uncompressed scan lines: the file ends with the last pixel of the last row.
+    let p = d.path().join("g.exr");
+    io::save(&p, &g, &test_meta(), GridFormat::Exr, ValueType::F32).unwrap();
+    let mut b = std::fs::read(&p).unwrap();
+    let n = b.len();
+    b[n - 4..].copy_from_slice(&nan);
+    std::fs::write(&p, &b).unwrap();
+    let e = must_fail(&p, "NaN in EXR pixels");
+    assert!(e.contains("[12, 10, 8] is NaN"), "{e}");
 }
