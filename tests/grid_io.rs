@@ -954,3 +954,102 @@ fn nan_samples_in_files_are_refused_on_load_naming_the_sample() {
     let e = must_fail(&p, "NaN in EXR pixels");
     assert!(e.contains("[12, 10, 8] is NaN"), "{e}");
 }
+
+#[test]
+fn an_npy_grid_made_by_hand_with_a_minimal_sidecar_loads() {
+    // What a Python user writes: np.save of a float32 (nz, ny, nx) array, plus the six required
+    // sidecar keys with ordinary decimals.
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path().join("mine.npy");
+    let (nx, ny, nz) = (3usize, 2usize, 2usize);
+    // value = 100 k + 10 j + i, so every element says where it belongs.
+    let vals: Vec<f32> = (0..nz * ny * nx)
+        .map(|n| (100 * (n / (nx * ny)) + 10 * ((n / nx) % ny) + n % nx) as f32)
+        .collect();
+    let bytes: Vec<u8> = vals.iter().flat_map(|v| v.to_le_bytes()).collect();
+    std::fs::write(&p, hand_npy("<f4", "(2, 2, 3)", &bytes)).unwrap();
+    std::fs::write(
+        npy::sidecar_path(&p),
+        r#"{"format": "sdfbake-npy-grid", "version": 1, "dims": [3, 2, 2],
+            "origin": [0.1, -2, 3.5], "voxel_size": 0.25, "sign_convention": "negative inside"}"#,
+    )
+    .unwrap();
+    let (g, meta) = io::load(&p).unwrap();
+    assert_eq!(g.spec().dims, UVec3::new(3, 2, 2));
+    assert_eq!(g.spec().origin, Vec3::new(0.1, -2.0, 3.5));
+    assert_eq!(g.spec().voxel_size, 0.25);
+    assert_eq!(g.value_at_index(2, 1, 0), 12.0);
+    assert_eq!(g.value_at_index(1, 0, 1), 101.0);
+    assert_eq!(meta, GridMeta::default());
+}
+
+/// A reader of the native format written from its documented byte layout alone, in Python's
+/// standard library (struct, zlib.crc32): an oracle that shares no code with the Rust reader.
+const PY_NATIVE_READER: &str = r#"
+import json, struct, sys, zlib
+b = open(sys.argv[1], "rb").read()
+assert b[:8] == b"SDFBGRID"
+version, layout, vtype, sign = struct.unpack_from("<4I", b, 8)
+assert (version, layout, sign) == (1, 0, 0)
+nx, ny, nz = struct.unpack_from("<3I", b, 24)
+origin = struct.unpack_from("<3f", b, 36)
+(h,) = struct.unpack_from("<f", b, 48)
+(m,) = struct.unpack_from("<I", b, 52)
+(p,) = struct.unpack_from("<Q", b, 56)
+assert len(b) == 68 + m + p
+(crc,) = struct.unpack_from("<I", b, 64 + m + p)
+assert zlib.crc32(b[: 64 + m + p]) == crc, "crc"
+meta = json.loads(b[64 : 64 + m])
+fmt = "<%d%s" % (nx * ny * nz, "f" if vtype == 0 else "e")
+vals = struct.unpack_from(fmt, b, 64 + m)
+print(json.dumps({"dims": [nx, ny, nz], "origin": origin, "h": h, "vtype": vtype,
+                  "meta": meta, "values": vals}))
+"#;
+
+#[test]
+fn an_independent_python_reader_agrees_with_the_native_files() {
+    if Command::new("python3").args(["-c", "pass"]).output().is_err() {
+        eprintln!("SKIP: python3 not found; independent native-format reader not run");
+        return;
+    }
+    let d = tempfile::tempdir().unwrap();
+    let g = test_grid();
+    let mut files = vec![
+        (fixture_path(ValueType::F32), ValueType::F32),
+        (fixture_path(ValueType::F16), ValueType::F16),
+    ];
+    for vt in [ValueType::F32, ValueType::F16] {
+        let p = d.path().join(format!("g_{vt}.sdfb"));
+        io::save(&p, &g, &test_meta(), GridFormat::Native, vt).unwrap();
+        files.push((p, vt));
+    }
+    for (p, vt) in files {
+        let out = Command::new("python3")
+            .args(["-c", PY_NATIVE_READER])
+            .arg(&p)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let (grid, meta) = io::load(&p).unwrap();
+        let s = grid.spec();
+        assert_eq!(v["dims"], serde_json::json!(s.dims.to_array()));
+        for a in 0..3 {
+            assert_eq!(v["origin"][a].as_f64().unwrap() as f32, s.origin[a]);
+        }
+        assert_eq!(v["h"].as_f64().unwrap() as f32, s.voxel_size);
+        assert_eq!(v["vtype"], if vt == ValueType::F16 { 1 } else { 0 });
+        assert_eq!(v["meta"]["source"], meta.source.as_str());
+        // Python holds each f32 (or f16) exactly as a double; JSON keeps the double exactly.
+        let py: Vec<f32> = v["values"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap() as f32)
+            .collect();
+        assert_eq!(py.len(), grid.values().len());
+        for (n, (a, b)) in py.iter().zip(grid.values()).enumerate() {
+            assert_eq!(a.to_bits(), b.to_bits(), "{}: value {n}", p.display());
+        }
+    }
+}

@@ -542,6 +542,10 @@ pub fn sidecar_path(path: impl AsRef<Path>) -> PathBuf {
 /// What the reader promises about axis order, written into every sidecar for a human reader.
 const LAYOUT_NOTE: &str = "array shape (nz, ny, nx), x fastest: arr[k, j, i] is sample [i, j, k] at origin + voxel_size * (i, j, k)";
 
+/// The sidecar's fields. `format`, `version`, `dims`, `origin`, `voxel_size` and
+/// `sign_convention` are required; the rest are informational (`value_type` and `layout`
+/// describe the array, whose own header is what the reader trusts) or optional metadata, so a
+/// sidecar written by hand next to `np.save` output needs only the six required keys.
 #[derive(serde::Serialize, serde::Deserialize)]
 struct Sidecar {
     format: String,
@@ -550,10 +554,15 @@ struct Sidecar {
     origin: [f64; 3],
     voxel_size: f64,
     sign_convention: String,
+    #[serde(default)]
     value_type: String,
+    #[serde(default)]
     layout: String,
+    #[serde(default)]
     source: String,
+    #[serde(default)]
     sign_method: String,
+    #[serde(default)]
     params: Vec<(String, String)>,
 }
 
