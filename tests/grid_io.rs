@@ -1008,7 +1008,11 @@ print(json.dumps({"dims": [nx, ny, nz], "origin": origin, "h": h, "vtype": vtype
 
 #[test]
 fn an_independent_python_reader_agrees_with_the_native_files() {
-    if Command::new("python3").args(["-c", "pass"]).output().is_err() {
+    if Command::new("python3")
+        .args(["-c", "pass"])
+        .output()
+        .is_err()
+    {
         eprintln!("SKIP: python3 not found; independent native-format reader not run");
         return;
     }
@@ -1029,7 +1033,11 @@ fn an_independent_python_reader_agrees_with_the_native_files() {
             .arg(&p)
             .output()
             .unwrap();
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
         let (grid, meta) = io::load(&p).unwrap();
         let s = grid.spec();
