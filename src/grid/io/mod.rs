@@ -429,6 +429,17 @@ fn create_temp_in(dir: &Path, target: &Path) -> Result<(PathBuf, File)> {
 /// The writer is a `BufWriter<File>`, so it is `Write + Seek` (EXR needs to seek); pass it on as
 /// `&mut dyn Write` where only writing is needed. Errors `write` returns should name `path`
 /// (e.g. `Error::io(path, e)`); they are passed through unchanged.
+///
+/// ```
+/// use std::io::Write;
+/// use sdfbake::{Error, grid::io::write_atomic};
+///
+/// let path = std::env::temp_dir().join(format!("sdfbake-doc-{}.txt", std::process::id()));
+/// write_atomic(&path, |w| w.write_all(b"hello").map_err(|e| Error::io(&path, e)))?;
+/// assert_eq!(std::fs::read(&path).unwrap(), b"hello");
+/// # std::fs::remove_file(&path).ok();
+/// # Ok::<(), Error>(())
+/// ```
 pub fn write_atomic<F>(path: impl AsRef<Path>, write: F) -> Result<()>
 where
     F: FnOnce(&mut BufWriter<File>) -> Result<()>,
