@@ -4,6 +4,7 @@
 //! message goes to stderr; a panic is reported as an internal error, also with code 2).
 
 mod info;
+mod query;
 
 use std::process::ExitCode;
 
@@ -33,6 +34,8 @@ struct Cli {
 enum Command {
     /// Load a mesh and report its size, bounds and topology.
     Info(info::Args),
+    /// Signed distances at points from an NPY file.
+    Query(query::Args),
 }
 
 /// Parses the command line, runs it and maps the outcome to an exit code.
@@ -66,6 +69,7 @@ pub fn main() -> ExitCode {
 fn run(command: Command) -> anyhow::Result<Outcome> {
     match command {
         Command::Info(a) => info::run(a),
+        Command::Query(a) => query::run(a),
     }
 }
 

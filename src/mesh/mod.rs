@@ -5,6 +5,7 @@
 //! [`LoadReport`] saying what was read and what was skipped.
 
 pub mod obj;
+pub mod orient;
 pub mod topology;
 
 use std::path::Path;

@@ -1,0 +1,90 @@
+//! `sdfbake query MESH --points IN.npy -o OUT.npy [--sign METHOD] [--winding W.npy] [--json]`:
+//! signed distances (negative inside) at arbitrary points.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use serde_json::json;
+
+use super::Outcome;
+use sdfbake::grid::io::{check_writable, npy};
+use sdfbake::mesh;
+use sdfbake::query::{MeshSdf, SignMethod};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Mesh file (.obj, .gltf, .glb).
+    mesh: PathBuf,
+    /// Query points: an (n, 3) float32 or float64 NPY array.
+    #[arg(long)]
+    points: PathBuf,
+    /// Output: an (n,) float32 NPY array of signed distances.
+    #[arg(short = 'o', long = "output")]
+    output: PathBuf,
+    /// Sign method: fast-winding (default), winding, pseudo-normal, ray-parity.
+    #[arg(long, default_value = "fast-winding")]
+    sign: SignMethod,
+    /// Also write the winding numbers (n,) float32 here.
+    #[arg(long)]
+    winding: Option<PathBuf>,
+    /// Print one JSON object with timings.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(args: Args) -> Result<Outcome> {
+    // Fail on unwritable outputs before any work.
+    check_writable(&args.output)?;
+    if let Some(w) = &args.winding {
+        check_writable(w)?;
+    }
+    let (m, _) = mesh::load(&args.mesh)?;
+    let points = npy::read_npy_points(&args.points)?;
+    let t0 = Instant::now();
+    let sdf = MeshSdf::new(&m, args.sign);
+    let prepare = t0.elapsed().as_secs_f64();
+    let t1 = Instant::now();
+    let mut d = vec![0.0f32; points.len()];
+    let mut w = args.winding.as_ref().map(|_| vec![0.0f32; points.len()]);
+    sdf.query_batch(&points, &mut d, w.as_deref_mut());
+    let seconds = t1.elapsed().as_secs_f64();
+    npy::write_npy_f32_1d(&args.output, &d)
+        .with_context(|| format!("writing {}", args.output.display()))?;
+    if let (Some(path), Some(w)) = (&args.winding, &w) {
+        npy::write_npy_f32_1d(path, w).with_context(|| format!("writing {}", path.display()))?;
+    }
+    let inside = d.iter().filter(|&&x| x < 0.0).count();
+    let pps = points.len() as f64 / seconds.max(1e-12);
+    if args.json {
+        super::print_json(&json!({
+            "points": points.len(),
+            "inside": inside,
+            "seconds": seconds,
+            "prepare_seconds": prepare,
+            "points_per_second": pps,
+            "sign_method": args.sign.name(),
+            "triangles": m.num_triangles(),
+            "flipped_triangles": sdf.orient_report().flipped_triangles,
+        }));
+    } else {
+        println!(
+            "{} points ({} inside) against {} triangles in {:.3} s ({:.2} M points/s; BVH and winding data built in {:.3} s), sign: {}",
+            points.len(),
+            inside,
+            m.num_triangles(),
+            seconds,
+            pps / 1e6,
+            prepare,
+            args.sign
+        );
+        if sdf.orient_report().flipped_triangles > 0 {
+            println!(
+                "note: orientation repaired, {} triangles flipped ({} parts were inside out)",
+                sdf.orient_report().flipped_triangles,
+                sdf.orient_report().inverted_patches
+            );
+        }
+    }
+    Ok(Outcome::Ok)
+}

@@ -1,0 +1,522 @@
+//! The sign policy and the exact signed distance field of a mesh, [`MeshSdf`].
+//!
+//! Magnitude is always the exact unsigned distance (closest point over the BVH). The sign is
+//! chosen by [`SignMethod`]; the default, [`SignMethod::FastWinding`], is the generalized
+//! winding number: inside where `w > 0.5`. The distance is never scaled by the winding number
+//! (libigl's signed distance does, which distorts magnitudes by up to 2.4x).
+//!
+//! Before signing, [`crate::mesh::orient::orient_outward`] repairs orientation (consistent per
+//! patch, closed parts outward), so inverted meshes and stray flipped faces come out right.
+
+use std::str::FromStr;
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+use super::bvh::MeshBvh;
+use super::closest_point_mesh::{MeshClosest, QueryScratch};
+use super::closest_point_triangle::{Feature, closest_point_triangle};
+use super::packet::{LANES, PackedTri, PacketScratch, PointPacket};
+use super::ray_triangle::RayShear;
+use super::winding_number::{FastWinding, winding_number_exact};
+use crate::aabb::Aabb;
+use crate::error::{Error, Result};
+use crate::mesh::orient::{OrientReport, orient_outward};
+use crate::mesh::topology::{weld_exact, welded_triangles};
+use crate::mesh::{Topology, TriMesh};
+use crate::sdf::Sdf;
+
+/// How the inside/outside decision is made. Costs are per query point on one core of the
+/// 2-core benchmark machine (see BENCHMARKS.md), on top of the closest-point query itself.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum SignMethod {
+    /// Exact generalized winding number, `w > 0.5`: the reference. Right for open, overlapping
+    /// and non-manifold meshes; cost O(triangles) per point (milliseconds at 100k triangles),
+    /// so only for small meshes or as an oracle.
+    Winding,
+    /// Hierarchical winding number (Barill et al. 2018, order 2, beta 2), `w > 0.5`. The default:
+    /// robust like [`SignMethod::Winding`] (max deviation from it ~6e-3 on the corpus scans, and
+    /// exact near the surface), about a microsecond per point.
+    FastWinding,
+    /// Angle-weighted pseudo-normal at the closest feature (Baerentzen and Aanaes 2005): free once
+    /// the closest point is known. Exact for closed, consistently oriented meshes without
+    /// self-intersections; wrong near holes, inside overlapping parts and on double-sided sheets.
+    PseudoNormal,
+    /// Parity of crossings along three fixed rays, majority vote. Right for closed meshes
+    /// including overlaps of an odd count; wrong where rays escape through holes. A few BVH ray
+    /// traversals per point.
+    RayParity,
+}
+
+impl SignMethod {
+    /// Every method, in documentation order.
+    pub const ALL: [SignMethod; 4] = [
+        SignMethod::Winding,
+        SignMethod::FastWinding,
+        SignMethod::PseudoNormal,
+        SignMethod::RayParity,
+    ];
+
+    /// The CLI name (`winding`, `fast-winding`, `pseudo-normal`, `ray-parity`).
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            SignMethod::Winding => "winding",
+            SignMethod::FastWinding => "fast-winding",
+            SignMethod::PseudoNormal => "pseudo-normal",
+            SignMethod::RayParity => "ray-parity",
+        }
+    }
+}
+
+impl FromStr for SignMethod {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        SignMethod::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| {
+                Error::InvalidArgument(format!(
+                    "unknown sign method '{s}' (expected one of: winding, fast-winding, pseudo-normal, ray-parity)"
+                ))
+            })
+    }
+}
+
+impl std::fmt::Display for SignMethod {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Angle-weighted pseudo-normals of faces, edges and vertices (over the exact weld).
+#[derive(Clone, Debug)]
+pub struct PseudoNormals {
+    face: Vec<Vec3>,
+    edge: Vec<[Vec3; 3]>,
+    vertex: Vec<[Vec3; 3]>,
+}
+
+impl PseudoNormals {
+    /// Builds the normals: vertex normals weighted by incident angles, edge normals as the sum of
+    /// the adjacent face normals.
+    #[must_use]
+    pub fn build(mesh: &TriMesh) -> PseudoNormals {
+        let (weld, nweld) = weld_exact(mesh);
+        let tris = welded_triangles(mesh, &weld);
+        let mut vn = vec![glam::DVec3::ZERO; nweld];
+        let mut face = Vec::with_capacity(tris.len());
+        let mut edge_sum: std::collections::HashMap<(u32, u32), glam::DVec3> = Default::default();
+        for (t, tri) in tris.iter().enumerate() {
+            let [a, b, c] = mesh.triangle(t).map(|p| p.as_dvec3());
+            let n = (b - a).cross(c - a).normalize_or_zero();
+            face.push(n.as_vec3());
+            let corners = [a, b, c];
+            for k in 0..3 {
+                let p = corners[k];
+                let e1 = (corners[(k + 1) % 3] - p).normalize_or_zero();
+                let e2 = (corners[(k + 2) % 3] - p).normalize_or_zero();
+                let angle = e1.dot(e2).clamp(-1.0, 1.0).acos();
+                vn[tri[k] as usize] += angle * n;
+                let (u, v) = (tri[k], tri[(k + 1) % 3]);
+                *edge_sum.entry((u.min(v), u.max(v))).or_default() += n;
+            }
+        }
+        let edge = tris
+            .iter()
+            .map(|tri| {
+                [0, 1, 2].map(|k| {
+                    let (u, v) = (tri[k], tri[(k + 1) % 3]);
+                    edge_sum[&(u.min(v), u.max(v))].as_vec3()
+                })
+            })
+            .collect();
+        let vertex = tris
+            .iter()
+            .map(|tri| tri.map(|v| vn[v as usize].as_vec3()))
+            .collect();
+        PseudoNormals { face, edge, vertex }
+    }
+
+    /// The pseudo-normal of a closest-point feature.
+    #[must_use]
+    #[inline]
+    pub fn normal(&self, triangle: u32, feature: Feature) -> Vec3 {
+        let t = triangle as usize;
+        match feature {
+            Feature::Face => self.face[t],
+            Feature::Edge(i) => self.edge[t][i as usize],
+            Feature::Vertex(i) => self.vertex[t][i as usize],
+        }
+    }
+}
+
+/// Fixed, slightly skewed ray directions for [`SignMethod::RayParity`]: never parallel to
+/// axis-aligned faces, so grid-aligned geometry does not put rays in a triangle's plane.
+const PARITY_DIRS: [Vec3; 3] = [
+    Vec3::new(0.992_454_5, 0.122_461_9, 0.005_627_3),
+    Vec3::new(-0.071_574_9, 0.979_144, 0.190_113),
+    Vec3::new(0.108_402_5, -0.041_357_7, 0.993_246_4),
+];
+
+/// How a [`MeshSdf`] was prepared.
+#[derive(Clone, Copy, Debug)]
+pub struct SignOptions {
+    /// The sign method.
+    pub method: SignMethod,
+    /// Repair orientation first (see [`crate::mesh::orient`]). On by default; turn off only for
+    /// meshes known to be outward, to keep the author's orientation exactly.
+    pub repair_orientation: bool,
+}
+
+impl Default for SignOptions {
+    fn default() -> Self {
+        SignOptions {
+            method: SignMethod::FastWinding,
+            repair_orientation: true,
+        }
+    }
+}
+
+/// The exact signed distance field of a triangle mesh: exact unsigned distance, sign by the
+/// chosen [`SignMethod`]. **Exact** (up to f32 rounding) wherever the sign is right.
+#[derive(Clone, Debug)]
+pub struct MeshSdf {
+    mesh: TriMesh,
+    bvh: MeshBvh,
+    packed: Vec<PackedTri>,
+    fast: FastWinding,
+    pseudo: Option<PseudoNormals>,
+    method: SignMethod,
+    orient: OrientReport,
+    topology: Topology,
+    bounds: Aabb,
+}
+
+impl MeshSdf {
+    /// Prepares `mesh` for queries with `method` (orientation repair on).
+    #[must_use]
+    pub fn new(mesh: &TriMesh, method: SignMethod) -> MeshSdf {
+        MeshSdf::with_options(
+            mesh,
+            SignOptions {
+                method,
+                ..SignOptions::default()
+            },
+        )
+    }
+
+    /// Prepares `mesh` with explicit options.
+    #[must_use]
+    pub fn with_options(mesh: &TriMesh, options: SignOptions) -> MeshSdf {
+        let (mesh, orient) = if options.repair_orientation {
+            orient_outward(mesh)
+        } else {
+            (mesh.clone(), OrientReport::default())
+        };
+        let bvh = MeshBvh::build(&mesh);
+        let packed = bvh.packed_triangles();
+        let fast = FastWinding::build(&bvh);
+        let pseudo =
+            (options.method == SignMethod::PseudoNormal).then(|| PseudoNormals::build(&mesh));
+        let topology = Topology::compute(&mesh);
+        let bounds = mesh.bounds();
+        MeshSdf {
+            mesh,
+            bvh,
+            packed,
+            fast,
+            pseudo,
+            method: options.method,
+            orient,
+            topology,
+            bounds,
+        }
+    }
+
+    /// The (orientation-repaired) mesh the queries run on.
+    #[must_use]
+    pub fn mesh(&self) -> &TriMesh {
+        &self.mesh
+    }
+
+    /// The BVH.
+    #[must_use]
+    pub fn bvh(&self) -> &MeshBvh {
+        &self.bvh
+    }
+
+    /// Packed triangles for packet queries.
+    #[must_use]
+    pub fn packed(&self) -> &[PackedTri] {
+        &self.packed
+    }
+
+    /// The sign method.
+    #[must_use]
+    pub fn method(&self) -> SignMethod {
+        self.method
+    }
+
+    /// What the orientation repair changed.
+    #[must_use]
+    pub fn orient_report(&self) -> &OrientReport {
+        &self.orient
+    }
+
+    /// Topology of the repaired mesh.
+    #[must_use]
+    pub fn topology(&self) -> &Topology {
+        &self.topology
+    }
+
+    /// True when every edge's uses cancel (closed, possibly non-manifold): the winding number
+    /// is then an integer off the surface.
+    #[must_use]
+    pub fn is_closed(&self) -> bool {
+        self.topology.unbalanced_edges == 0
+    }
+
+    /// Exact closest point.
+    #[must_use]
+    pub fn closest_point(&self, p: Vec3, scratch: &mut QueryScratch) -> MeshClosest {
+        self.bvh.closest_point(p, scratch)
+    }
+
+    /// Fast winding number at `p` (exact near the surface).
+    #[must_use]
+    pub fn winding_number(&self, p: Vec3, stack: &mut Vec<u32>) -> f64 {
+        self.fast.winding_number(&self.bvh, p, stack)
+    }
+
+    /// Exact winding number at `p` (O(triangles)).
+    #[must_use]
+    pub fn winding_number_exact(&self, p: Vec3) -> f64 {
+        winding_number_exact(&self.mesh, p)
+    }
+
+    /// Crossings along the ray from `origin` along `dir`: (number of hits, signed sum). For a
+    /// closed mesh the signed sum is the winding number at `origin`.
+    #[must_use]
+    pub fn ray_crossings(&self, origin: Vec3, dir: Vec3, stack: &mut Vec<u32>) -> (u32, i32) {
+        let shear = RayShear::new(origin, dir);
+        let inv = dir.recip();
+        let (mut hits, mut sum) = (0u32, 0i32);
+        stack.clear();
+        stack.push(0);
+        while let Some(n) = stack.pop() {
+            let node = self.bvh.nodes[n as usize];
+            if !ray_hits_box(origin, inv, node.min, node.max) {
+                continue;
+            }
+            if node.is_leaf() {
+                for t in node.start..node.end {
+                    let [a, b, c] = self.bvh.tris[t as usize];
+                    if let Some((_, s)) = shear.crossing(a, b, c) {
+                        hits += 1;
+                        sum += s;
+                    }
+                }
+            } else {
+                stack.push(node.right);
+                stack.push(n + 1);
+            }
+        }
+        (hits, sum)
+    }
+
+    /// Inside test for `p` whose closest point is `c`, by the configured method.
+    #[must_use]
+    pub fn is_inside(&self, p: Vec3, c: &MeshClosest, stack: &mut Vec<u32>) -> bool {
+        match self.method {
+            SignMethod::Winding => self.winding_number_exact(p) > 0.5,
+            SignMethod::FastWinding => self.winding_number(p, stack) > 0.5,
+            SignMethod::PseudoNormal => {
+                let n = self
+                    .pseudo
+                    .as_ref()
+                    .expect("pseudo-normals are built for this method")
+                    .normal(c.triangle, c.feature);
+                (p - c.point).dot(n) < 0.0
+            }
+            SignMethod::RayParity => {
+                let odd = PARITY_DIRS
+                    .iter()
+                    .filter(|&&d| self.ray_crossings(p, d, stack).0 % 2 == 1)
+                    .count();
+                odd >= 2
+            }
+        }
+    }
+
+    /// Signed distance at `p` (negative inside).
+    #[must_use]
+    pub fn signed_distance(&self, p: Vec3) -> f32 {
+        let mut scratch = QueryScratch::default();
+        let mut stack = Vec::new();
+        let c = self.closest_point(p, &mut scratch);
+        let d = c.distance();
+        if self.is_inside(p, &c, &mut stack) {
+            -d
+        } else {
+            d
+        }
+    }
+
+    /// Signed distances (and, if asked, winding numbers: exact for [`SignMethod::Winding`], fast
+    /// otherwise) for many points, in parallel. Points are processed in Morton order in packets
+    /// of 16 for coherence; results come back in input order. Non-finite points give NaN.
+    pub fn query_batch(
+        &self,
+        points: &[Vec3],
+        distances: &mut [f32],
+        mut winding: Option<&mut [f32]>,
+    ) {
+        assert_eq!(
+            points.len(),
+            distances.len(),
+            "query_batch: length mismatch"
+        );
+        if let Some(w) = winding.as_deref() {
+            assert_eq!(
+                points.len(),
+                w.len(),
+                "query_batch: winding length mismatch"
+            );
+        }
+        let want_w = winding.is_some();
+        let order = morton_order(
+            points,
+            self.bounds.padded(self.bounds.diagonal() * 0.5 + 1e-30),
+        );
+        const BLOCK: usize = 1024;
+        let results: Vec<Vec<(u32, f32, f32)>> = order
+            .par_chunks(BLOCK)
+            .map(|block| {
+                let mut ps = PacketScratch::default();
+                let mut stack = Vec::new();
+                let mut out = Vec::with_capacity(block.len());
+                for chunk in block.chunks(LANES) {
+                    let mut lanes = [Vec3::ZERO; LANES];
+                    for (l, &i) in chunk.iter().enumerate() {
+                        let p = points[i as usize];
+                        lanes[l] = if p.is_finite() { p } else { self.bounds.min };
+                    }
+                    for l in chunk.len()..LANES {
+                        lanes[l] = lanes[0];
+                    }
+                    let pk = self.bvh.closest_packet(
+                        &self.packed,
+                        &PointPacket::from_points(&lanes),
+                        [f32::INFINITY; LANES],
+                        &mut ps,
+                    );
+                    for (l, &i) in chunk.iter().enumerate() {
+                        let p = points[i as usize];
+                        if !p.is_finite() {
+                            out.push((i, f32::NAN, f32::NAN));
+                            continue;
+                        }
+                        let t = pk.tree_triangle[l] as usize;
+                        let [a, b, c] = self.bvh.tris[t];
+                        let tc = closest_point_triangle(p, a, b, c);
+                        let mc = MeshClosest {
+                            point: tc.point,
+                            distance_squared: tc.distance_squared,
+                            triangle: self.bvh.tri_ids[t],
+                            feature: tc.feature,
+                        };
+                        let d = pk.distance_squared[l].sqrt();
+                        let (inside, w) = match self.method {
+                            SignMethod::Winding => {
+                                let w = self.winding_number_exact(p);
+                                (w > 0.5, w as f32)
+                            }
+                            SignMethod::FastWinding => {
+                                let w = self.winding_number(p, &mut stack);
+                                (w > 0.5, w as f32)
+                            }
+                            _ => {
+                                let inside = self.is_inside(p, &mc, &mut stack);
+                                let w = if want_w {
+                                    self.winding_number(p, &mut stack) as f32
+                                } else {
+                                    0.0
+                                };
+                                (inside, w)
+                            }
+                        };
+                        out.push((i, if inside { -d } else { d }, w));
+                    }
+                }
+                out
+            })
+            .collect();
+        for block in results {
+            for (i, d, w) in block {
+                distances[i as usize] = d;
+                if let Some(ws) = winding.as_deref_mut() {
+                    ws[i as usize] = w;
+                }
+            }
+        }
+    }
+}
+
+#[inline]
+fn ray_hits_box(o: Vec3, inv: Vec3, min: Vec3, max: Vec3) -> bool {
+    let t1 = (min - o) * inv;
+    let t2 = (max - o) * inv;
+    // NaN from 0 * inf (origin on a slab plane of a flat box) is dropped by min/max, keeping
+    // the test conservative.
+    let tmin = t1.min(t2).max_element().max(0.0);
+    let tmax = t1.max(t2).min_element();
+    tmin <= tmax
+}
+
+/// Indices of `points` sorted along a Morton (Z-order) curve over `bounds` (points outside are
+/// clamped; non-finite points go last). Stable for equal keys, so the order is deterministic.
+#[must_use]
+pub fn morton_order(points: &[Vec3], bounds: Aabb) -> Vec<u32> {
+    let size = bounds.size().max(Vec3::splat(1e-30));
+    let mut keyed: Vec<(u64, u32)> = points
+        .iter()
+        .enumerate()
+        .map(|(i, &p)| {
+            if !p.is_finite() {
+                return (u64::MAX, i as u32);
+            }
+            let q = ((p - bounds.min) / size).clamp(Vec3::ZERO, Vec3::ONE) * 1_048_575.0;
+            (morton3(q.x as u64, q.y as u64, q.z as u64), i as u32)
+        })
+        .collect();
+    keyed.sort_unstable();
+    keyed.into_iter().map(|(_, i)| i).collect()
+}
+
+fn morton3(x: u64, y: u64, z: u64) -> u64 {
+    fn spread(mut v: u64) -> u64 {
+        v &= 0x1f_ffff;
+        v = (v | v << 32) & 0x001f_0000_0000_ffff;
+        v = (v | v << 16) & 0x001f_0000_ff00_00ff;
+        v = (v | v << 8) & 0x100f_00f0_0f00_f00f;
+        v = (v | v << 4) & 0x10c3_0c30_c30c_30c3;
+        v = (v | v << 2) & 0x1249_2492_4924_9249;
+        v
+    }
+    spread(x) | spread(y) << 1 | spread(z) << 2
+}
+
+impl Sdf for MeshSdf {
+    fn distance(&self, p: Vec3) -> f32 {
+        self.signed_distance(p)
+    }
+
+    fn distance_batch(&self, points: &[Vec3], out: &mut [f32]) {
+        self.query_batch(points, out, None);
+    }
+
+    fn bounds(&self) -> Option<Aabb> {
+        Some(self.bounds)
+    }
+}

@@ -1,0 +1,166 @@
+//! Signs of the mesh SDF against oracles on the corpus: on closed meshes, the exact winding
+//! number (solid angles) on a subset and the signed ray-crossing count (an exact equivalent for
+//! closed meshes, by a separate algorithm) on 100k points; on open and messy meshes, the
+//! disagreement rate with the exact winding number is measured and must stay below 0.1%.
+
+mod common;
+
+use glam::Vec3;
+use rayon::prelude::*;
+use sdfbake::mesh::TriMesh;
+use sdfbake::query::{MeshSdf, SignMethod, closest_point_mesh_brute};
+
+struct Lcg(u64);
+impl Lcg {
+    fn f(&mut self) -> f32 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (self.0 >> 40) as f32 / (1u64 << 24) as f32
+    }
+}
+
+fn random_points(m: &TriMesh, n: usize, seed: u64) -> Vec<Vec3> {
+    let b = m.bounds().padded(0.1 * m.bounds().diagonal());
+    let mut r = Lcg(seed);
+    (0..n)
+        .map(|_| b.min + b.size() * Vec3::new(r.f(), r.f(), r.f()))
+        .collect()
+}
+
+/// Closed corpus meshes: 100% agreement with the exact winding number.
+#[test]
+fn closed_corpus_meshes_sign_like_the_exact_winding_number() {
+    let Some(dir) = common::corpus_dir() else {
+        return;
+    };
+    let facts = common::corpus_facts(&dir);
+    let mut checked = 0;
+    for (name, f) in &facts {
+        if !f["watertight"].as_bool().unwrap() || !name.ends_with(".obj")
+        /*GLTF-TODO*/
+        {
+            continue;
+        }
+        let (mesh, _) = sdfbake::mesh::load(dir.join(name)).unwrap();
+        let sdf = MeshSdf::new(&mesh, SignMethod::FastWinding);
+        let diag = mesh.bounds().diagonal();
+        let pts = random_points(&mesh, 100_000, 11);
+        let mut d = vec![0.0f32; pts.len()];
+        sdf.query_batch(&pts, &mut d, None);
+        // Oracle 1, all points: signed crossings along a ray equal the winding number of a
+        // closed mesh; watertight ray-triangle tests count each crossing once.
+        let mut stack = Vec::new();
+        let mut wrong = 0;
+        let mut excluded = 0;
+        for (i, &p) in pts.iter().enumerate() {
+            if d[i].abs() < 1e-6 * diag {
+                excluded += 1;
+                continue;
+            }
+            let (_, w) =
+                sdf.ray_crossings(p, Vec3::new(0.3141, 0.9265, 0.3589).normalize(), &mut stack);
+            if (w > 0) != (d[i] < 0.0) {
+                wrong += 1;
+            }
+        }
+        assert_eq!(
+            wrong, 0,
+            "{name}: {wrong} signs differ from the crossing count ({excluded} excluded)"
+        );
+        // Oracle 2, a subset: the exact winding number by solid angles, and brute-force distance.
+        let subset = (40_000_000 / mesh.num_triangles()).clamp(200, 5000);
+        let idx: Vec<usize> = (0..pts.len()).step_by(pts.len() / subset).collect();
+        idx.par_iter().for_each(|&i| {
+            let p = pts[i];
+            if d[i].abs() < 1e-6 * diag {
+                return;
+            }
+            let w = sdf.winding_number_exact(p);
+            assert_eq!(
+                w > 0.5,
+                d[i] < 0.0,
+                "{name}: point {p} has exact w {w} but distance {}",
+                d[i]
+            );
+            if i % 4 == 0 {
+                let brute = closest_point_mesh_brute(sdf.mesh(), p).distance();
+                assert!(
+                    (brute - d[i].abs()).abs() <= 1e-6 * diag,
+                    "{name}: |d| {} vs brute {brute}",
+                    d[i]
+                );
+            }
+        });
+        checked += 1;
+    }
+    assert!(checked >= 8, "only {checked} closed meshes checked");
+}
+
+/// Open and messy corpus meshes: the fast winding number's sign disagrees with the exact one at
+/// under 0.1% of random points in the padded box.
+#[test]
+fn messy_corpus_meshes_disagree_with_exact_winding_below_a_tenth_of_a_percent() {
+    let Some(dir) = common::corpus_dir() else {
+        return;
+    };
+    for name in [
+        "stanford-bunny.obj",
+        "teapot.obj",
+        "suzanne.obj",
+        "beetle.obj",
+        "featuretype.obj",
+        // GLTF-TODO "2CylinderEngine.glb",
+        // GLTF-TODO "CesiumMilkTruck.glb",
+    ] {
+        let (mesh, _) = sdfbake::mesh::load(dir.join(name)).unwrap();
+        let sdf = MeshSdf::new(&mesh, SignMethod::FastWinding);
+        // Enough points to resolve 0.1%, within a budget of exact solid angles.
+        let n = (300_000_000 / mesh.num_triangles()).clamp(4000, 20000);
+        let pts = random_points(&mesh, n, 23);
+        let mut d = vec![0.0f32; n];
+        sdf.query_batch(&pts, &mut d, None);
+        let diag = mesh.bounds().diagonal();
+        let wrong: usize = (0..n)
+            .into_par_iter()
+            .filter(|&i| {
+                d[i].abs() >= 1e-6 * diag
+                    && (sdf.winding_number_exact(pts[i]) > 0.5) != (d[i] < 0.0)
+            })
+            .count();
+        let rate = wrong as f64 / n as f64;
+        eprintln!(
+            "{name}: {wrong} of {n} signs differ from the exact winding number ({:.4}%)",
+            100.0 * rate
+        );
+        assert!(rate < 1e-3, "{name}: disagreement {:.4}%", 100.0 * rate);
+    }
+}
+
+/// The corpus chair is a double-sided soup: every face is there twice, once each way, so the
+/// winding number is 0 everywhere and nothing is inside. sdfbake's documented behaviour: such a
+/// mesh bakes as a thin shell, every distance positive and exact (an unsigned distance field of
+/// the sheets), rather than guessing a solid that the file does not describe.
+#[test]
+fn double_sided_chair_is_a_thin_shell_with_positive_exact_distances() {
+    let Some(dir) = common::corpus_dir() else {
+        return;
+    };
+    let (mesh, _) = sdfbake::mesh::load(dir.join("chair_model.obj")).unwrap();
+    let sdf = MeshSdf::new(&mesh, SignMethod::FastWinding);
+    let pts = random_points(&mesh, 5000, 29);
+    let mut d = vec![0.0f32; pts.len()];
+    sdf.query_batch(&pts, &mut d, None);
+    let max_w = pts
+        .par_iter()
+        .step_by(10)
+        .map(|&p| sdf.winding_number_exact(p).abs())
+        .reduce(|| 0.0, f64::max);
+    assert!(max_w < 0.01, "chair winding number reaches {max_w}");
+    assert!(d.iter().all(|&x| x >= 0.0), "a chair point came out inside");
+    for (i, &p) in pts.iter().enumerate().step_by(50) {
+        let brute = closest_point_mesh_brute(sdf.mesh(), p).distance();
+        assert!((brute - d[i]).abs() <= 1e-6 * mesh.bounds().diagonal());
+    }
+}
