@@ -14,6 +14,7 @@ pub enum Outcome {
     /// Everything asked for was done and met.
     Ok,
     /// The work was done, but a threshold the user set (e.g. `--max-error`) was exceeded.
+    #[allow(dead_code)] // no subcommand has a threshold yet
     ThresholdExceeded,
 }
 

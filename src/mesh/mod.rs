@@ -4,6 +4,7 @@
 //! on construction (finite coordinates, indices in range, at least one triangle), plus a
 //! [`LoadReport`] saying what was read and what was skipped.
 
+pub mod gltf;
 pub mod obj;
 pub mod topology;
 
@@ -193,6 +194,7 @@ pub fn load(path: impl AsRef<Path>) -> Result<(TriMesh, LoadReport)> {
         .unwrap_or_default();
     match ext.as_str() {
         "obj" => obj::load_obj(path),
+        "gltf" | "glb" => gltf::load_gltf(path),
         _ => Err(Error::unsupported(
             path,
             format!("unknown mesh extension '.{ext}' (expected .obj, .gltf or .glb)"),

@@ -41,7 +41,6 @@ pub fn parse_obj(bytes: &[u8]) -> Result<(TriMesh, LoadReport)> {
         triangulate: false,
         ignore_points: true,
         ignore_lines: true,
-        ..Default::default()
     };
     // Geometry only: every material library is reported as empty, so none is opened.
     let (models, _materials) =

@@ -7,6 +7,8 @@
 
 use std::collections::HashMap;
 
+use glam::DVec3;
+
 use super::TriMesh;
 
 /// Topology facts of a mesh. Built by [`Topology::compute`].
@@ -107,12 +109,63 @@ pub fn is_degenerate(t: &[u32; 3]) -> bool {
     t[0] == t[1] || t[1] == t[2] || t[0] == t[2]
 }
 
+/// Welded vertex id of every `f64` position, with the same rule as [`weld_exact`]: bit-equal
+/// coordinates (with `-0.0` folded into `0.0`) share an id; ids are dense, in order of first
+/// appearance.
+#[must_use]
+pub fn weld_exact_f64(positions: &[DVec3]) -> (Vec<u32>, usize) {
+    let mut ids: HashMap<[u64; 3], u32> = HashMap::with_capacity(positions.len());
+    let mut out = Vec::with_capacity(positions.len());
+    for p in positions {
+        let key = [p.x, p.y, p.z].map(|c| (c + 0.0).to_bits());
+        let next = ids.len() as u32;
+        out.push(*ids.entry(key).or_insert(next));
+    }
+    let n = ids.len();
+    (out, n)
+}
+
 impl Topology {
     /// Computes every fact. Cost: one hash weld and one sort of the half-edges.
     #[must_use]
     pub fn compute(mesh: &TriMesh) -> Topology {
         let (weld, nweld) = weld_exact(mesh);
         let tris = welded_triangles(mesh, &weld);
+        let zero_area = (0..mesh.num_triangles())
+            .filter(|&t| {
+                let [a, b, c] = mesh.triangle(t).map(|p| p.as_dvec3());
+                (b - a).cross(c - a) == DVec3::ZERO
+            })
+            .count();
+        Self::from_welded(&tris, nweld, zero_area)
+    }
+
+    /// The same facts for `f64` positions (welded exactly in `f64`). Loaders that compute in
+    /// `f64` (glTF node transforms) use it to compare with `f64` references before the rounding
+    /// to the `f32` a [`TriMesh`] stores, which can weld vertices that differ by less than an
+    /// `f32` step. Indices must be `< positions.len()` (out-of-range corners are ignored).
+    #[must_use]
+    pub fn compute_f64(positions: &[DVec3], triangles: &[[u32; 3]]) -> Topology {
+        let (weld, nweld) = weld_exact_f64(positions);
+        let n = positions.len() as u32;
+        let tris: Vec<[u32; 3]> = triangles
+            .iter()
+            .filter(|t| t.iter().all(|&v| v < n))
+            .map(|t| t.map(|v| weld[v as usize]))
+            .collect();
+        let zero_area = triangles
+            .iter()
+            .filter(|t| t.iter().all(|&v| v < n))
+            .filter(|t| {
+                let [a, b, c] = t.map(|v| positions[v as usize]);
+                (b - a).cross(c - a) == DVec3::ZERO
+            })
+            .count();
+        Self::from_welded(&tris, nweld, zero_area)
+    }
+
+    /// Counts everything from triangles over welded ids (`< nweld`).
+    fn from_welded(tris: &[[u32; 3]], nweld: usize, zero_area: usize) -> Topology {
         let degenerate = tris.iter().filter(|t| is_degenerate(t)).count();
 
         let mut sorted: Vec<[u32; 3]> = tris
@@ -132,7 +185,7 @@ impl Topology {
         };
         let duplicate_triangles = sorted.len() - distinct;
 
-        let uses = edge_uses(&tris);
+        let uses = edge_uses(tris);
         let mut boundary = 0;
         let mut nonmanifold = 0;
         let mut misoriented = 0;
@@ -181,13 +234,6 @@ impl Topology {
                 }
             }
         }
-
-        let zero_area = (0..mesh.num_triangles())
-            .filter(|&t| {
-                let [a, b, c] = mesh.triangle(t).map(|p| p.as_dvec3());
-                (b - a).cross(c - a) == glam::DVec3::ZERO
-            })
-            .count();
 
         let faces = (tris.len() - degenerate) as i64;
         let euler = used_vertices - uses.len() as i64 + faces;
