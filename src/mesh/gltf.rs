@@ -879,6 +879,16 @@ fn check_forest(path: &Path, nodes: &[Node]) -> Result<Vec<Option<u32>>> {
     Ok(parent)
 }
 
+/// Everything decoded from one mesh: its triangle primitives and what was skipped.
+struct DecodedMesh {
+    prims: Vec<PrimGeom>,
+    /// Primitives without a surface (points, lines) or without POSITION.
+    skipped: usize,
+    no_position: usize,
+    /// Trailing indices of triangle lists whose length is not a multiple of 3.
+    dropped_indices: usize,
+}
+
 impl Scene {
     fn read(path: &Path, bytes: &[u8]) -> Result<Scene> {
         let container = split_container(path, bytes)?;
@@ -891,275 +901,44 @@ impl Scene {
         };
         check_version(path, &root.asset)?;
         check_extensions(path, &root, &mut report)?;
+        let instances = walk_scene(path, &root, &mut report)?;
 
-        let parent = check_forest(path, &root.nodes)?;
-        let (roots, scene_name) = if root.scenes.is_empty() {
-            let r: Vec<u32> = (0..root.nodes.len() as u32)
-                .filter(|&n| parent[n as usize].is_none())
-                .collect();
-            (r, "the parentless nodes".to_string())
-        } else {
-            let si = root.scene.unwrap_or(0) as usize;
-            let s = root.scenes.get(si).ok_or_else(|| {
-                Error::parse(
-                    path,
-                    format!(
-                        "the default scene is {si}, but there are only {} scenes",
-                        root.scenes.len()
-                    ),
-                )
-            })?;
-            (s.nodes.clone(), format!("scene {si}"))
-        };
-
-        // Iterative depth-first walk: no recursion, so no depth can overflow the stack.
-        let mut instances = Vec::new();
-        let mut placed = vec![false; root.nodes.len()];
-        let mut stack: Vec<(usize, DMat4, usize)> = Vec::new();
-        for &r in roots.iter().rev() {
-            if r as usize >= root.nodes.len() {
-                return Err(Error::parse(
-                    path,
-                    format!(
-                        "{scene_name} names node {r}, but there are only {} nodes",
-                        root.nodes.len()
-                    ),
-                ));
-            }
-            stack.push((r as usize, DMat4::IDENTITY, 1));
-        }
-        let mut skinned = 0usize;
-        let mut gpu_instanced = 0usize;
-        while let Some((ni, parent_world, depth)) = stack.pop() {
-            if placed[ni] {
-                return Err(Error::parse(
-                    path,
-                    format!(
-                        "node {ni} is placed twice in {scene_name} (listed as a root and reached \
-                         again, or listed twice)"
-                    ),
-                ));
-            }
-            placed[ni] = true;
-            if depth > MAX_NODE_DEPTH {
-                return Err(Error::parse(
-                    path,
-                    format!(
-                        "node {ni} is nested {depth} levels deep; more than {MAX_NODE_DEPTH} \
-                         levels are refused"
-                    ),
-                ));
-            }
-            let node = &root.nodes[ni];
-            let world = parent_world * local_transform(path, ni, node)?;
-            if let Some(mi) = node.mesh {
-                let mi = mi as usize;
-                if mi >= root.meshes.len() {
-                    return Err(Error::parse(
-                        path,
-                        format!(
-                            "node {ni} uses mesh {mi}, but there are only {} meshes",
-                            root.meshes.len()
-                        ),
-                    ));
-                }
-                skinned += usize::from(node.skin.is_some());
-                gpu_instanced +=
-                    usize::from(node.extensions.contains_key("EXT_mesh_gpu_instancing"));
-                let linear = DMat3::from_mat4(world);
-                instances.push(Instance {
-                    node: ni,
-                    mesh: mi,
-                    world,
-                    mirrored: linear.determinant() < 0.0,
-                });
-            }
-            for &c in node.children.iter().rev() {
-                stack.push((c as usize, world, depth + 1));
-            }
-        }
-        if skinned > 0 {
-            report.notes.push(format!(
-                "{skinned} skinned mesh instances placed by their node transform (bind pose; joints ignored)"
-            ));
-        }
-        if gpu_instanced > 0 {
-            report.notes.push(format!(
-                "EXT_mesh_gpu_instancing on {gpu_instanced} nodes ignored (not required): one instance per node"
-            ));
-        }
-
-        // Load the buffers that the used meshes need, then decode every used mesh once.
         let mut used_mesh = vec![false; root.meshes.len()];
         for inst in &instances {
             used_mesh[inst.mesh] = true;
         }
-        let mut need_buffer = vec![false; root.buffers.len()];
-        let mut mark_view = |vi: usize| {
-            if let Some(v) = root.buffer_views.get(vi)
-                && let Some(slot) = need_buffer.get_mut(v.buffer.value())
-            {
-                *slot = true;
-            }
-        };
-        for (mi, mesh) in root.meshes.iter().enumerate() {
-            if !used_mesh[mi] {
-                continue;
-            }
-            for prim in &mesh.primitives {
-                if !matches!(
-                    prim.mode,
-                    Checked::Valid(Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan)
-                ) {
-                    continue;
-                }
-                let accessors = prim
-                    .attributes
-                    .get(&Checked::Valid(Semantic::Positions))
-                    .into_iter()
-                    .chain(prim.indices.as_ref());
-                for ai in accessors {
-                    if let Some(a) = root.accessors.get(ai.value()) {
-                        if let Some(v) = a.buffer_view {
-                            mark_view(v.value());
-                        }
-                        if let Some(sp) = &a.sparse {
-                            mark_view(sp.indices.buffer_view.value());
-                            mark_view(sp.values.buffer_view.value());
-                        }
-                    }
-                }
-            }
-        }
-        let mut buffers: Vec<Option<Cow<[u8]>>> = Vec::with_capacity(root.buffers.len());
-        for (bi, &need) in need_buffer.iter().enumerate() {
-            buffers.push(if need {
-                Some(load_buffer(path, &root, &container, bi)?)
-            } else {
-                None
-            });
-        }
+        let buffers = load_needed_buffers(path, &root, &container, &used_mesh)?;
         let reader = Reader {
             path,
             root: &root,
             buffers: &buffers,
         };
-        let mut meshes: Vec<Option<Vec<PrimGeom>>> = Vec::with_capacity(root.meshes.len());
-        let mut mesh_skipped = vec![0usize; root.meshes.len()];
-        let mut dropped_indices = 0usize;
-        let mut no_position = 0usize;
-        for (mi, mesh) in root.meshes.iter().enumerate() {
-            if !used_mesh[mi] {
-                meshes.push(None);
-                continue;
-            }
-            let mut prims = Vec::new();
-            for (pi, prim) in mesh.primitives.iter().enumerate() {
-                let who = format!("mesh {mi} primitive {pi}");
-                let mode = match prim.mode {
-                    Checked::Valid(m) => m,
-                    Checked::Invalid => {
-                        return Err(Error::parse(path, format!("{who} has an unknown mode")));
-                    }
-                };
-                if !matches!(
-                    mode,
-                    Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan
-                ) {
-                    mesh_skipped[mi] += 1;
-                    continue;
-                }
-                let Some(pos) = prim.attributes.get(&Checked::Valid(Semantic::Positions)) else {
-                    mesh_skipped[mi] += 1;
-                    no_position += 1;
-                    continue;
-                };
-                let draco = prim
-                    .extensions
-                    .as_ref()
-                    .is_some_and(|e| e.others.contains_key(DRACO));
-                if draco
-                    && root
-                        .accessors
-                        .get(pos.value())
-                        .is_some_and(|a| a.buffer_view.is_none())
-                {
-                    return Err(Error::unsupported(
-                        path,
-                        format!(
-                            "{who} is {DRACO}-compressed without uncompressed fallback data; \
-                             sdfbake has no Draco decoder (re-export the file without Draco)"
-                        ),
-                    ));
-                }
-                let flat = reader.read(
-                    pos.value(),
-                    Purpose::Positions,
-                    &format!("POSITION of {who}"),
-                )?;
-                let positions: Vec<DVec3> = flat
-                    .chunks_exact(3)
-                    .map(|c| DVec3::new(c[0], c[1], c[2]))
-                    .collect();
-                if positions.len() > u32::MAX as usize {
-                    return Err(Error::unsupported(
-                        path,
-                        format!("{who} has more than 2^32 vertices"),
-                    ));
-                }
-                let nv = positions.len() as u32;
-                let indices: Vec<u32> = match &prim.indices {
-                    Some(ia) => {
-                        let raw = reader.read(
-                            ia.value(),
-                            Purpose::Indices,
-                            &format!("indices of {who}"),
-                        )?;
-                        let mut out = Vec::with_capacity(raw.len());
-                        for (k, &i) in raw.iter().enumerate() {
-                            if i >= f64::from(nv) {
-                                return Err(Error::invalid_mesh(
-                                    path,
-                                    format!(
-                                        "{who}: index {i} (entry {k}) is out of range: POSITION has {nv} vertices"
-                                    ),
-                                ));
-                            }
-                            out.push(i as u32);
-                        }
-                        out
-                    }
-                    None => (0..nv).collect(),
-                };
-                let triangles = expand(mode, &indices);
-                if mode == Mode::Triangles {
-                    dropped_indices += indices.len() % 3;
-                }
-                prims.push(PrimGeom {
-                    positions,
-                    triangles,
-                });
-            }
-            meshes.push(Some(prims));
+        let mut meshes = Vec::with_capacity(root.meshes.len());
+        for (mi, used) in used_mesh.iter().enumerate() {
+            meshes.push(if *used {
+                Some(decode_mesh(&reader, mi)?)
+            } else {
+                None
+            });
         }
 
-        let mut mirrored = 0usize;
+        let (mut mirrored, mut no_position, mut dropped) = (0, 0, 0);
         for inst in &instances {
-            let prims = meshes[inst.mesh].as_ref().map_or(0, Vec::len);
+            let m = meshes[inst.mesh]
+                .as_ref()
+                .expect("decoded: used by an instance");
             report.instances += 1;
-            report.primitives += prims;
-            report.skipped_primitives += mesh_skipped[inst.mesh];
+            report.primitives += m.prims.len();
+            report.skipped_primitives += m.skipped;
+            no_position += m.no_position;
+            dropped += m.dropped_indices;
             mirrored += usize::from(inst.mirrored);
         }
         if report.skipped_primitives > 0 {
             report.notes.push(format!(
                 "skipped {} placed primitives without a surface (points, lines{})",
                 report.skipped_primitives,
-                if no_position > 0 {
-                    ", or no POSITION"
-                } else {
-                    ""
-                }
+                if no_position > 0 { ", no POSITION" } else { "" }
             ));
         }
         if mirrored > 0 {
@@ -1167,14 +946,14 @@ impl Scene {
                 "{mirrored} instances are mirrored (negative determinant): their winding was reversed"
             ));
         }
-        if dropped_indices > 0 {
+        if dropped > 0 {
             report.notes.push(format!(
-                "ignored {dropped_indices} trailing indices of triangle lists whose length is not a multiple of 3"
+                "ignored {dropped} trailing indices of triangle lists whose length is not a multiple of 3"
             ));
         }
         Ok(Scene {
             instances,
-            meshes,
+            meshes: meshes.into_iter().map(|m| m.map(|d| d.prims)).collect(),
             report,
             path: path.to_path_buf(),
         })
@@ -1197,15 +976,25 @@ impl Scene {
                 format!("the scene places {nverts} vertices; a mesh holds at most 2^32 - 1"),
             ));
         }
-        let mut positions = Vec::with_capacity(nverts as usize);
-        let mut triangles = Vec::with_capacity(ntris as usize);
+        // Instancing multiplies data that was checked, so this can still be more memory than
+        // the machine has: ask for it without aborting on failure.
+        let mut positions = Vec::new();
+        let mut triangles = Vec::new();
+        if positions.try_reserve_exact(nverts as usize).is_err()
+            || triangles.try_reserve_exact(ntris as usize).is_err()
+        {
+            return Err(Error::TooLarge(format!(
+                "{}: the scene places {nverts} vertices and {ntris} triangles, more than memory allows",
+                self.path.display()
+            )));
+        }
         for inst in &self.instances {
             let m = inst.world;
             let (cx, cy, cz, t) = (m.x_axis, m.y_axis, m.z_axis, m.w_axis);
             for prim in self.meshes[inst.mesh].iter().flatten() {
                 let off = positions.len() as u32;
                 for (k, p) in prim.positions.iter().enumerate() {
-                    // ((x * c0 + y * c1) + z * c2) + t, each component in this order: the fixed
+                    // ((x * c0 + y * c1) + z * c2) + t per component, in this order: a fixed
                     // summation order keeps the result reproducible across loaders.
                     let w = DVec3::new(
                         ((p.x * cx.x + p.y * cy.x) + p.z * cz.x) + t.x,
@@ -1234,6 +1023,255 @@ impl Scene {
         }
         Ok((positions, triangles))
     }
+}
+
+/// Walks the chosen scene depth first (iteratively: no depth can overflow the stack) and
+/// returns every mesh instance with its world transform.
+fn walk_scene(path: &Path, root: &Root, report: &mut LoadReport) -> Result<Vec<Instance>> {
+    let nodes = &root.nodes;
+    let parent = check_forest(path, nodes)?;
+    let (roots, scene_name) = if root.scenes.is_empty() {
+        let r: Vec<u32> = (0..nodes.len() as u32)
+            .filter(|&n| parent[n as usize].is_none())
+            .collect();
+        (r, "the parentless nodes".to_string())
+    } else {
+        let si = root.scene.unwrap_or(0) as usize;
+        let s = root.scenes.get(si).ok_or_else(|| {
+            Error::parse(
+                path,
+                format!(
+                    "the default scene is {si}, but there are only {} scenes",
+                    root.scenes.len()
+                ),
+            )
+        })?;
+        (s.nodes.clone(), format!("scene {si}"))
+    };
+    let mut instances = Vec::new();
+    let mut placed = vec![false; nodes.len()];
+    let mut stack: Vec<(usize, DMat4, usize)> = Vec::new();
+    for &r in roots.iter().rev() {
+        if r as usize >= nodes.len() {
+            return Err(Error::parse(
+                path,
+                format!(
+                    "{scene_name} names node {r}, but there are only {} nodes",
+                    nodes.len()
+                ),
+            ));
+        }
+        stack.push((r as usize, DMat4::IDENTITY, 1));
+    }
+    let (mut skinned, mut gpu_instanced) = (0usize, 0usize);
+    while let Some((ni, parent_world, depth)) = stack.pop() {
+        if placed[ni] {
+            return Err(Error::parse(
+                path,
+                format!(
+                    "node {ni} is placed twice in {scene_name} (listed twice, or listed as a \
+                     root although it has a parent)"
+                ),
+            ));
+        }
+        placed[ni] = true;
+        if depth > MAX_NODE_DEPTH {
+            return Err(Error::parse(
+                path,
+                format!(
+                    "node {ni} is nested {depth} levels deep; more than {MAX_NODE_DEPTH} levels \
+                     are refused"
+                ),
+            ));
+        }
+        let node = &nodes[ni];
+        let world = parent_world * local_transform(path, ni, node)?;
+        if let Some(mi) = node.mesh {
+            let mi = mi as usize;
+            if mi >= root.meshes.len() {
+                return Err(Error::parse(
+                    path,
+                    format!(
+                        "node {ni} uses mesh {mi}, but there are only {} meshes",
+                        root.meshes.len()
+                    ),
+                ));
+            }
+            skinned += usize::from(node.skin.is_some());
+            gpu_instanced += usize::from(node.extensions.contains_key("EXT_mesh_gpu_instancing"));
+            instances.push(Instance {
+                node: ni,
+                mesh: mi,
+                world,
+                mirrored: DMat3::from_mat4(world).determinant() < 0.0,
+            });
+        }
+        for &c in node.children.iter().rev() {
+            stack.push((c as usize, world, depth + 1));
+        }
+    }
+    if skinned > 0 {
+        report.notes.push(format!(
+            "{skinned} skinned mesh instances placed by their node transform (bind pose; joints ignored)"
+        ));
+    }
+    if gpu_instanced > 0 {
+        report.notes.push(format!(
+            "EXT_mesh_gpu_instancing on {gpu_instanced} nodes ignored (not required): one instance per node"
+        ));
+    }
+    Ok(instances)
+}
+
+/// True for the modes that have a surface.
+fn is_triangles(mode: Checked<Mode>) -> bool {
+    matches!(
+        mode,
+        Checked::Valid(Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan)
+    )
+}
+
+/// Loads the buffers that the triangle primitives of the used meshes read; the others stay
+/// unread (a missing texture buffer does not stop a geometry load).
+fn load_needed_buffers<'a>(
+    path: &Path,
+    root: &Root,
+    container: &Container<'a>,
+    used_mesh: &[bool],
+) -> Result<Vec<Option<Cow<'a, [u8]>>>> {
+    let mut need = vec![false; root.buffers.len()];
+    let mut mark_view = |vi: usize| {
+        if let Some(v) = root.buffer_views.get(vi)
+            && let Some(slot) = need.get_mut(v.buffer.value())
+        {
+            *slot = true;
+        }
+    };
+    let prims = root
+        .meshes
+        .iter()
+        .zip(used_mesh)
+        .filter(|(_, u)| **u)
+        .flat_map(|(m, _)| &m.primitives)
+        .filter(|p| is_triangles(p.mode));
+    for prim in prims {
+        let position = prim.attributes.get(&Checked::Valid(Semantic::Positions));
+        for ai in position.into_iter().chain(prim.indices.as_ref()) {
+            if let Some(a) = root.accessors.get(ai.value()) {
+                if let Some(v) = a.buffer_view {
+                    mark_view(v.value());
+                }
+                if let Some(sp) = &a.sparse {
+                    mark_view(sp.indices.buffer_view.value());
+                    mark_view(sp.values.buffer_view.value());
+                }
+            }
+        }
+    }
+    let mut buffers = Vec::with_capacity(root.buffers.len());
+    for (bi, &needed) in need.iter().enumerate() {
+        buffers.push(if needed {
+            Some(load_buffer(path, root, container, bi)?)
+        } else {
+            None
+        });
+    }
+    Ok(buffers)
+}
+
+/// Decodes the triangle primitives of mesh `mi` in local coordinates.
+fn decode_mesh(reader: &Reader, mi: usize) -> Result<DecodedMesh> {
+    let path = reader.path;
+    let root = reader.root;
+    let mut out = DecodedMesh {
+        prims: Vec::new(),
+        skipped: 0,
+        no_position: 0,
+        dropped_indices: 0,
+    };
+    for (pi, prim) in root.meshes[mi].primitives.iter().enumerate() {
+        let who = format!("mesh {mi} primitive {pi}");
+        let mode = match prim.mode {
+            Checked::Valid(m) => m,
+            Checked::Invalid => {
+                return Err(Error::parse(path, format!("{who} has an unknown mode")));
+            }
+        };
+        if !is_triangles(prim.mode) {
+            out.skipped += 1;
+            continue;
+        }
+        let Some(pos) = prim.attributes.get(&Checked::Valid(Semantic::Positions)) else {
+            out.skipped += 1;
+            out.no_position += 1;
+            continue;
+        };
+        let draco = prim
+            .extensions
+            .as_ref()
+            .is_some_and(|e| e.others.contains_key(DRACO));
+        if draco
+            && root
+                .accessors
+                .get(pos.value())
+                .is_some_and(|a| a.buffer_view.is_none())
+        {
+            return Err(Error::unsupported(
+                path,
+                format!(
+                    "{who} is {DRACO}-compressed without uncompressed fallback data; sdfbake \
+                     has no Draco decoder (re-export the file without Draco)"
+                ),
+            ));
+        }
+        let flat = reader.read(
+            pos.value(),
+            Purpose::Positions,
+            &format!("POSITION of {who}"),
+        )?;
+        let positions: Vec<DVec3> = flat
+            .chunks_exact(3)
+            .map(|c| DVec3::new(c[0], c[1], c[2]))
+            .collect();
+        if let Some(k) = positions.iter().position(|p| !p.is_finite()) {
+            let p = positions[k];
+            return Err(Error::invalid_mesh(
+                path,
+                format!(
+                    "{who}: vertex {k} has a non-finite coordinate ({}, {}, {})",
+                    p.x, p.y, p.z
+                ),
+            ));
+        }
+        let nv = u32::try_from(positions.len()).map_err(|_| {
+            Error::unsupported(path, format!("{who} has more than 2^32 - 1 vertices"))
+        })?;
+        let indices: Vec<u32> = match &prim.indices {
+            None => (0..nv).collect(),
+            Some(ia) => {
+                let raw =
+                    reader.read(ia.value(), Purpose::Indices, &format!("indices of {who}"))?;
+                if let Some(k) = raw.iter().position(|&i| i >= f64::from(nv)) {
+                    return Err(Error::invalid_mesh(
+                        path,
+                        format!(
+                            "{who}: index {} (entry {k}) is out of range: POSITION has {nv} vertices",
+                            raw[k]
+                        ),
+                    ));
+                }
+                raw.iter().map(|&i| i as u32).collect()
+            }
+        };
+        if mode == Mode::Triangles {
+            out.dropped_indices += indices.len() % 3;
+        }
+        out.prims.push(PrimGeom {
+            triangles: expand(mode, &indices),
+            positions,
+        });
+    }
+    Ok(out)
 }
 
 /// Triangles of a primitive from its index list (glTF 2.0 spec, 3.7.2.1 "Topology types").

@@ -6,6 +6,7 @@
 
 pub mod gltf;
 pub mod obj;
+pub mod shapes;
 pub mod topology;
 
 use std::path::Path;
