@@ -84,6 +84,7 @@ pub fn load_gltf(path: &Path) -> Result<(TriMesh, LoadReport)> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     let scene = Scene::read(path, &bytes)?;
     let (positions, triangles) = scene.assemble(|p| p.as_vec3())?;
+    scene.check_not_empty(triangles.len())?;
     let mesh = TriMesh::new(positions, triangles).map_err(|e| e.with_path(path))?;
     Ok((mesh, scene.report))
 }
@@ -97,9 +98,7 @@ pub fn load_gltf_f64(path: &Path) -> Result<WorldMesh64> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     let scene = Scene::read(path, &bytes)?;
     let (positions, triangles) = scene.assemble(|p| p)?;
-    if triangles.is_empty() {
-        return Err(Error::invalid_mesh(path, "the mesh has no triangles"));
-    }
+    scene.check_not_empty(triangles.len())?;
     Ok(WorldMesh64 {
         positions,
         triangles,
@@ -959,6 +958,20 @@ impl Scene {
         })
     }
 
+    /// An error saying why a scene placed no triangles.
+    fn check_not_empty(&self, triangles: usize) -> Result<()> {
+        if triangles > 0 {
+            return Ok(());
+        }
+        Err(Error::invalid_mesh(
+            &self.path,
+            format!(
+                "the scene places no triangles ({} mesh instances, {} primitives without a surface skipped)",
+                self.report.instances, self.report.skipped_primitives
+            ),
+        ))
+    }
+
     /// Flattens the instances into one vertex and triangle list, converting each world
     /// position with `conv`.
     fn assemble<P>(&self, conv: impl Fn(DVec3) -> P) -> Result<(Vec<P>, Vec<[u32; 3]>)> {
@@ -1366,4 +1379,87 @@ fn check_extensions(path: &Path, root: &Root, report: &mut LoadReport) -> Result
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percent_decoding_and_schemes() {
+        assert_eq!(percent_decode("a%20b%2Fc%zz%4"), "a b/c%zz%4");
+        assert_eq!(
+            uri_scheme("data:application/gltf-buffer;base64,AAAA"),
+            Some("data")
+        );
+        assert_eq!(uri_scheme("https://x/y.bin"), Some("https"));
+        assert_eq!(
+            uri_scheme("C:/models/a.bin"),
+            None,
+            "a drive letter is not a scheme"
+        );
+        assert_eq!(uri_scheme("dir/a:b.bin"), None);
+        assert_eq!(uri_scheme("mesh.bin"), None);
+    }
+
+    /// In a strip or fan, neighbouring triangles share an edge; one winding means they use it
+    /// in opposite directions.
+    fn shared_edges_run_opposite(tris: &[[u32; 3]]) -> bool {
+        tris.windows(2).all(|w| {
+            let edges = |t: [u32; 3]| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])];
+            let a = edges(w[0]);
+            edges(w[1]).iter().any(|&(x, y)| a.contains(&(y, x)))
+                && !edges(w[1]).iter().any(|e| a.contains(e))
+        })
+    }
+
+    #[test]
+    fn strips_and_fans_expand_with_one_winding() {
+        let idx: Vec<u32> = (0..9).collect();
+        let strip = expand(Mode::TriangleStrip, &idx);
+        assert_eq!(strip.len(), 7);
+        assert!(shared_edges_run_opposite(&strip));
+        let fan = expand(Mode::TriangleFan, &idx);
+        assert_eq!(fan.len(), 7);
+        assert!(shared_edges_run_opposite(&fan));
+        assert!(fan.iter().all(|t| t.contains(&0)));
+        assert_eq!(expand(Mode::Triangles, &idx).len(), 3);
+        assert!(expand(Mode::TriangleStrip, &idx[..2]).is_empty());
+    }
+
+    #[test]
+    fn glb_chunks_are_checked() {
+        let p = Path::new("x.glb");
+        let mut glb = b"glTF".to_vec();
+        glb.extend(2u32.to_le_bytes());
+        glb.extend(28u32.to_le_bytes());
+        glb.extend(8u32.to_le_bytes());
+        glb.extend(CHUNK_JSON.to_le_bytes());
+        glb.extend(b"{}      ");
+        let c = split_container(p, &glb).unwrap();
+        assert_eq!((c.json, c.bin, c.glb), (&b"{}      "[..], None, true));
+        // Version 1 is refused as unsupported, a BIN chunk first as malformed.
+        let mut v1 = glb.clone();
+        v1[4] = 1;
+        assert!(matches!(
+            split_container(p, &v1),
+            Err(Error::Unsupported { .. })
+        ));
+        let mut bin_first = glb.clone();
+        bin_first[16..20].copy_from_slice(&CHUNK_BIN.to_le_bytes());
+        assert!(matches!(
+            split_container(p, &bin_first),
+            Err(Error::Parse { .. })
+        ));
+        // A length below the header is malformed, not an underflow.
+        let mut short = glb.clone();
+        short[8..12].copy_from_slice(&4u32.to_le_bytes());
+        assert!(matches!(
+            split_container(p, &short),
+            Err(Error::Parse { .. })
+        ));
+        // JSON text with a byte order mark under a .gltf name.
+        let c = split_container(Path::new("x.gltf"), b"\xEF\xBB\xBF{}").unwrap();
+        assert_eq!(c.json, b"{}");
+    }
 }
