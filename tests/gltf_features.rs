@@ -411,6 +411,13 @@ fn glb_data_uri_and_external_buffers_give_the_same_mesh() {
         "ext.gltf",
         d.gltf_external("bin%20files/my%20mesh.bin"),
     );
+    // A data URI without ";base64": the bytes percent-encoded.
+    let pct: String = d.bin.iter().map(|b| format!("%{b:02X}")).collect();
+    let mut j = d.json.clone();
+    j["buffers"] =
+        json!([{"byteLength": d.bin.len(), "uri": format!("data:application/octet-stream,{pct}")}]);
+    let (pct_mesh, _) = load_text(&dir, "pct.gltf", j.to_string());
+    assert_eq!(corners(&pct_mesh), corners(&emb));
     assert_eq!((rg.format.as_str(), re.format.as_str()), ("glb", "gltf"));
     assert_eq!(corners(&glb), corners(&emb));
     assert_eq!(corners(&ext), corners(&emb));

@@ -20,7 +20,8 @@
 //!   (matrix, or T * R * S) composed in `f64` from the JSON text parsed with correct rounding;
 //!   a mesh used by several nodes is placed once per node; a node whose world transform has a
 //!   negative determinant mirrors its mesh, so its triangles' winding is reversed to keep them
-//!   facing out (glTF 2.0 spec, section 3.7.4 "Transformations"). Cycles, a node with two parents
+//!   facing out (glTF 2.0 spec, "Meshes": "the determinant of the node's global transform
+//!   defines the winding order of that primitive"). Cycles, a node with two parents
 //!   and absurd depth are errors, found without recursion;
 //! - modes: triangle lists, strips (odd triangles flipped to keep one winding) and fans, indexed
 //!   or not; points and lines are skipped and counted in the [`LoadReport`].
@@ -287,7 +288,7 @@ fn split_container<'a>(path: &Path, bytes: &'a [u8]) -> Result<Container<'a>> {
                 ));
             }
             (_, CHUNK_BIN) if bin.is_none() => bin = Some(data),
-            // Unknown chunk types must be ignored (glTF 2.0 spec, 4.4.3 "Chunks").
+            // Unknown chunk types must be ignored (glTF 2.0 spec, "Binary glTF Layout: Chunks").
             _ => {}
         }
         at = end;
@@ -304,7 +305,7 @@ fn split_container<'a>(path: &Path, bytes: &'a [u8]) -> Result<Container<'a>> {
 // ---------------------------------------------------------------------------------- buffers
 
 /// Decodes `%XX` escapes of a URI (invalid escapes stay as they are).
-fn percent_decode(s: &str) -> String {
+fn percent_decode_bytes(s: &str) -> Vec<u8> {
     let b = s.as_bytes();
     let mut out = Vec::with_capacity(b.len());
     let mut i = 0;
@@ -320,7 +321,12 @@ fn percent_decode(s: &str) -> String {
         out.push(b[i]);
         i += 1;
     }
-    String::from_utf8_lossy(&out).into_owned()
+    out
+}
+
+/// A percent-decoded URI as a path string (bytes that are not UTF-8 are replaced).
+fn percent_decode(s: &str) -> String {
+    String::from_utf8_lossy(&percent_decode_bytes(s)).into_owned()
 }
 
 fn hex(c: u8) -> Option<u8> {
@@ -454,7 +460,7 @@ fn decode_data_uri<'a>(path: &Path, bi: usize, uri: &str) -> Result<Cow<'a, [u8]
             .map(Cow::Owned)
             .map_err(|e| Error::parse(path, format!("buffer {bi}: bad base64 data URI: {e}")))
     } else {
-        Ok(Cow::Owned(percent_decode(payload).into_bytes()))
+        Ok(Cow::Owned(percent_decode_bytes(payload)))
     }
 }
 
@@ -680,7 +686,8 @@ impl Reader<'_, '_> {
             }
         }
         if a.normalized {
-            // glTF 2.0 spec, 3.11 "Animations" table of normalized conversions (same as OpenGL).
+            // The normalized-integer conversions of the glTF 2.0 spec ("Animations") and of
+            // KHR_mesh_quantization, the same as OpenGL's.
             let f: fn(f64) -> f64 = match ct {
                 ComponentType::I8 => |c| (c / 127.0).max(-1.0),
                 ComponentType::U8 => |c| c / 255.0,
@@ -1287,7 +1294,7 @@ fn decode_mesh(reader: &Reader, mi: usize) -> Result<DecodedMesh> {
     Ok(out)
 }
 
-/// Triangles of a primitive from its index list (glTF 2.0 spec, 3.7.2.1 "Topology types").
+/// Triangles of a primitive from its index list (glTF 2.0 spec, "Meshes: Topology Types").
 /// Strips flip every odd triangle so all keep the first one's winding; fans pivot on index 0.
 fn expand(mode: Mode, idx: &[u32]) -> Vec<[u32; 3]> {
     match mode {
