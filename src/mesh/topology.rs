@@ -301,6 +301,26 @@ mod tests {
     }
 
     #[test]
+    fn f64_topology_agrees_and_welds_only_equal_f64() {
+        let m = cube_with_split_corner();
+        let p64: Vec<DVec3> = m.positions().iter().map(|p| p.as_dvec3()).collect();
+        assert_eq!(
+            Topology::compute_f64(&p64, m.triangles()),
+            Topology::compute(&m)
+        );
+        // Move the duplicate corner by far less than an f32 step: f32 still welds it, f64 not.
+        let mut cracked = p64.clone();
+        cracked[8].x = 1e-300;
+        let t = Topology::compute_f64(&cracked, m.triangles());
+        assert_eq!(t.welded_vertices, 9);
+        assert!(!t.watertight && t.boundary_edges > 0, "{t:?}");
+        // 1e-300 is below the smallest f32, so it rounds to 0 and the crack closes.
+        let rounded: Vec<Vec3> = cracked.iter().map(|p| p.as_vec3()).collect();
+        let m32 = TriMesh::new(rounded, m.triangles().to_vec()).unwrap();
+        assert!(Topology::compute(&m32).watertight);
+    }
+
+    #[test]
     fn flipping_one_face_makes_three_misoriented_edges() {
         let m = cube_with_split_corner();
         let mut tris = m.triangles().to_vec();
