@@ -38,9 +38,7 @@ fn closed_corpus_meshes_sign_like_the_exact_winding_number() {
     let facts = common::corpus_facts(&dir);
     let mut checked = 0;
     for (name, f) in &facts {
-        if !f["watertight"].as_bool().unwrap() || !name.ends_with(".obj")
-        /*GLTF-TODO*/
-        {
+        if !f["watertight"].as_bool().unwrap() {
             continue;
         }
         let (mesh, _) = sdfbake::mesh::load(dir.join(name)).unwrap();
@@ -111,8 +109,8 @@ fn messy_corpus_meshes_disagree_with_exact_winding_below_a_tenth_of_a_percent() 
         "suzanne.obj",
         "beetle.obj",
         "featuretype.obj",
-        // GLTF-TODO "2CylinderEngine.glb",
-        // GLTF-TODO "CesiumMilkTruck.glb",
+        "2CylinderEngine.glb",
+        "CesiumMilkTruck.glb",
     ] {
         let (mesh, _) = sdfbake::mesh::load(dir.join(name)).unwrap();
         let sdf = MeshSdf::new(&mesh, SignMethod::FastWinding);
