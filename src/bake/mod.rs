@@ -1,9 +1,15 @@
 //! Baking fields and meshes into grids.
 //!
 //! [`bake_field`] samples any [`Sdf`] at every grid sample (the grid of an analytic shape, used to
-//! measure pure grid error). Mesh bakes, dense and narrow band, build on the query module.
+//! measure pure grid error). [`dense::bake_mesh`] bakes the exact signed distance of a mesh.
+
+pub mod dense;
+pub mod sign;
+pub mod unsigned;
 
 use rayon::prelude::*;
+
+pub use dense::{BakeStats, bake_mesh};
 
 use crate::grid::{DenseGrid, GridSpec};
 use crate::sdf::Sdf;

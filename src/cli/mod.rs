@@ -3,6 +3,8 @@
 //! Exit codes for every subcommand: 0 ok, 1 a requested threshold was exceeded, 2 error (the
 //! message goes to stderr; a panic is reported as an internal error, also with code 2).
 
+mod bake;
+mod common;
 mod info;
 mod query;
 
@@ -36,6 +38,8 @@ enum Command {
     Info(info::Args),
     /// Signed distances at points from an NPY file.
     Query(query::Args),
+    /// Bake a mesh into a signed distance grid.
+    Bake(bake::Args),
 }
 
 /// Parses the command line, runs it and maps the outcome to an exit code.
@@ -70,6 +74,7 @@ fn run(command: Command) -> anyhow::Result<Outcome> {
     match command {
         Command::Info(a) => info::run(a),
         Command::Query(a) => query::run(a),
+        Command::Bake(a) => bake::run(a),
     }
 }
 

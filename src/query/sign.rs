@@ -325,6 +325,32 @@ impl MeshSdf {
         (hits, sum)
     }
 
+    /// Every crossing of the ray from `origin` along `dir` (parameter `t > 0` in units of
+    /// `dir`, and its winding contribution), in no particular order, into `hits`.
+    pub fn ray_hits(&self, origin: Vec3, dir: Vec3, hits: &mut Vec<(f32, i32)>) {
+        let shear = RayShear::new(origin, dir);
+        let inv = dir.recip();
+        hits.clear();
+        let mut stack = vec![0u32];
+        while let Some(n) = stack.pop() {
+            let node = self.bvh.nodes[n as usize];
+            if !ray_hits_box(origin, inv, node.min, node.max) {
+                continue;
+            }
+            if node.is_leaf() {
+                for t in node.start..node.end {
+                    let [a, b, c] = self.bvh.tris[t as usize];
+                    if let Some(hit) = shear.crossing(a, b, c) {
+                        hits.push(hit);
+                    }
+                }
+            } else {
+                stack.push(node.right);
+                stack.push(n + 1);
+            }
+        }
+    }
+
     /// Inside test for `p` whose closest point is `c`, by the configured method.
     #[must_use]
     pub fn is_inside(&self, p: Vec3, c: &MeshClosest, stack: &mut Vec<u32>) -> bool {

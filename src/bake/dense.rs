@@ -1,0 +1,199 @@
+//! Dense mesh bakes: the exact signed distance at every sample of a [`GridSpec`].
+//!
+//! Two passes. The distance pass computes the exact unsigned distance of every sample with
+//! 16-lane packet queries, in parallel over slabs of two z-layers. The sign pass then follows
+//! the mesh's [`SignMethod`]: for the winding-number methods, by free-space regions (closed
+//! meshes) or a winding-number lattice (open meshes), see [`super::sign`]; for pseudo-normals,
+//! from each sample's closest feature; for ray parity, by scanlines along x, y and z with a
+//! majority vote. Memory beyond the grid itself: nothing per sample for the winding methods,
+//! one `u32` per sample for pseudo-normals, one byte per sample for ray parity.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Instant;
+
+use glam::{UVec3, Vec3};
+use rayon::prelude::*;
+
+use super::Progress;
+use super::sign::{SignPath, SignStats, sign_by_winding};
+use super::unsigned::{PACKET, UnsignedScratch, unsigned_box};
+use crate::grid::{DenseGrid, GridSpec};
+use crate::query::closest_point_triangle::closest_point_triangle;
+use crate::query::{MeshSdf, SignMethod};
+
+/// What a bake did and how long each part took.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct BakeStats {
+    /// Seconds in the distance pass.
+    pub distance_seconds: f64,
+    /// Seconds in the sign pass.
+    pub sign_seconds: f64,
+    /// The sign pass's counters.
+    pub sign: SignStats,
+    /// Samples with a negative value.
+    pub inside_samples: u64,
+}
+
+/// Bakes the exact signed distance of `sdf`'s mesh at every sample of `spec`. Deterministic:
+/// the same bits for any thread count. `progress` is called with (slabs done, slabs).
+#[must_use]
+pub fn bake_mesh(
+    sdf: &MeshSdf,
+    spec: &GridSpec,
+    progress: Option<Progress<'_>>,
+) -> (DenseGrid, BakeStats) {
+    let d = spec.dims;
+    let (nx, ny) = (d.x as usize, d.y as usize);
+    let slab_len = nx * ny * PACKET.z as usize;
+    let n = spec.num_samples() as usize;
+    let mut values = vec![0.0f32; n];
+    let want_tris = sdf.method() == SignMethod::PseudoNormal;
+    let mut tris = if want_tris { vec![0u32; n] } else { Vec::new() };
+    let slabs = n.div_ceil(slab_len) as u64;
+    let done = AtomicU64::new(0);
+    let t0 = Instant::now();
+    let work = |(s, (vals, tr)): (usize, (&mut [f32], Option<&mut [u32]>)),
+                scratch: &mut UnsignedScratch| {
+        let k0 = s as u32 * PACKET.z;
+        let k1 = (k0 + PACKET.z).min(d.z);
+        unsigned_box(
+            sdf,
+            spec,
+            UVec3::new(0, 0, k0),
+            UVec3::new(d.x, d.y, k1),
+            vals,
+            tr,
+            scratch,
+        );
+        if let Some(cb) = progress {
+            cb(done.fetch_add(1, Ordering::Relaxed) + 1, slabs);
+        }
+    };
+    if want_tris {
+        values
+            .par_chunks_mut(slab_len)
+            .zip(tris.par_chunks_mut(slab_len))
+            .enumerate()
+            .for_each_init(UnsignedScratch::default, |sc, (s, (v, t))| {
+                work((s, (v, Some(t))), sc)
+            });
+    } else {
+        values
+            .par_chunks_mut(slab_len)
+            .enumerate()
+            .for_each_init(UnsignedScratch::default, |sc, (s, v)| {
+                work((s, (v, None)), sc)
+            });
+    }
+    let distance_seconds = t0.elapsed().as_secs_f64();
+
+    let t1 = Instant::now();
+    let sign = match sdf.method() {
+        SignMethod::Winding | SignMethod::FastWinding => {
+            sign_by_winding(sdf, spec, &mut values, sdf.method())
+        }
+        SignMethod::PseudoNormal => sign_pseudo_normal(sdf, spec, &mut values, &tris),
+        SignMethod::RayParity => sign_ray_parity(sdf, spec, &mut values),
+    };
+    let sign_seconds = t1.elapsed().as_secs_f64();
+    let inside_samples = values.par_iter().filter(|&&v| v < 0.0).count() as u64;
+    let grid = DenseGrid::new(*spec, values).expect("values sized from the spec");
+    (
+        grid,
+        BakeStats {
+            distance_seconds,
+            sign_seconds,
+            sign,
+            inside_samples,
+        },
+    )
+}
+
+fn sign_pseudo_normal(
+    sdf: &MeshSdf,
+    spec: &GridSpec,
+    values: &mut [f32],
+    tris: &[u32],
+) -> SignStats {
+    values
+        .par_iter_mut()
+        .zip(tris.par_iter())
+        .enumerate()
+        .for_each(|(s, (v, &t))| {
+            let c = spec.coords(s);
+            let p = spec.position(c.x, c.y, c.z);
+            let [a, b, cc] = sdf.mesh().triangle(t as usize);
+            let tc = closest_point_triangle(p, a, b, cc);
+            let mc = crate::query::MeshClosest {
+                point: tc.point,
+                distance_squared: tc.distance_squared,
+                triangle: t,
+                feature: tc.feature,
+            };
+            if sdf.is_inside(p, &mc, &mut Vec::new()) {
+                *v = -*v;
+            }
+        });
+    SignStats {
+        path: SignPath::PerSample,
+        winding_evaluations: 0,
+        regions: 0,
+    }
+}
+
+/// Ray parity by scanlines: one ray per grid row along each axis, from outside the grid; each
+/// sample's parity is the number of crossings before it. Majority of the three axes.
+fn sign_ray_parity(sdf: &MeshSdf, spec: &GridSpec, values: &mut [f32]) -> SignStats {
+    let d = spec.dims;
+    let h = spec.voxel_size;
+    let mut votes = vec![0u8; values.len()];
+    for axis in 0..3 {
+        let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
+        let (nu, nv, na) = (d[u], d[v], d[axis]);
+        let row_votes: Vec<Vec<u32>> = (0..nu * nv)
+            .into_par_iter()
+            .map_init(Vec::new, |hits, r| {
+                let (iu, iv) = (r % nu, r / nu);
+                let mut start = UVec3::ZERO;
+                start[u] = iu;
+                start[v] = iv;
+                let mut origin = spec.position(start.x, start.y, start.z);
+                origin[axis] -= h;
+                let mut dir = Vec3::ZERO;
+                dir[axis] = 1.0;
+                sdf.ray_hits(origin, dir, hits);
+                hits.sort_by(|a: &(f32, i32), b| a.0.total_cmp(&b.0));
+                let mut odd = Vec::new();
+                let mut h_i = 0;
+                for ia in 0..na {
+                    let t = (ia + 1) as f32 * h;
+                    while h_i < hits.len() && hits[h_i].0 < t {
+                        h_i += 1;
+                    }
+                    if h_i % 2 == 1 {
+                        let mut s = start;
+                        s[axis] = ia;
+                        odd.push(spec.index(s.x, s.y, s.z) as u32);
+                    }
+                }
+                odd
+            })
+            .collect();
+        for idx in row_votes.into_iter().flatten() {
+            votes[idx as usize] += 1;
+        }
+    }
+    values
+        .par_iter_mut()
+        .zip(votes.par_iter())
+        .for_each(|(x, &n)| {
+            if n >= 2 {
+                *x = -*x;
+            }
+        });
+    SignStats {
+        path: SignPath::PerSample,
+        winding_evaluations: 0,
+        regions: 0,
+    }
+}

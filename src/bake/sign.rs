@@ -1,0 +1,376 @@
+//! Signing a grid of exact unsigned distances, using the grid's coherence so that winding
+//! numbers are evaluated only where the sign can change.
+//!
+//! **Closed meshes** (every edge's uses cancel, so the winding number is an integer off the
+//! surface): two neighbouring samples `a`, `b` at spacing `h` are on the same side whenever
+//! `u(a) + u(b) > h`, because the open balls of radius `u(a)` and `u(b)` around them contain no
+//! surface and together cover the segment between them. Samples joined by such free edges form
+//! regions of constant winding number; sdfbake labels them (runs along x, joined across y and z
+//! by union-find), evaluates the winding number once per region at its sample farthest from the
+//! surface, and signs every sample of the region with it. Exact, and typically a few thousand
+//! winding evaluations for a whole grid.
+//!
+//! **Open or messy meshes**: the winding number varies smoothly off the surface and can cross
+//! 0.5 in empty space (across a hole), so regions are not enough. The winding number is
+//! evaluated on a lattice of every fourth sample; a lattice cell whose samples are all farther
+//! than half a voxel diagonal from the surface (so the cell holds no surface) and whose eight
+//! corners agree with a margin (`|w - 0.5| > 0.1`) takes their sign; every other sample is
+//! evaluated on its own. The winding number is harmonic in a surface-free cell, so it cannot dip
+//! across 0.5 inside without showing it at the corners unless it bends sharply, which the
+//! margin guards against; the tests compare this with per-sample evaluation on the corpus.
+
+use rayon::prelude::*;
+
+use crate::grid::GridSpec;
+use crate::query::{MeshSdf, SignMethod};
+
+/// How a grid was signed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub enum SignPath {
+    /// Free-space regions, one winding number each (closed meshes).
+    Regions,
+    /// Winding numbers on a coarse lattice, per sample near the surface (open meshes).
+    Lattice,
+    /// Per-sample decisions made during the distance pass (pseudo-normals) or by scanlines
+    /// (ray parity).
+    PerSample,
+}
+
+/// Counters of the signing pass.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct SignStats {
+    /// Which strategy ran.
+    pub path: SignPath,
+    /// Winding numbers evaluated.
+    pub winding_evaluations: u64,
+    /// Free-space regions (regions path) or lattice cells signed as a whole (lattice path).
+    pub regions: u64,
+}
+
+/// Relative margin on the free-edge test, far above f32 rounding of the distances.
+const FREE_MARGIN: f32 = 1e-4;
+
+/// The winding-number evaluator of a sign method (exact or fast).
+fn winding(sdf: &MeshSdf, method: SignMethod, p: glam::Vec3, stack: &mut Vec<u32>) -> f64 {
+    match method {
+        SignMethod::Winding => sdf.winding_number_exact(p),
+        _ => sdf.winding_number(p, stack),
+    }
+}
+
+/// Negates the unsigned distances in `values` (x fastest over `spec`) where the sample is inside,
+/// by the regions path for closed meshes and the lattice path otherwise. `method` must be
+/// [`SignMethod::Winding`] or [`SignMethod::FastWinding`].
+pub fn sign_by_winding(
+    sdf: &MeshSdf,
+    spec: &GridSpec,
+    values: &mut [f32],
+    method: SignMethod,
+) -> SignStats {
+    if sdf.is_closed() {
+        sign_regions(sdf, spec, values, method)
+    } else {
+        sign_lattice(sdf, spec, values, method)
+    }
+}
+
+fn find(parent: &mut [u32], mut x: u32) -> u32 {
+    while parent[x as usize] != x {
+        let g = parent[parent[x as usize] as usize];
+        parent[x as usize] = g;
+        x = g;
+    }
+    x
+}
+
+fn union(parent: &mut [u32], a: u32, b: u32) {
+    let (ra, rb) = (find(parent, a), find(parent, b));
+    // Smaller id wins: the labelling is independent of the order of unions.
+    if ra < rb {
+        parent[rb as usize] = ra;
+    } else if rb < ra {
+        parent[ra as usize] = rb;
+    }
+}
+
+/// Runs of one row: start positions, and the (index, u) of each run's farthest sample.
+struct RowRuns {
+    starts: Vec<u32>,
+    best: Vec<(u32, f32)>,
+    min_u: f32,
+}
+
+fn sign_regions(
+    sdf: &MeshSdf,
+    spec: &GridSpec,
+    values: &mut [f32],
+    method: SignMethod,
+) -> SignStats {
+    let d = spec.dims;
+    let (nx, ny, nz) = (d.x as usize, d.y as usize, d.z as usize);
+    let h = spec.voxel_size;
+    let free = |a: f32, b: f32| a + b > h * (1.0 + FREE_MARGIN);
+    let rows: Vec<RowRuns> = values
+        .par_chunks(nx)
+        .map(|row| {
+            let mut starts = vec![0u32];
+            let mut best = vec![(0u32, row[0])];
+            let mut min_u = row[0];
+            for i in 1..nx {
+                min_u = min_u.min(row[i]);
+                if !free(row[i - 1], row[i]) {
+                    starts.push(i as u32);
+                    best.push((i as u32, row[i]));
+                } else if row[i] > best.last().expect("non-empty").1 {
+                    *best.last_mut().expect("non-empty") = (i as u32, row[i]);
+                }
+            }
+            RowRuns {
+                starts,
+                best,
+                min_u,
+            }
+        })
+        .collect();
+    let mut offset = Vec::with_capacity(rows.len() + 1);
+    let mut total = 0u32;
+    for r in &rows {
+        offset.push(total);
+        total += r.starts.len() as u32;
+    }
+    offset.push(total);
+    let mut parent: Vec<u32> = (0..total).collect();
+    let all_free = h * 0.5 * (1.0 + FREE_MARGIN);
+    // Join each row with its +y and +z neighbours.
+    for k in 0..nz {
+        for j in 0..ny {
+            let r1 = j + ny * k;
+            for r2 in [(j + 1 < ny).then(|| r1 + 1), (k + 1 < nz).then(|| r1 + ny)]
+                .into_iter()
+                .flatten()
+            {
+                let (a, b) = (&rows[r1], &rows[r2]);
+                if a.starts.len() == 1
+                    && b.starts.len() == 1
+                    && a.min_u > all_free
+                    && b.min_u > all_free
+                {
+                    union(&mut parent, offset[r1], offset[r2]);
+                    continue;
+                }
+                let (ra, rb) = (
+                    &values[r1 * nx..(r1 + 1) * nx],
+                    &values[r2 * nx..(r2 + 1) * nx],
+                );
+                let (mut ca, mut cb) = (0usize, 0usize);
+                for i in 0..nx {
+                    while ca + 1 < a.starts.len() && a.starts[ca + 1] as usize <= i {
+                        ca += 1;
+                    }
+                    while cb + 1 < b.starts.len() && b.starts[cb + 1] as usize <= i {
+                        cb += 1;
+                    }
+                    if free(ra[i], rb[i]) {
+                        union(&mut parent, offset[r1] + ca as u32, offset[r2] + cb as u32);
+                    }
+                }
+            }
+        }
+    }
+    // One representative per region: its run-best sample farthest from the surface (lowest
+    // run id on ties, so the choice is deterministic).
+    let mut rep: Vec<(u32, f32, usize)> = Vec::new(); // per root: (root, u, sample index)
+    let mut rep_of_root = vec![u32::MAX; total as usize];
+    for (r, row) in rows.iter().enumerate() {
+        for (c, &(i, u)) in row.best.iter().enumerate() {
+            let root = find(&mut parent, offset[r] + c as u32);
+            let sample = r * nx + i as usize;
+            match rep_of_root[root as usize] {
+                u32::MAX => {
+                    rep_of_root[root as usize] = rep.len() as u32;
+                    rep.push((root, u, sample));
+                }
+                slot => {
+                    let e = &mut rep[slot as usize];
+                    if u > e.1 {
+                        *e = (root, u, sample);
+                    }
+                }
+            }
+        }
+    }
+    let inside: Vec<bool> = rep
+        .par_iter()
+        .map_init(Vec::new, |stack, &(_, u, s)| {
+            if u == 0.0 {
+                return false; // on the surface: the value is zero either way
+            }
+            let c = spec.coords(s);
+            winding(sdf, method, spec.position(c.x, c.y, c.z), stack) > 0.5
+        })
+        .collect();
+    let run_inside: Vec<bool> = (0..total)
+        .map(|run| inside[rep_of_root[find(&mut parent, run) as usize] as usize])
+        .collect();
+    values
+        .par_chunks_mut(nx)
+        .zip(rows.par_iter())
+        .enumerate()
+        .for_each(|(r, (row, runs))| {
+            for (c, &start) in runs.starts.iter().enumerate() {
+                if !run_inside[offset[r] as usize + c] {
+                    continue;
+                }
+                let end = runs.starts.get(c + 1).map_or(nx, |&e| e as usize);
+                for v in &mut row[start as usize..end] {
+                    *v = -*v;
+                }
+            }
+        });
+    SignStats {
+        path: SignPath::Regions,
+        winding_evaluations: rep.len() as u64,
+        regions: rep.len() as u64,
+    }
+}
+
+/// Lattice step of the open-mesh path, in samples.
+const LATTICE: u32 = 4;
+/// Winding-number margin around 0.5 for signing a lattice cell from its corners.
+const LATTICE_MARGIN: f64 = 0.1;
+
+fn lattice_coords(n: u32) -> Vec<u32> {
+    let mut v: Vec<u32> = (0..n).step_by(LATTICE as usize).collect();
+    if *v.last().expect("n >= 2") != n - 1 {
+        v.push(n - 1);
+    }
+    v
+}
+
+fn sign_lattice(
+    sdf: &MeshSdf,
+    spec: &GridSpec,
+    values: &mut [f32],
+    method: SignMethod,
+) -> SignStats {
+    let d = spec.dims;
+    let (lx, ly, lz) = (
+        lattice_coords(d.x),
+        lattice_coords(d.y),
+        lattice_coords(d.z),
+    );
+    let (cx, cy, cz) = (lx.len(), ly.len(), lz.len());
+    let lat: Vec<f64> = (0..cx * cy * cz)
+        .into_par_iter()
+        .map_init(Vec::new, |stack, n| {
+            let (a, b, c) = (n % cx, (n / cx) % cy, n / (cx * cy));
+            winding(sdf, method, spec.position(lx[a], ly[b], lz[c]), stack)
+        })
+        .collect();
+    let threshold = spec.voxel_size * 0.5 * 3f32.sqrt() * (1.0 + FREE_MARGIN);
+    let nx = d.x as usize;
+    let ny = d.y as usize;
+    // One task per z-range of lattice cells: it owns samples k in [lz[c], lz[c+1]) (the last
+    // range also owns the final layer), so tasks write disjoint slices.
+    let ranges: Vec<(usize, usize)> = (0..cz - 1)
+        .map(|c| {
+            (
+                lz[c] as usize,
+                if c + 2 == cz {
+                    d.z as usize
+                } else {
+                    lz[c + 1] as usize
+                },
+            )
+        })
+        .collect();
+    let mut slabs: Vec<&mut [f32]> = Vec::with_capacity(ranges.len());
+    let mut rest = &mut values[..];
+    for &(k0, k1) in &ranges {
+        let (a, b) = rest.split_at_mut((k1 - k0) * nx * ny);
+        slabs.push(a);
+        rest = b;
+    }
+    let counts: Vec<(u64, u64)> = slabs
+        .into_par_iter()
+        .zip(ranges.par_iter())
+        .enumerate()
+        .map_init(Vec::new, |stack, (c, (slab, &(k0, k1)))| {
+            let (mut evals, mut whole) = (0u64, 0u64);
+            let cell_ranges = |l: &[u32], n: u32| -> Vec<(u32, u32)> {
+                (0..l.len() - 1)
+                    .map(|a| (l[a], if a + 2 == l.len() { n } else { l[a + 1] }))
+                    .collect()
+            };
+            for (b, &(j0, j1)) in cell_ranges(&ly, d.y).iter().enumerate() {
+                for (a, &(i0, i1)) in cell_ranges(&lx, d.x).iter().enumerate() {
+                    let corner = |da: usize, db: usize, dc: usize| {
+                        lat[(a + da) + cx * ((b + db) + cy * (c + dc))]
+                    };
+                    let ws = [
+                        corner(0, 0, 0),
+                        corner(1, 0, 0),
+                        corner(0, 1, 0),
+                        corner(1, 1, 0),
+                        corner(0, 0, 1),
+                        corner(1, 0, 1),
+                        corner(0, 1, 1),
+                        corner(1, 1, 1),
+                    ];
+                    let all_in = ws.iter().all(|&w| w > 0.5 + LATTICE_MARGIN);
+                    let all_out = ws.iter().all(|&w| w < 0.5 - LATTICE_MARGIN);
+                    let mut surface_free = true;
+                    'scan: for k in k0..k1 {
+                        for j in j0..j1 {
+                            for i in i0..i1 {
+                                let v = slab[(k - k0) * nx * ny + j as usize * nx + i as usize];
+                                if v <= threshold {
+                                    surface_free = false;
+                                    break 'scan;
+                                }
+                            }
+                        }
+                    }
+                    let uniform = surface_free && (all_in || all_out);
+                    if uniform {
+                        whole += 1;
+                    }
+                    for k in k0..k1 {
+                        for j in j0..j1 {
+                            for i in i0..i1 {
+                                let idx = (k - k0) * nx * ny + j as usize * nx + i as usize;
+                                let inside = if uniform {
+                                    all_in
+                                } else {
+                                    let p = spec.position(i, j, k as u32);
+                                    let on_lattice = lx
+                                        .binary_search(&i)
+                                        .ok()
+                                        .zip(ly.binary_search(&j).ok())
+                                        .zip(lz.binary_search(&(k as u32)).ok());
+                                    let w = match on_lattice {
+                                        Some(((ia, ib), ic)) => lat[ia + cx * (ib + cy * ic)],
+                                        None => {
+                                            evals += 1;
+                                            winding(sdf, method, p, stack)
+                                        }
+                                    };
+                                    w > 0.5 && slab[idx] > 0.0
+                                };
+                                if inside {
+                                    slab[idx] = -slab[idx];
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            (evals, whole)
+        })
+        .collect();
+    SignStats {
+        path: SignPath::Lattice,
+        winding_evaluations: lat.len() as u64 + counts.iter().map(|c| c.0).sum::<u64>(),
+        regions: counts.iter().map(|c| c.1).sum(),
+    }
+}

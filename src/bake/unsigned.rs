@@ -1,0 +1,97 @@
+//! Exact unsigned distance at every sample of a box of grid samples, by 16-lane packet queries
+//! (4 x 2 x 2 samples each) seeded with the previous packet's closest triangles.
+//!
+//! Seeds only tighten the initial bound: each sample's value is the smaller of the exact
+//! distances to the seed triangles and to anything strictly closer that the search finds, i.e.
+//! the minimum over all triangles, computed by the same lane kernel. Values therefore do not
+//! depend on traversal order, seeding, packet grouping or thread count.
+
+use glam::{UVec3, Vec3};
+
+use crate::grid::GridSpec;
+use crate::query::MeshSdf;
+use crate::query::packet::{LANES, PacketScratch, PointPacket};
+
+/// Packet footprint in samples along x, y, z.
+pub const PACKET: UVec3 = UVec3::new(4, 2, 2);
+
+/// Reusable per-thread state.
+#[derive(Default)]
+pub struct UnsignedScratch {
+    packet: PacketScratch,
+    seeds: Vec<u32>,
+}
+
+/// Computes the unsigned distance of every sample in the box `lo..hi` (sample coordinates,
+/// exclusive upper end) into `out`, laid out x fastest over the box (`(hi - lo)` samples per
+/// axis), and, if `tris` is given, the original index of each sample's closest triangle.
+/// `lo`/`hi` must lie within the spec's dims.
+pub fn unsigned_box(
+    sdf: &MeshSdf,
+    spec: &GridSpec,
+    lo: UVec3,
+    hi: UVec3,
+    out: &mut [f32],
+    mut tris: Option<&mut [u32]>,
+    scratch: &mut UnsignedScratch,
+) {
+    let size = hi - lo;
+    debug_assert_eq!(out.len(), (size.x * size.y * size.z) as usize);
+    let bvh = sdf.bvh();
+    let packed = sdf.packed();
+    scratch.seeds.clear();
+    let mut k = lo.z;
+    while k < hi.z {
+        let mut j = lo.y;
+        while j < hi.y {
+            let mut i = lo.x;
+            while i < hi.x {
+                let mut pts = [Vec3::ZERO; LANES];
+                let mut coords = [UVec3::ZERO; LANES];
+                for (l, (pt, c)) in pts.iter_mut().zip(coords.iter_mut()).enumerate() {
+                    let l = l as u32;
+                    let s = UVec3::new(i + (l & 3), j + ((l >> 2) & 1), k + ((l >> 3) & 1))
+                        .min(hi - UVec3::ONE);
+                    *c = s;
+                    *pt = spec.position(s.x, s.y, s.z);
+                }
+                let pk = PointPacket::from_points(&pts);
+                // Exact distances to the seed triangles bound the search: only strictly closer
+                // triangles are looked for.
+                let mut seed_d2 = [f32::INFINITY; LANES];
+                let mut seed_t = [u32::MAX; LANES];
+                for &t in &scratch.seeds {
+                    let d = packed[t as usize].distance_squared(&pk);
+                    for l in 0..LANES {
+                        if d[l] < seed_d2[l] {
+                            seed_d2[l] = d[l];
+                            seed_t[l] = t;
+                        }
+                    }
+                }
+                let r = bvh.closest_packet(packed, &pk, seed_d2, &mut scratch.packet);
+                scratch.seeds.clear();
+                for l in 0..LANES {
+                    let (d2, t) =
+                        if r.tree_triangle[l] != u32::MAX && r.distance_squared[l] < seed_d2[l] {
+                            (r.distance_squared[l], r.tree_triangle[l])
+                        } else {
+                            (seed_d2[l], seed_t[l])
+                        };
+                    if !scratch.seeds.contains(&t) {
+                        scratch.seeds.push(t);
+                    }
+                    let c = coords[l] - lo;
+                    let idx = (c.x + size.x * (c.y + size.y * c.z)) as usize;
+                    out[idx] = d2.sqrt();
+                    if let Some(tr) = tris.as_deref_mut() {
+                        tr[idx] = bvh.tri_ids[t as usize];
+                    }
+                }
+                i += PACKET.x;
+            }
+            j += PACKET.y;
+        }
+        k += PACKET.z;
+    }
+}

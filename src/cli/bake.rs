@@ -1,0 +1,203 @@
+//! `sdfbake bake MESH -o OUT [--res N | --dims X,Y,Z | --voxel H] [--pad VOXELS]
+//! [--sign METHOD] [--format native|npy|exr] [--f16] [--threads N] [--json]`.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Result, bail};
+use glam::UVec3;
+use serde_json::json;
+
+use super::Outcome;
+use super::common::{check_memory, parse_uvec3, progress_bar, with_threads};
+use sdfbake::bake::bake_mesh;
+use sdfbake::grid::GridSpec;
+use sdfbake::grid::io::{self, GridFormat, GridMeta, ValueType};
+use sdfbake::mesh;
+use sdfbake::query::{MeshSdf, SignMethod};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Mesh file (.obj, .gltf, .glb).
+    pub mesh: PathBuf,
+    /// Output grid file (.sdfb native, .npy with a .npy.json sidecar, .exr).
+    #[arg(short = 'o', long = "output")]
+    pub output: PathBuf,
+    /// Samples along the longest axis (default 128 unless --dims or --voxel is given).
+    #[arg(long, conflicts_with_all = ["dims", "voxel"])]
+    pub res: Option<u32>,
+    /// Exact sample counts X,Y,Z; the voxel size is the smallest that fits the mesh.
+    #[arg(long, value_parser = parse_uvec3, conflicts_with = "voxel")]
+    pub dims: Option<UVec3>,
+    /// Voxel size in mesh units.
+    #[arg(long)]
+    pub voxel: Option<f32>,
+    /// Padding around the mesh's bounding box, in voxels.
+    #[arg(long, default_value_t = 2.0)]
+    pub pad: f32,
+    /// Sign method: fast-winding (default), winding, pseudo-normal, ray-parity.
+    #[arg(long, default_value = "fast-winding")]
+    pub sign: SignMethod,
+    /// Output format (default: from the extension).
+    #[arg(long)]
+    pub format: Option<GridFormat>,
+    /// Store values as f16 (half the size; relative error up to 2^-11).
+    #[arg(long)]
+    pub f16: bool,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Refuse bakes whose memory estimate exceeds this many MiB (default: 80% of available).
+    #[arg(long)]
+    pub max_memory: Option<u64>,
+    /// Print one JSON object instead of the summary.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The grid spec the size flags ask for.
+pub fn spec_from_args(
+    bounds: sdfbake::Aabb,
+    res: Option<u32>,
+    dims: Option<UVec3>,
+    voxel: Option<f32>,
+    pad: f32,
+) -> Result<GridSpec> {
+    Ok(match (res, dims, voxel) {
+        (_, Some(d), _) => GridSpec::from_bounds_dims(bounds, d, pad)?,
+        (_, _, Some(h)) => GridSpec::from_bounds_voxel(bounds, h, pad)?,
+        (r, None, None) => GridSpec::from_bounds_res(bounds, r.unwrap_or(128), pad)?,
+    })
+}
+
+pub fn run(args: Args) -> Result<Outcome> {
+    let format = match args.format {
+        Some(f) => f,
+        None => GridFormat::from_path(&args.output)?,
+    };
+    io::check_writable(&args.output)?;
+    let (m, _) = mesh::load(&args.mesh)?;
+    let spec = spec_from_args(m.bounds(), args.res, args.dims, args.voxel, args.pad)?;
+    let extra = match args.sign {
+        SignMethod::PseudoNormal => 4,
+        SignMethod::RayParity => 1,
+        _ => 0,
+    };
+    // The grid, plus per-sample extras of the sign method, plus the mesh's own structures.
+    let needed = spec.num_samples() * (4 + extra) + m.num_triangles() as u64 * 600;
+    check_memory(
+        needed,
+        args.max_memory,
+        &format!(
+            "a dense {}x{}x{} grid",
+            spec.dims.x, spec.dims.y, spec.dims.z
+        ),
+        "use a coarser --res or --voxel, or a narrow band (--band)",
+    )?;
+    let value_type = if args.f16 {
+        ValueType::F16
+    } else {
+        ValueType::F32
+    };
+
+    let t0 = Instant::now();
+    let (grid, stats, prepare) = with_threads(args.threads, || {
+        let tp = Instant::now();
+        let sdf = MeshSdf::new(&m, args.sign);
+        let prepare = tp.elapsed().as_secs_f64();
+        let bar = progress_bar(!args.json, "baking");
+        let cb = |d: u64, t: u64| {
+            if let Some(b) = &bar {
+                b.set_length(t);
+                b.set_position(d);
+            }
+        };
+        let (g, s) = bake_mesh(&sdf, &spec, Some(&cb));
+        if let Some(b) = bar {
+            b.finish_and_clear();
+        }
+        (g, s, prepare)
+    })?;
+    let seconds = t0.elapsed().as_secs_f64();
+
+    let source = args.mesh.file_name().map_or_else(
+        || args.mesh.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    );
+    let meta = GridMeta::new(source)
+        .with_sign_method(args.sign.name())
+        .with_param("pad_voxels", args.pad)
+        .with_param("triangles", m.num_triangles())
+        .with_param("sdfbake_version", env!("CARGO_PKG_VERSION"));
+    io::save(&args.output, &grid, &meta, format, value_type)?;
+    let bytes = std::fs::metadata(&args.output)
+        .map(|md| md.len())
+        .unwrap_or(0)
+        + if format == GridFormat::Npy {
+            std::fs::metadata(io::npy::sidecar_path(&args.output))
+                .map(|md| md.len())
+                .unwrap_or(0)
+        } else {
+            0
+        };
+    let (min, max) = grid.min_max();
+    let cells = spec.num_samples();
+    let cps = cells as f64 / seconds.max(1e-12);
+    if !min.is_finite() || !max.is_finite() {
+        bail!("the bake produced non-finite values (a bug)");
+    }
+    if args.json {
+        super::print_json(&json!({
+            "dims": spec.dims.to_array(),
+            "origin": spec.origin.to_array(),
+            "voxel_size": spec.voxel_size,
+            "seconds": seconds,
+            "prepare_seconds": prepare,
+            "distance_seconds": stats.distance_seconds,
+            "sign_seconds": stats.sign_seconds,
+            "cells": cells,
+            "cells_per_second": cps,
+            "bytes": bytes,
+            "format": format.name(),
+            "value_type": if args.f16 { "f16" } else { "f32" },
+            "sign_method": args.sign.name(),
+            "sign_path": stats.sign.path,
+            "winding_evaluations": stats.sign.winding_evaluations,
+            "min": min,
+            "max": max,
+            "inside_cells": stats.inside_samples,
+            "triangles": m.num_triangles(),
+            "output": args.output.display().to_string(),
+        }));
+    } else {
+        println!(
+            "baked {} ({} triangles) into {}x{}x{} = {} samples, voxel {:.6}, in {:.3} s ({:.2} M samples/s)",
+            args.mesh.display(),
+            m.num_triangles(),
+            spec.dims.x,
+            spec.dims.y,
+            spec.dims.z,
+            cells,
+            spec.voxel_size,
+            seconds,
+            cps / 1e6
+        );
+        println!(
+            "  distances {:.3} s, signs {:.3} s ({:?}, {} winding evaluations), {} samples inside, range [{:.6}, {:.6}]",
+            stats.distance_seconds,
+            stats.sign_seconds,
+            stats.sign.path,
+            stats.sign.winding_evaluations,
+            stats.inside_samples,
+            min,
+            max
+        );
+        println!(
+            "  wrote {} ({}, {} bytes)",
+            args.output.display(),
+            format.name(),
+            bytes
+        );
+    }
+    Ok(Outcome::Ok)
+}

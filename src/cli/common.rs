@@ -1,0 +1,95 @@
+//! Helpers shared by the subcommands: vector arguments, memory limits, progress bars.
+
+use anyhow::{Result, bail};
+use glam::{UVec3, Vec3};
+
+/// Parses `X,Y,Z` into a vector.
+#[allow(dead_code)] // for the camera flags of render and ray
+pub fn parse_vec3(s: &str) -> Result<Vec3, String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    if parts.len() != 3 {
+        return Err(format!("expected X,Y,Z, got '{s}'"));
+    }
+    let mut v = [0.0f32; 3];
+    for (o, p) in v.iter_mut().zip(&parts) {
+        *o = p.parse().map_err(|_| format!("'{p}' is not a number"))?;
+        if !o.is_finite() {
+            return Err(format!("'{p}' is not finite"));
+        }
+    }
+    Ok(Vec3::from(v))
+}
+
+/// Parses `X,Y,Z` into unsigned dims.
+pub fn parse_uvec3(s: &str) -> Result<UVec3, String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    if parts.len() != 3 {
+        return Err(format!("expected X,Y,Z, got '{s}'"));
+    }
+    let mut v = [0u32; 3];
+    for (o, p) in v.iter_mut().zip(&parts) {
+        *o = p
+            .parse()
+            .map_err(|_| format!("'{p}' is not a whole number"))?;
+    }
+    Ok(UVec3::from(v))
+}
+
+/// Bytes of memory the system reports as available (Linux `MemAvailable`), if known.
+pub fn available_memory() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
+}
+
+/// Refuses work that needs more than `max_mib` (if given) or 80% of the available memory.
+pub fn check_memory(needed: u64, max_mib: Option<u64>, what: &str, hint: &str) -> Result<()> {
+    let limit = match max_mib {
+        Some(m) => m.saturating_mul(1 << 20),
+        None => available_memory().map_or(u64::MAX, |a| a / 10 * 8),
+    };
+    if needed > limit {
+        bail!(sdfbake::Error::TooLarge(format!(
+            "{what} needs about {:.1} MiB, more than the limit of {:.1} MiB{}",
+            needed as f64 / (1u64 << 20) as f64,
+            limit as f64 / (1u64 << 20) as f64,
+            if hint.is_empty() {
+                String::new()
+            } else {
+                format!("; {hint}")
+            }
+        )));
+    }
+    Ok(())
+}
+
+/// A progress bar on stderr when it is a terminal (and JSON output is off), else nothing.
+pub fn progress_bar(show: bool, label: &str) -> Option<indicatif::ProgressBar> {
+    use std::io::IsTerminal;
+    if !show || !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let bar = indicatif::ProgressBar::new(1);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {percent}% ({elapsed})")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    bar.set_message(label.to_string());
+    Some(bar)
+}
+
+/// Runs `f` on a rayon pool of `threads` threads (the global pool when `None`).
+pub fn with_threads<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) -> Result<T> {
+    match threads {
+        None => Ok(f()),
+        Some(0) => bail!(sdfbake::Error::InvalidArgument(
+            "--threads must be at least 1".into()
+        )),
+        Some(n) => {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(n).build()?;
+            Ok(pool.install(f))
+        }
+    }
+}
