@@ -1,5 +1,15 @@
 //! Signed distance fields: the [`Sdf`] trait every field implements (analytic shapes, baked
 //! grids, exact mesh distance), so renderers and metrics take any of them.
+//!
+//! Analytic fields: [`primitives`] (sphere, cuboid, round box, torus, capsule, cylinder, plane),
+//! [`ops`] (CSG, smooth blends, domain ops, composed through [`SdfExt`]) and named [`scenes`].
+
+pub mod ops;
+pub mod primitives;
+pub mod scenes;
+
+pub use ops::{SdfExt, smin};
+pub use primitives::{capsule, cuboid, cylinder, plane, round_box, sphere, torus};
 
 use glam::Vec3;
 

@@ -1,0 +1,101 @@
+//! Enhanced sphere tracing: over-relaxed steps with rollback (B. Keinert, H. Schäfer, J. Korndörfer,
+//! U. Ganse, M. Stamminger, "Enhanced Sphere Tracing", STAG 2014, Algorithm 1).
+
+use super::{MarchConfig, Ray, Step, StepKind, Trace, TraceKind, inv_lipschitz, march_interval};
+use crate::sdf::Sdf;
+
+/// Enhanced sphere tracing of `ray` through `field`. See [`enhanced_sphere_trace_observed`].
+#[must_use]
+#[inline]
+pub fn enhanced_sphere_trace<S: Sdf + ?Sized>(field: &S, ray: &Ray, cfg: &MarchConfig) -> Trace {
+    enhanced_sphere_trace_observed(field, ray, cfg, |_| {})
+}
+
+/// Enhanced sphere tracing, reporting every step to `observe`.
+///
+/// Each step is `omega * r` (`omega = cfg.relaxation`, `r = |f| / L`) instead of `r`. The step
+/// from `t_prev` is safe when the unbounding spheres at both ends overlap (`r_prev + r >= step`):
+/// together they then cover the segment, so no surface lies on it. When they do not, the step may
+/// have jumped over a surface: the marcher goes back (`step -= omega * step`, which lands at
+/// `t_prev + (2 - omega) omega r_prev`, inside the safe sphere) and continues with `omega = 1`,
+/// as in the paper. A hit is `r < eps(t)` at a point whose step was not rejected. Over-relaxation
+/// pays off where successive distances shrink slowly (rays along a surface): on the grazing
+/// scene it needs clearly fewer steps than plain sphere tracing (tested).
+///
+/// Every evaluation, rejected or not, counts as a step against `max_steps`.
+pub fn enhanced_sphere_trace_observed<S: Sdf + ?Sized>(
+    field: &S,
+    ray: &Ray,
+    cfg: &MarchConfig,
+    mut observe: impl FnMut(&Step),
+) -> Trace {
+    let Some((t0, t_end)) = march_interval(field.bounds(), ray, cfg) else {
+        return Trace {
+            kind: TraceKind::Miss,
+            t: cfg.far,
+            steps: 0,
+        };
+    };
+    let inv_l = inv_lipschitz(field.lipschitz());
+    let mut omega = cfg.relaxation;
+    let mut t = t0;
+    let mut prev_radius = 0.0f32;
+    let mut step = 0.0f32;
+    for i in 0..cfg.max_steps {
+        let d = field.distance(ray.at(t)) * inv_l;
+        let radius = d.abs();
+        let fail = omega > 1.0 && radius + prev_radius < step;
+        // A ray that starts inside hits at once (the seed's rule `d < eps`); later, a point
+        // within eps on either side of the surface is a hit (an undetected overshoot, possible
+        // only when the spheres exactly touch, leaves d < 0 and the next step goes back).
+        let hit = !fail
+            && if i == 0 {
+                d < cfg.eps_at(t)
+            } else {
+                radius < cfg.eps_at(t)
+            };
+        if hit {
+            observe(&Step {
+                index: i,
+                t,
+                value: d,
+                kind: StepKind::Hit,
+            });
+            return Trace {
+                kind: TraceKind::Hit,
+                t,
+                steps: i,
+            };
+        }
+        if fail {
+            step -= omega * step;
+            omega = 1.0;
+        } else {
+            step = d * omega;
+        }
+        prev_radius = radius;
+        observe(&Step {
+            index: i,
+            t,
+            value: d,
+            kind: if fail {
+                StepKind::Rollback { length: step }
+            } else {
+                StepKind::Advance { length: step }
+            },
+        });
+        t += step;
+        if t > t_end {
+            return Trace {
+                kind: TraceKind::Miss,
+                t,
+                steps: i + 1,
+            };
+        }
+    }
+    Trace {
+        kind: TraceKind::Capped,
+        t,
+        steps: cfg.max_steps,
+    }
+}

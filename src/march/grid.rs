@@ -1,0 +1,81 @@
+//! [`MarchGrid`]: what a grid must offer to be marched cell by cell (spec, per-cell corner
+//! samples, world-space sampling through [`Sdf`]). [`DenseGrid`] implements it; a sparse
+//! narrow-band grid plugs in the same way.
+
+use glam::UVec3;
+
+use crate::grid::{DenseGrid, GridSpec};
+use crate::sdf::Sdf;
+
+/// A grid of signed distance samples that the DDA marcher can walk.
+///
+/// As an [`Sdf`] the grid is its world-space sample (trilinear inside the sample box): sphere
+/// tracers march that, and shading takes normals from it.
+///
+/// **Safe step on the trilinear interpolant.** Sphere tracers step by `f / L` with
+/// `L = `[`Sdf::lipschitz`]. For samples of a true distance (1-Lipschitz, so neighbouring samples
+/// differ by at most `h`), each partial derivative of the trilinear interpolant is a convex blend
+/// of sample differences along that axis divided by `h`, so each is at most 1 and the gradient is
+/// at most `sqrt 3`. The bound is tight: around a point-like feature at a sample, the samples
+/// `|p|` give the interpolant gradient `(1, 1, 1)` there. So a grid's `lipschitz()` is `sqrt 3`
+/// and a step of `f / sqrt 3` never crosses the interpolated surface; stepping by `f` (the
+/// distance is "exact at the samples") can tunnel through thin features between samples. The
+/// DDA's empty-space jumps use the same bound. Grids whose samples are not 1-Lipschitz (sign
+/// errors, clamped bands) must report a larger constant.
+pub trait MarchGrid: Sdf {
+    /// Where the samples are.
+    fn spec(&self) -> &GridSpec;
+
+    /// The eight samples at the corners of cell `cell` (the cell spans samples `cell` to
+    /// `cell + 1`), ordered `[i + 2 j + 4 k]` for corner offset `(i, j, k)`. `None` when the grid
+    /// stores no values there (outside a narrow band, where no surface is) or the cell is out of
+    /// range (`cell + 1 >= dims` on some axis).
+    fn cell_corners(&self, cell: UVec3) -> Option<[f32; 8]>;
+}
+
+impl MarchGrid for DenseGrid {
+    fn spec(&self) -> &GridSpec {
+        DenseGrid::spec(self)
+    }
+
+    #[inline]
+    fn cell_corners(&self, cell: UVec3) -> Option<[f32; 8]> {
+        let s = DenseGrid::spec(self);
+        if (cell + UVec3::ONE).cmpge(s.dims).any() {
+            return None;
+        }
+        let v = self.values();
+        let i0 = s.index(cell.x, cell.y, cell.z);
+        let sy = s.dims.x as usize;
+        let sz = sy * s.dims.y as usize;
+        Some([
+            v[i0],
+            v[i0 + 1],
+            v[i0 + sy],
+            v[i0 + sy + 1],
+            v[i0 + sz],
+            v[i0 + sz + 1],
+            v[i0 + sz + sy],
+            v[i0 + sz + sy + 1],
+        ])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec3;
+
+    #[test]
+    fn corners_are_the_cell_samples_in_documented_order() {
+        let spec = GridSpec::new(Vec3::ZERO, 1.0, UVec3::new(3, 4, 5)).unwrap();
+        let vals: Vec<f32> = (0..spec.num_samples()).map(|n| n as f32).collect();
+        let g = DenseGrid::new(spec, vals).unwrap();
+        let c = g.cell_corners(UVec3::new(1, 2, 3)).unwrap();
+        for (n, v) in c.iter().enumerate() {
+            let (i, j, k) = (n as u32 & 1, (n as u32 >> 1) & 1, (n as u32 >> 2) & 1);
+            assert_eq!(*v, g.value_at_index(1 + i, 2 + j, 3 + k));
+        }
+        assert!(g.cell_corners(UVec3::new(2, 0, 0)).is_none());
+    }
+}
