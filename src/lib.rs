@@ -43,6 +43,7 @@ pub mod error;
 pub mod grid;
 pub mod march;
 pub mod mesh;
+pub mod render;
 pub mod sdf;
 
 pub use aabb::Aabb;

@@ -4,6 +4,9 @@
 //! message goes to stderr; a panic is reported as an internal error, also with code 2).
 
 mod info;
+mod input;
+mod ray;
+mod render;
 
 use std::process::ExitCode;
 
@@ -32,6 +35,10 @@ struct Cli {
 enum Command {
     /// Load a mesh and report its size, bounds and topology.
     Info(info::Args),
+    /// Render a field (scene:NAME, grid or mesh) to PNG or EXR; report rays, steps and speed.
+    Render(render::Args),
+    /// March one ray and print every step and the hit (t, steps, normal).
+    Ray(ray::Args),
 }
 
 /// Parses the command line, runs it and maps the outcome to an exit code.
@@ -65,6 +72,8 @@ pub fn main() -> ExitCode {
 fn run(command: Command) -> anyhow::Result<Outcome> {
     match command {
         Command::Info(a) => info::run(a),
+        Command::Render(a) => render::run(a),
+        Command::Ray(a) => ray::run(a),
     }
 }
 
