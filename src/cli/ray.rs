@@ -56,18 +56,23 @@ fn step_text(s: &Step) -> String {
             format!("cell {} {} {}: jump {length:.6}", cell.x, cell.y, cell.z)
         }
         StepKind::Solve { cell, root } => match root {
-            Some(r) => format!("cell {} {} {}: cubic root at t={r:.6}", cell.x, cell.y, cell.z),
+            Some(r) => format!(
+                "cell {} {} {}: cubic root at t={r:.6}",
+                cell.x, cell.y, cell.z
+            ),
             None => format!("cell {} {} {}: cubic has no root", cell.x, cell.y, cell.z),
         },
         StepKind::Hit => "below eps: hit".into(),
     };
-    format!("step {:4}  t={:.6}  value={:.6}  {what}", s.index, s.t, s.value)
+    format!(
+        "step {:4}  t={:.6}  value={:.6}  {what}",
+        s.index, s.t, s.value
+    )
 }
 
 pub fn run(args: Args) -> Result<Outcome> {
-    let ray = Ray::new(args.origin, args.dir).ok_or_else(|| {
-        anyhow::anyhow!("--dir {} must be a non-zero direction", args.dir)
-    })?;
+    let ray = Ray::new(args.origin, args.dir)
+        .ok_or_else(|| anyhow::anyhow!("--dir {} must be a non-zero direction", args.dir))?;
     let (field, _, baked) = args.march.field(&args.input)?;
     let cfg = args.march.config(&field, ray.origin)?;
     let method = Method::from(args.march.method);

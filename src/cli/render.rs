@@ -10,9 +10,7 @@ use serde_json::json;
 use super::Outcome;
 use super::input::{InputOptions, load_input};
 use sdfbake::march::{MarchConfig, Method};
-use sdfbake::render::{
-    self, Aov, Camera, Field, ImageFormat, RenderConfig, ShadeConfig, Shadows,
-};
+use sdfbake::render::{self, Aov, Camera, Field, ImageFormat, RenderConfig, ShadeConfig, Shadows};
 use sdfbake::sdf::scenes::SceneView;
 
 /// Largest image side accepted.
@@ -324,7 +322,10 @@ pub fn run(args: Args) -> Result<Outcome> {
         }));
     } else {
         if let Some(r) = baked {
-            println!("baked {} at {r} samples along its longest axis for dda", args.input);
+            println!(
+                "baked {} at {r} samples along its longest axis for dda",
+                args.input
+            );
         }
         println!(
             "wrote {} ({w}x{h}, {}, {})",

@@ -172,7 +172,10 @@ mod tests {
         let b = c.ray(200.0, 100.0, 200, 100);
         assert_eq!(a.dir, Vec3::Z);
         assert!((a.origin.y - 2.0).abs() < 1e-6 && (b.origin.y + 2.0).abs() < 1e-6);
-        assert!((a.origin.x - 4.0).abs() < 1e-6, "aspect 2 doubles the width");
+        assert!(
+            (a.origin.x - 4.0).abs() < 1e-6,
+            "aspect 2 doubles the width"
+        );
     }
 
     #[test]

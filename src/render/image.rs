@@ -112,7 +112,9 @@ pub fn to_rgb8(frame: &Frame, aov: Aov) -> Vec<u8> {
         .traces
         .iter()
         .filter_map(|t| t.hit_t())
-        .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), t| (a.min(t), b.max(t)));
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), t| {
+            (a.min(t), b.max(t))
+        });
     let span = (far - near).max(f32::MIN_POSITIVE);
     let max_steps = frame.stats.max_steps.max(1) as f32;
     for i in 0..n {

@@ -62,7 +62,13 @@ impl ShadeConfig {
 
 /// Linear colour of a surface point `p` with unit normal `n`.
 #[must_use]
-pub fn shade_point(field: &dyn Sdf, p: Vec3, n: Vec3, cfg: &ShadeConfig, march: &MarchConfig) -> Vec3 {
+pub fn shade_point(
+    field: &dyn Sdf,
+    p: Vec3,
+    n: Vec3,
+    cfg: &ShadeConfig,
+    march: &MarchConfig,
+) -> Vec3 {
     let l = cfg.light_dir;
     let lambert = n.dot(l).max(0.0);
     let lit = if lambert > 0.0 {
