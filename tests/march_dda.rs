@@ -215,3 +215,46 @@ fn empty_space_skipping_takes_fewer_steps_than_cells_crossed() {
     assert_eq!(capped.kind, TraceKind::Capped);
     assert_eq!(capped.steps, 2);
 }
+
+#[test]
+fn grid_sphere_tracers_equal_the_generic_ones_on_the_same_grid() {
+    // The specialised grid loops (clip to the sample box, sample in index space, dense fast
+    // path) against the generic sphere tracers marching the grid as a plain Sdf.
+    use sdfbake::march::{enhanced_sphere_trace, enhanced_sphere_trace_grid, sphere_trace_grid};
+    let grid = baked(&scenes::seed(), 40);
+    let h = grid.spec().voxel_size;
+    let cfg = MarchConfig {
+        max_steps: 2000,
+        ..MarchConfig::default()
+    };
+    let mut rng = Rng(4242);
+    let mut hits = 0;
+    for _ in 0..1000 {
+        let origin = Vec3::new(rng.f() - 0.5, rng.f() - 0.5, rng.f() - 0.5).normalize() * 5.0;
+        let aim = Vec3::new(
+            rng.f() * 4.0 - 2.0,
+            rng.f() * 2.4 - 1.2,
+            rng.f() * 2.4 - 1.2,
+        );
+        let ray = Ray::new(origin, aim - origin).unwrap();
+        for (fast, slow) in [
+            (
+                sphere_trace_grid(&grid, &ray, &cfg),
+                sphere_trace(&grid, &ray, &cfg),
+            ),
+            (
+                enhanced_sphere_trace_grid(&grid, &ray, &cfg),
+                enhanced_sphere_trace(&grid, &ray, &cfg),
+            ),
+        ] {
+            assert_eq!(fast.is_hit(), slow.is_hit(), "{fast:?} vs {slow:?}");
+            if let (Some(a), Some(b)) = (fast.hit_t(), slow.hit_t()) {
+                hits += 1;
+                // Both stop within eps of the same surface (they start the march at slightly
+                // different points: the sample box versus the padded bounds).
+                assert!((a - b).abs() < 0.05 * h, "{a} vs {b}");
+            }
+        }
+    }
+    assert!(hits > 300);
+}

@@ -7,7 +7,7 @@
 use glam::{DVec3, IVec3, UVec3, Vec3};
 
 use super::{
-    MarchConfig, MarchGrid, Ray, Step, StepKind, Trace, TraceKind, inv_lipschitz, ray_box,
+    MarchConfig, MarchGrid, Ray, Step, StepKind, Trace, TraceKind, grid_interval, inv_lipschitz,
 };
 
 /// Marches `ray` through `grid` cell by cell. See [`dda_march_observed`].
@@ -37,6 +37,20 @@ pub fn dda_march_observed<G: MarchGrid + ?Sized>(
     grid: &G,
     ray: &Ray,
     cfg: &MarchConfig,
+    observe: impl FnMut(&Step),
+) -> Trace {
+    if let Some(d) = grid.as_dense() {
+        // Monomorphised loop for dense grids: corner fetches inline.
+        return dda_loop(d, ray, cfg, observe);
+    }
+    dda_loop(grid, ray, cfg, observe)
+}
+
+#[inline]
+fn dda_loop<G: MarchGrid + ?Sized>(
+    grid: &G,
+    ray: &Ray,
+    cfg: &MarchConfig,
     mut observe: impl FnMut(&Step),
 ) -> Trace {
     let miss = |t: f32, steps: u32| Trace {
@@ -45,13 +59,9 @@ pub fn dda_march_observed<G: MarchGrid + ?Sized>(
         steps,
     };
     let spec = *grid.spec();
-    let Some((ta, tb)) = ray_box(ray, &spec.sample_bounds()) else {
+    let Some((t0, t1)) = grid_interval(&spec, ray, cfg) else {
         return miss(cfg.far, 0);
     };
-    let (t0, t1) = (ta.max(0.0), tb.min(cfg.far));
-    if t0 > t1 {
-        return miss(cfg.far, 0);
-    }
     let inv_l = inv_lipschitz(grid.lipschitz());
     let last = (spec.dims - UVec3::splat(2)).as_ivec3();
     // Index space: sample [i, j, k] at (i, j, k); t stays in world units along a unit dir.
@@ -63,7 +73,8 @@ pub fn dda_march_observed<G: MarchGrid + ?Sized>(
     let mut steps = 0u32;
     'locate: loop {
         let p = oi + di * t;
-        let mut cell = p.floor().as_ivec3().clamp(IVec3::ZERO, last);
+        // Truncation is floor once clamped to >= 0 (and needs no libm call).
+        let mut cell = p.max(Vec3::ZERO).as_ivec3().min(last);
         // Parameter of the next cell face on each axis, measured from the origin so that it
         // does not drift with t.
         let mut next = Vec3::ZERO;

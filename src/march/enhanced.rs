@@ -1,7 +1,10 @@
 //! Enhanced sphere tracing: over-relaxed steps with rollback (B. Keinert, H. Schäfer, J. Korndörfer,
 //! U. Ganse, M. Stamminger, "Enhanced Sphere Tracing", STAG 2014, Algorithm 1).
 
-use super::{MarchConfig, Ray, Step, StepKind, Trace, TraceKind, inv_lipschitz, march_interval};
+use super::{
+    MarchConfig, MarchGrid, Ray, Step, StepKind, Trace, TraceKind, grid_interval, inv_lipschitz,
+    march_interval,
+};
 use crate::sdf::Sdf;
 
 /// Enhanced sphere tracing of `ray` through `field`. See [`enhanced_sphere_trace_observed`].
@@ -27,7 +30,7 @@ pub fn enhanced_sphere_trace_observed<S: Sdf + ?Sized>(
     field: &S,
     ray: &Ray,
     cfg: &MarchConfig,
-    mut observe: impl FnMut(&Step),
+    observe: impl FnMut(&Step),
 ) -> Trace {
     let Some((t0, t_end)) = march_interval(field.bounds(), ray, cfg) else {
         return Trace {
@@ -37,12 +40,83 @@ pub fn enhanced_sphere_trace_observed<S: Sdf + ?Sized>(
         };
     };
     let inv_l = inv_lipschitz(field.lipschitz());
+    enhanced_loop(
+        |t| field.distance(ray.at(t)) * inv_l,
+        t0,
+        t_end,
+        cfg,
+        observe,
+    )
+}
+
+/// Enhanced sphere tracing of a grid's interpolant, clipped to its sample box. See
+/// [`enhanced_sphere_trace_grid_observed`].
+#[must_use]
+#[inline]
+pub fn enhanced_sphere_trace_grid<G: MarchGrid + ?Sized>(
+    grid: &G,
+    ray: &Ray,
+    cfg: &MarchConfig,
+) -> Trace {
+    enhanced_sphere_trace_grid_observed(grid, ray, cfg, |_| {})
+}
+
+/// Enhanced sphere tracing specialised for grids, as
+/// [`super::sphere::sphere_trace_grid_observed`] is for plain sphere tracing.
+pub fn enhanced_sphere_trace_grid_observed<G: MarchGrid + ?Sized>(
+    grid: &G,
+    ray: &Ray,
+    cfg: &MarchConfig,
+    observe: impl FnMut(&Step),
+) -> Trace {
+    if let Some(d) = grid.as_dense() {
+        return grid_trace(d, ray, cfg, observe);
+    }
+    grid_trace(grid, ray, cfg, observe)
+}
+
+#[inline]
+fn grid_trace<G: MarchGrid + ?Sized>(
+    grid: &G,
+    ray: &Ray,
+    cfg: &MarchConfig,
+    observe: impl FnMut(&Step),
+) -> Trace {
+    let Some((t0, t_end)) = grid_interval(grid.spec(), ray, cfg) else {
+        return Trace {
+            kind: TraceKind::Miss,
+            t: cfg.far,
+            steps: 0,
+        };
+    };
+    let inv_l = inv_lipschitz(grid.lipschitz());
+    let spec = grid.spec();
+    let oi = spec.to_index_space(ray.origin);
+    let di = ray.dir / spec.voxel_size;
+    enhanced_loop(
+        |t| grid.sample_index(oi + di * t) * inv_l,
+        t0,
+        t_end,
+        cfg,
+        observe,
+    )
+}
+
+/// Keinert et al.'s loop over a distance bound `bound(t)` on `[t0, t_end]`.
+#[inline(always)]
+fn enhanced_loop(
+    bound: impl Fn(f32) -> f32,
+    t0: f32,
+    t_end: f32,
+    cfg: &MarchConfig,
+    mut observe: impl FnMut(&Step),
+) -> Trace {
     let mut omega = cfg.relaxation;
     let mut t = t0;
     let mut prev_radius = 0.0f32;
     let mut step = 0.0f32;
     for i in 0..cfg.max_steps {
-        let d = field.distance(ray.at(t)) * inv_l;
+        let d = bound(t);
         let radius = d.abs();
         let fail = omega > 1.0 && radius + prev_radius < step;
         // A ray that starts inside hits at once (the seed's rule `d < eps`); later, a point

@@ -2,7 +2,7 @@
 //! samples, world-space sampling through [`Sdf`]). [`DenseGrid`] implements it; a sparse
 //! narrow-band grid plugs in the same way.
 
-use glam::UVec3;
+use glam::{UVec3, Vec3};
 
 use crate::grid::{DenseGrid, GridSpec};
 use crate::sdf::Sdf;
@@ -31,6 +31,24 @@ pub trait MarchGrid: Sdf {
     /// stores no values there (outside a narrow band, where no surface is) or the cell is out of
     /// range (`cell + 1 >= dims` on some axis).
     fn cell_corners(&self, cell: UVec3) -> Option<[f32; 8]>;
+
+    /// The trilinear interpolant at index-space position `x` (sample `[i, j, k]` at `(i, j, k)`),
+    /// `x` clamped to the sample box. Marchers that have clipped the ray to the box call this
+    /// instead of the world-space [`Sdf::distance`] (no box test, no world-to-index transform
+    /// per step). The default goes through `distance`.
+    #[inline]
+    fn sample_index(&self, x: Vec3) -> f32 {
+        let s = self.spec();
+        let x = x.clamp(Vec3::ZERO, (s.dims - UVec3::ONE).as_vec3());
+        self.distance(s.origin + x * s.voxel_size)
+    }
+
+    /// The grid as a [`DenseGrid`], when it is one: the marchers then run a loop specialised for
+    /// it (inlined sampling instead of a virtual call per step).
+    #[inline]
+    fn as_dense(&self) -> Option<&DenseGrid> {
+        None
+    }
 }
 
 impl MarchGrid for DenseGrid {
@@ -59,6 +77,30 @@ impl MarchGrid for DenseGrid {
             v[i0 + sz + sy + 1],
         ])
     }
+
+    #[inline]
+    fn sample_index(&self, x: Vec3) -> f32 {
+        let s = DenseGrid::spec(self);
+        let d = s.dims;
+        let x = x.clamp(Vec3::ZERO, (d - UVec3::ONE).as_vec3());
+        // x >= 0, so truncation is floor (and avoids a libm call without SSE4.1).
+        let base = x.as_uvec3().min(d - UVec3::splat(2));
+        let f = x - base.as_vec3();
+        let sy = d.x as usize;
+        let sz = sy * d.y as usize;
+        let i0 = base.x as usize + sy * (base.y as usize + d.y as usize * base.z as usize);
+        let v = &self.values()[i0..i0 + sz + sy + 2];
+        let lerp = |a: f32, b: f32, t: f32| a + (b - a) * t;
+        let c00 = lerp(v[0], v[1], f.x);
+        let c10 = lerp(v[sy], v[sy + 1], f.x);
+        let c01 = lerp(v[sz], v[sz + 1], f.x);
+        let c11 = lerp(v[sz + sy], v[sz + sy + 1], f.x);
+        lerp(lerp(c00, c10, f.y), lerp(c01, c11, f.y), f.z)
+    }
+
+    fn as_dense(&self) -> Option<&DenseGrid> {
+        Some(self)
+    }
 }
 
 #[cfg(test)]
@@ -77,5 +119,26 @@ mod tests {
             assert_eq!(*v, g.value_at_index(1 + i, 2 + j, 3 + k));
         }
         assert!(g.cell_corners(UVec3::new(2, 0, 0)).is_none());
+    }
+
+    #[test]
+    fn index_sampling_equals_world_trilinear() {
+        let spec = GridSpec::new(Vec3::new(-1.0, 0.5, 2.0), 0.3, UVec3::new(5, 6, 7)).unwrap();
+        let vals: Vec<f32> = (0..spec.num_samples())
+            .map(|n| ((n * 7919) % 101) as f32 * 0.01 - 0.5)
+            .collect();
+        let g = DenseGrid::new(spec, vals).unwrap();
+        for n in 0..500 {
+            let u = Vec3::new(
+                (n % 13) as f32 / 12.0,
+                (n % 7) as f32 / 6.0,
+                (n % 11) as f32 / 10.0,
+            ) * (spec.dims - UVec3::ONE).as_vec3();
+            let world = spec.origin + u * spec.voxel_size;
+            assert!(
+                (g.sample_index(u) - g.trilinear(world)).abs() < 1e-5,
+                "at {u}"
+            );
+        }
     }
 }

@@ -17,13 +17,19 @@ use glam::{UVec3, Vec3};
 
 use crate::aabb::Aabb;
 use crate::error::{Error, Result};
+use crate::grid::GridSpec;
 use crate::sdf::Sdf;
 
 pub use dda::{dda_march, dda_march_observed};
-pub use enhanced::{enhanced_sphere_trace, enhanced_sphere_trace_observed};
+pub use enhanced::{
+    enhanced_sphere_trace, enhanced_sphere_trace_grid, enhanced_sphere_trace_grid_observed,
+    enhanced_sphere_trace_observed,
+};
 pub use grid::MarchGrid;
 pub use normal::normal_tetrahedron;
-pub use sphere::{sphere_trace, sphere_trace_observed};
+pub use sphere::{
+    sphere_trace, sphere_trace_grid, sphere_trace_grid_observed, sphere_trace_observed,
+};
 
 /// A ray `origin + t * dir`, `t >= 0`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -256,13 +262,19 @@ impl Method {
 }
 
 /// A marching method bound to the field it marches. DDA needs samples, so it takes a
-/// [`MarchGrid`]; sphere tracers take any [`Sdf`] (a grid included).
+/// [`MarchGrid`]; sphere tracers take any [`Sdf`], and have grid forms that clip to the sample
+/// box and sample in index space (the same field, a faster loop; a [`crate::grid::DenseGrid`]
+/// gets a loop specialised for it).
 #[derive(Clone, Copy)]
 pub enum Marcher<'a> {
     /// Sphere tracing of a field.
     Sphere(&'a dyn Sdf),
     /// Enhanced sphere tracing of a field.
     Enhanced(&'a dyn Sdf),
+    /// Sphere tracing of a grid's interpolant ([`sphere_trace_grid`]).
+    SphereGrid(&'a dyn MarchGrid),
+    /// Enhanced sphere tracing of a grid's interpolant ([`enhanced_sphere_trace_grid`]).
+    EnhancedGrid(&'a dyn MarchGrid),
     /// DDA through a grid.
     Dda(&'a dyn MarchGrid),
 }
@@ -274,6 +286,8 @@ impl<'a> Marcher<'a> {
         match *self {
             Marcher::Sphere(f) => sphere_trace(f, ray, cfg),
             Marcher::Enhanced(f) => enhanced_sphere_trace(f, ray, cfg),
+            Marcher::SphereGrid(g) => sphere_trace_grid(g, ray, cfg),
+            Marcher::EnhancedGrid(g) => enhanced_sphere_trace_grid(g, ray, cfg),
             Marcher::Dda(g) => dda_march(g, ray, cfg),
         }
     }
@@ -288,6 +302,8 @@ impl<'a> Marcher<'a> {
         match *self {
             Marcher::Sphere(f) => sphere_trace_observed(f, ray, cfg, observe),
             Marcher::Enhanced(f) => enhanced_sphere_trace_observed(f, ray, cfg, observe),
+            Marcher::SphereGrid(g) => sphere_trace_grid_observed(g, ray, cfg, observe),
+            Marcher::EnhancedGrid(g) => enhanced_sphere_trace_grid_observed(g, ray, cfg, observe),
             Marcher::Dda(g) => dda_march_observed(g, ray, cfg, observe),
         }
     }
@@ -297,7 +313,7 @@ impl<'a> Marcher<'a> {
     pub fn field(&self) -> &'a dyn Sdf {
         match *self {
             Marcher::Sphere(f) | Marcher::Enhanced(f) => f,
-            Marcher::Dda(g) => g,
+            Marcher::SphereGrid(g) | Marcher::EnhancedGrid(g) | Marcher::Dda(g) => g,
         }
     }
 
@@ -305,8 +321,8 @@ impl<'a> Marcher<'a> {
     #[must_use]
     pub fn method(&self) -> Method {
         match self {
-            Marcher::Sphere(_) => Method::Sphere,
-            Marcher::Enhanced(_) => Method::Enhanced,
+            Marcher::Sphere(_) | Marcher::SphereGrid(_) => Method::Sphere,
+            Marcher::Enhanced(_) | Marcher::EnhancedGrid(_) => Method::Enhanced,
             Marcher::Dda(_) => Method::Dda,
         }
     }
@@ -357,6 +373,15 @@ pub(crate) fn march_interval(
         }
         _ => Some((0.0, cfg.far)),
     }
+}
+
+/// Where a grid marcher runs along `ray`: the sample box (where the interpolant is defined and
+/// the surface lies) within `[0, far]`.
+#[inline]
+pub(crate) fn grid_interval(spec: &GridSpec, ray: &Ray, cfg: &MarchConfig) -> Option<(f32, f32)> {
+    let (t0, t1) = ray_box(ray, &spec.sample_bounds())?;
+    let (t0, t1) = (t0.max(0.0), t1.min(cfg.far));
+    (t0 <= t1).then_some((t0, t1))
 }
 
 /// `1 / L` for a field's Lipschitz bound, with a non-positive or non-finite bound read as 1.

@@ -2,7 +2,10 @@
 //! tracing of implicit surfaces", The Visual Computer 12, 1996): step by the distance bound
 //! until it drops below epsilon.
 
-use super::{MarchConfig, Ray, Step, StepKind, Trace, TraceKind, inv_lipschitz, march_interval};
+use super::{
+    MarchConfig, MarchGrid, Ray, Step, StepKind, Trace, TraceKind, grid_interval, inv_lipschitz,
+    march_interval,
+};
 use crate::sdf::Sdf;
 
 /// Sphere-traces `ray` through `field`. See [`sphere_trace_observed`].
@@ -23,7 +26,7 @@ pub fn sphere_trace_observed<S: Sdf + ?Sized>(
     field: &S,
     ray: &Ray,
     cfg: &MarchConfig,
-    mut observe: impl FnMut(&Step),
+    observe: impl FnMut(&Step),
 ) -> Trace {
     let Some((t0, t_end)) = march_interval(field.bounds(), ray, cfg) else {
         return Trace {
@@ -33,9 +36,80 @@ pub fn sphere_trace_observed<S: Sdf + ?Sized>(
         };
     };
     let inv_l = inv_lipschitz(field.lipschitz());
+    sphere_loop(
+        |t| field.distance(ray.at(t)) * inv_l,
+        t0,
+        t_end,
+        cfg,
+        observe,
+    )
+}
+
+/// Sphere-traces `ray` through the trilinear interpolant of `grid`, clipped to its sample box.
+/// See [`sphere_trace_grid_observed`].
+#[must_use]
+#[inline]
+pub fn sphere_trace_grid<G: MarchGrid + ?Sized>(grid: &G, ray: &Ray, cfg: &MarchConfig) -> Trace {
+    sphere_trace_grid_observed(grid, ray, cfg, |_| {})
+}
+
+/// Sphere tracing specialised for grids: the same loop as [`sphere_trace_observed`] on the
+/// same field (the grid's trilinear interpolant, stepping by `f / sqrt 3`, see [`MarchGrid`]),
+/// but the ray is clipped to the sample box once and each step samples in index space
+/// ([`MarchGrid::sample_index`]), without the world-space box test. Outside the box a grid's
+/// field is only its lower bound, and the surface is inside, so nothing is lost.
+pub fn sphere_trace_grid_observed<G: MarchGrid + ?Sized>(
+    grid: &G,
+    ray: &Ray,
+    cfg: &MarchConfig,
+    observe: impl FnMut(&Step),
+) -> Trace {
+    if let Some(d) = grid.as_dense() {
+        // Monomorphised loop for dense grids: sampling inlines.
+        return grid_trace(d, ray, cfg, observe);
+    }
+    grid_trace(grid, ray, cfg, observe)
+}
+
+#[inline]
+fn grid_trace<G: MarchGrid + ?Sized>(
+    grid: &G,
+    ray: &Ray,
+    cfg: &MarchConfig,
+    observe: impl FnMut(&Step),
+) -> Trace {
+    let Some((t0, t_end)) = grid_interval(grid.spec(), ray, cfg) else {
+        return Trace {
+            kind: TraceKind::Miss,
+            t: cfg.far,
+            steps: 0,
+        };
+    };
+    let inv_l = inv_lipschitz(grid.lipschitz());
+    let spec = grid.spec();
+    let oi = spec.to_index_space(ray.origin);
+    let di = ray.dir / spec.voxel_size;
+    sphere_loop(
+        |t| grid.sample_index(oi + di * t) * inv_l,
+        t0,
+        t_end,
+        cfg,
+        observe,
+    )
+}
+
+/// The sphere-tracing loop over a distance bound `bound(t)` on `[t0, t_end]`.
+#[inline(always)]
+fn sphere_loop(
+    bound: impl Fn(f32) -> f32,
+    t0: f32,
+    t_end: f32,
+    cfg: &MarchConfig,
+    mut observe: impl FnMut(&Step),
+) -> Trace {
     let mut t = t0;
     for i in 0..cfg.max_steps {
-        let d = field.distance(ray.at(t)) * inv_l;
+        let d = bound(t);
         if d < cfg.eps_at(t) {
             observe(&Step {
                 index: i,

@@ -40,6 +40,8 @@ impl Field {
     /// is an error (bake it first with [`Field::baked`]).
     pub fn marcher(&self, method: Method) -> Result<Marcher<'_>> {
         Ok(match (method, self) {
+            (Method::Sphere, Field::Grid(g)) => Marcher::SphereGrid(g.as_ref()),
+            (Method::Enhanced, Field::Grid(g)) => Marcher::EnhancedGrid(g.as_ref()),
             (Method::Sphere, f) => Marcher::Sphere(f.sdf()),
             (Method::Enhanced, f) => Marcher::Enhanced(f.sdf()),
             (Method::Dda, Field::Grid(g)) => Marcher::Dda(g.as_ref()),

@@ -121,8 +121,11 @@ pub struct Frame {
     pub stats: RenderStats,
 }
 
+/// Side of the square pixel tiles the frame loop walks.
+const TILE: usize = 8;
+
 /// Renders `marcher`'s field through `camera`. Total: every pixel gets a trace; parallel over
-/// rows, deterministic (each pixel depends only on its own ray).
+/// bands of rows, deterministic (each pixel depends only on its own ray).
 #[must_use]
 pub fn render(marcher: &Marcher<'_>, camera: &Camera, cfg: &RenderConfig) -> Frame {
     let (w, h) = (cfg.width, cfg.height);
@@ -141,38 +144,47 @@ pub fn render(marcher: &Marcher<'_>, camera: &Camera, cfg: &RenderConfig) -> Fra
     let mut shaded = vec![Vec3::ZERO; if cfg.shading.is_some() { n } else { 0 }];
     let row = w as usize;
     if row > 0 {
-        // One closure per row; the normal and colour rows are empty slices when not computed.
-        let normal_rows: Vec<&mut [Vec3]> = if normals.is_empty() {
-            (0..h).map(|_| &mut [][..]).collect()
-        } else {
-            normals.chunks_mut(row).collect()
-        };
-        let shaded_rows: Vec<&mut [Vec3]> = if shaded.is_empty() {
-            (0..h).map(|_| &mut [][..]).collect()
-        } else {
-            shaded.chunks_mut(row).collect()
-        };
+        // Work in bands of TILE rows, and inside a band in TILE x TILE tiles: neighbouring rays
+        // then walk the same cells, so a grid's samples stay in cache.
+        let band = row * TILE;
+        let bands = (h as usize).div_ceil(TILE);
+        fn split(v: &mut [Vec3], band: usize, bands: usize) -> Vec<&mut [Vec3]> {
+            if v.is_empty() {
+                (0..bands).map(|_| &mut [][..]).collect()
+            } else {
+                v.chunks_mut(band).collect()
+            }
+        }
+        let normal_bands = split(&mut normals, band, bands);
+        let shaded_bands = split(&mut shaded, band, bands);
         traces
-            .par_chunks_mut(row)
-            .zip(normal_rows)
-            .zip(shaded_rows)
+            .par_chunks_mut(band)
+            .zip(normal_bands)
+            .zip(shaded_bands)
             .enumerate()
-            .for_each(|(j, ((tr, nr), sr))| {
-                for i in 0..row {
-                    let ray = camera.pixel_ray(i as u32, j as u32, w, h);
-                    let t = marcher.trace(&ray, &cfg.march);
-                    tr[i] = t;
-                    if let (Some(nh), true) = (normal_h, t.is_hit()) {
-                        let p = ray.at(t.t);
-                        let nv = normal_tetrahedron(field, p, nh);
-                        if !nr.is_empty() {
-                            nr[i] = nv;
+            .for_each(|(b, ((tr, nr), sr))| {
+                let rows = tr.len() / row;
+                for x0 in (0..row).step_by(TILE) {
+                    for y in 0..rows {
+                        let j = (b * TILE + y) as u32;
+                        for i in x0..(x0 + TILE).min(row) {
+                            let k = y * row + i;
+                            let ray = camera.pixel_ray(i as u32, j, w, h);
+                            let t = marcher.trace(&ray, &cfg.march);
+                            tr[k] = t;
+                            if let (Some(nh), true) = (normal_h, t.is_hit()) {
+                                let p = ray.at(t.t);
+                                let nv = normal_tetrahedron(field, p, nh);
+                                if !nr.is_empty() {
+                                    nr[k] = nv;
+                                }
+                                if let Some(sc) = &cfg.shading {
+                                    sr[k] = shade::shade_point(field, p, nv, sc, &cfg.march);
+                                }
+                            } else if !sr.is_empty() {
+                                sr[k] = shade::background(ray.dir, camera.up);
+                            }
                         }
-                        if let Some(sc) = &cfg.shading {
-                            sr[i] = shade::shade_point(field, p, nv, sc, &cfg.march);
-                        }
-                    } else if !sr.is_empty() {
-                        sr[i] = shade::background(ray.dir, camera.up);
                     }
                 }
             });
