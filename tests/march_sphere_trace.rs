@@ -214,3 +214,81 @@ fn enhanced_takes_fewer_steps_than_plain_on_the_grazing_scene() {
     }
     assert!(differ <= plain.traces.len() / 50, "{differ} masks differ");
 }
+
+#[test]
+fn pixel_scaled_epsilon_stops_earlier_but_within_its_own_tolerance() {
+    // A far sphere seen through a pinhole: with eps(t) = max(eps, t * slope) rays stop once
+    // within a pixel's footprint, in fewer steps, and still within eps(t) / cos of the truth.
+    let c = Vec3::new(0.0, 0.0, 40.0);
+    let s = sphere(1.0).translate(c);
+    let cam = Camera::pinhole(Vec3::ZERO, c, Vec3::Y, 4.0).unwrap();
+    let (w, h) = (64, 64);
+    let base = MarchConfig {
+        eps: 1e-6,
+        far: 100.0,
+        max_steps: 1000,
+        ..MarchConfig::SEED
+    };
+    let slope = cam.pixel_slope(h).unwrap();
+    let scaled = MarchConfig {
+        pixel_eps: Some(slope),
+        ..base
+    };
+    let (mut steps_plain, mut steps_scaled, mut hits) = (0u64, 0u64, 0);
+    for j in 0..h {
+        for i in 0..w {
+            let ray = cam.pixel_ray(i, j, w, h);
+            let (truth, closest) = ray_sphere(ray.origin, ray.dir, c, 1.0);
+            let a = sphere_trace(&s, &ray, &base);
+            let b = sphere_trace(&s, &ray, &scaled);
+            steps_plain += u64::from(a.steps);
+            steps_scaled += u64::from(b.steps);
+            match truth {
+                Some((t_true, cos)) if closest < 0.99 => {
+                    hits += 1;
+                    let t = b.hit_t().expect("scaled eps must still hit");
+                    let err = t_true - t as f64;
+                    // Never past the surface (up to f32 rounding of t near 40), and short of it
+                    // by at most eps(t) / cos.
+                    let tol = scaled.eps_at(t) as f64 / cos.max(0.05) + 1e-4;
+                    assert!(err >= -1e-4 && err <= tol, "err {err} tol {tol}");
+                }
+                _ => {}
+            }
+        }
+    }
+    assert!(hits > 500);
+    assert!(steps_scaled < steps_plain, "{steps_scaled} vs {steps_plain}");
+}
+
+#[test]
+fn orthographic_render_of_a_sphere_has_the_analytic_disc() {
+    let s = sphere(1.0);
+    let cam = Camera::orthographic(Vec3::new(0.0, 0.0, -3.0), Vec3::ZERO, Vec3::Y, 2.5).unwrap();
+    let (w, h) = (80, 80);
+    let rc = RenderConfig {
+        width: w,
+        height: h,
+        march: MarchConfig::default(),
+        shading: None,
+        normals: Some(1e-3),
+    };
+    let f = render(&Marcher::Sphere(&s), &cam, &rc);
+    for j in 0..h {
+        for i in 0..w {
+            let ray = cam.pixel_ray(i, j, w, h);
+            let rr = (ray.origin.x.powi(2) + ray.origin.y.powi(2)).sqrt();
+            let k = (j * w + i) as usize;
+            let tr = f.traces[k];
+            if rr < 0.98 {
+                let t_true = 3.0 - (1.0 - rr * rr).sqrt();
+                assert!((tr.hit_t().unwrap() - t_true).abs() < 0.01, "pixel {i},{j}");
+                // Tetrahedron normal of the exact sphere: radial.
+                let p = ray.at(tr.t);
+                assert!((f.normals[k] - p.normalize()).length() < 1e-2);
+            } else if rr > 1.0 + rc.march.eps {
+                assert!(!tr.is_hit(), "pixel {i},{j} at radius {rr}");
+            }
+        }
+    }
+}
