@@ -258,7 +258,10 @@ fn pixel_scaled_epsilon_stops_earlier_but_within_its_own_tolerance() {
         }
     }
     assert!(hits > 500);
-    assert!(steps_scaled < steps_plain, "{steps_scaled} vs {steps_plain}");
+    assert!(
+        steps_scaled < steps_plain,
+        "{steps_scaled} vs {steps_plain}"
+    );
 }
 
 #[test]
