@@ -60,3 +60,55 @@ fn one_thread_and_many_threads_render_the_same_frame() {
     };
     assert!(f.marcher(Method::Dda).is_err());
 }
+
+#[test]
+fn soft_shadows_on_a_grid_match_the_analytic_field_near_the_box_boundary() {
+    // Regression: shadow rays sampled the grid just past its sample box, where its field is only
+    // a floor of about a voxel, and lit faces near the boundary came out speckled and banded.
+    // Oracle: the same shadow computed on the analytic sphere the grid was baked from.
+    use glam::Vec3;
+    use sdfbake::march::MarchConfig;
+    use sdfbake::render::shade::shadow;
+    use sdfbake::sdf::{Sdf, sphere};
+    let s = sphere(1.0);
+    let grid = Field::Analytic {
+        sdf: Box::new(s),
+        view: None,
+    }
+    .baked(64)
+    .unwrap();
+    let march = MarchConfig::default();
+    let mut worst = 0.0f32;
+    for i in 0..40 {
+        let a = i as f32 * 0.157;
+        let n = Vec3::new(a.cos(), 0.3 * (a * 1.7).sin(), a.sin()).normalize();
+        let p = n; // on the unit sphere
+        for light in [
+            Vec3::Y,
+            Vec3::new(0.2, 0.98, 0.0),
+            Vec3::new(-0.5, 0.7, 0.5),
+        ] {
+            let light = light.normalize();
+            if n.dot(light) <= 0.05 {
+                continue;
+            }
+            let cfg = |f: &dyn Sdf, h: f32| ShadeConfig {
+                light_dir: light,
+                shadows: sdfbake::render::Shadows::Soft { k: 12.0 },
+                ambient_occlusion: false,
+                ambient: 0.0,
+                albedo: Vec3::ONE,
+                scale: 0.25 * f.bounds().unwrap().diagonal(),
+                normal_h: h,
+            };
+            let g = grid.sdf();
+            let sg = shadow(g, p, n, &cfg(g, grid.normal_h()), &march);
+            let sa = shadow(&s, p, n, &cfg(&s, grid.normal_h()), &march);
+            worst = worst.max((sg - sa).abs());
+        }
+    }
+    assert!(
+        worst < 0.15,
+        "grid soft shadow differs from the analytic one by {worst}"
+    );
+}

@@ -5,7 +5,7 @@
 
 use glam::Vec3;
 
-use crate::march::{MarchConfig, Ray, sphere_trace};
+use crate::march::{MarchConfig, Ray, ray_box, sphere_trace};
 use crate::sdf::Sdf;
 
 /// Shadow model.
@@ -87,8 +87,13 @@ pub fn shade_point(
 /// Light visibility in `[0, 1]` from `p` towards the light.
 #[must_use]
 pub fn shadow(field: &dyn Sdf, p: Vec3, n: Vec3, cfg: &ShadeConfig, march: &MarchConfig) -> f32 {
-    // Leave the surface first: the shadow ray would otherwise hit its own start point.
-    let start = p + n * (4.0 * march.eps).max(1e-3 * cfg.scale);
+    // Leave the surface first: the shadow ray would otherwise hit its own start point. On a
+    // grid the interpolant wobbles within about a voxel of the surface (normal_h is half a
+    // voxel there), which would otherwise shadow flat faces in stripes.
+    let start = p + n
+        * (4.0 * march.eps)
+            .max(1e-3 * cfg.scale)
+            .max(2.0 * cfg.normal_h);
     match cfg.shadows {
         Shadows::None => 1.0,
         Shadows::Hard => {
@@ -106,24 +111,73 @@ pub fn shadow(field: &dyn Sdf, p: Vec3, n: Vec3, cfg: &ShadeConfig, march: &Marc
                 1.0
             }
         }
-        Shadows::Soft { k } => soft_shadow(field, start, cfg.light_dir, k, cfg.scale, march),
+        Shadows::Soft { k } => {
+            // The penumbra ratio k d / t magnifies field error near the start; on a grid, skip
+            // the first two voxels (4 normal_h), where interpolation error bands it.
+            let t0 = (0.01 * cfg.scale).max(4.0 * cfg.normal_h);
+            // Nothing occludes outside the field's bounds, and there a grid's field is only a
+            // loose lower bound (a few voxels near its box) that would read as a near miss.
+            let ray = Ray {
+                origin: start,
+                dir: cfg.light_dir,
+            };
+            let t_max = match field.bounds() {
+                Some(b) => match ray_box(&ray, &b) {
+                    Some((_, t1)) => t1.min(march.far),
+                    None => return 1.0,
+                },
+                None => march.far,
+            };
+            soft_shadow(field, start, cfg.light_dir, k, t0, t_max, cfg.scale, march)
+        }
     }
 }
 
-/// Quilez's soft shadow: march towards the light and keep `min(k d / t)`, the narrowest angle
-/// (relative to `k`) at which the ray passed a surface.
-fn soft_shadow(field: &dyn Sdf, o: Vec3, l: Vec3, k: f32, scale: f32, march: &MarchConfig) -> f32 {
+/// Quilez's soft shadow: march towards the light (up to `t_max`) and keep `min(k d / t)`, the narrowest angle
+/// (relative to `k`) at which the ray passed a surface. With S. Aaltonen's refinement (GDC 2018,
+/// in Quilez's article): the spheres of two successive samples locate the closest approach
+/// between them, so the estimate does not band with the sample spacing (visible on grids, whose
+/// interpolated distances make the spacing irregular).
+fn soft_shadow(
+    field: &dyn Sdf,
+    o: Vec3,
+    l: Vec3,
+    k: f32,
+    t0: f32,
+    t_max: f32,
+    scale: f32,
+    march: &MarchConfig,
+) -> f32 {
     let inv_l = 1.0 / field.lipschitz().max(1.0);
     let mut res = 1.0f32;
-    let mut t = 0.01 * scale;
+    let mut t = t0;
+    // Radius of the previous sample's sphere and the step taken since (0: no previous sample).
+    let mut prev = 0.0f32;
+    let mut step = 0.0f32;
     for _ in 0..march.max_steps.min(128) {
+        // Stop before sampling past the bounds: a grid's value just outside its box is a
+        // conservative floor (about a voxel), which would read as a near miss.
+        if t > t_max {
+            break;
+        }
         let d = field.distance(o + l * t) * inv_l;
         if d < march.eps {
             return 0.0;
         }
-        res = res.min(k * d / t);
-        t += d.clamp(0.005 * scale, 0.5 * scale);
-        if res < 1e-3 || t > march.far {
+        // Closest approach between this sample and the previous one: the spheres of radius
+        // `prev` (a step `step` back) and `d` meet in a circle `y` back from t, of radius dd.
+        // (Quilez's form y = d^2 / 2 prev assumes the step equals prev; ours is clamped.)
+        let (y, dd) = if step > 0.0 {
+            let y = ((d * d - prev * prev + step * step) / (2.0 * step)).clamp(0.0, d);
+            (y, (d * d - y * y).max(0.0).sqrt())
+        } else {
+            (0.0, d)
+        };
+        res = res.min(k * dd / (t - y).max(1e-6));
+        prev = d;
+        step = d.clamp(0.005 * scale, 0.5 * scale);
+        t += step;
+        if res < 1e-3 {
             break;
         }
     }
