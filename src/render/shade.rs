@@ -128,7 +128,7 @@ pub fn shadow(field: &dyn Sdf, p: Vec3, n: Vec3, cfg: &ShadeConfig, march: &Marc
                 },
                 None => march.far,
             };
-            soft_shadow(field, start, cfg.light_dir, k, t0, t_max, cfg.scale, march)
+            soft_shadow(field, &ray, k, (t0, t_max), cfg.scale, march)
         }
     }
 }
@@ -140,11 +140,9 @@ pub fn shadow(field: &dyn Sdf, p: Vec3, n: Vec3, cfg: &ShadeConfig, march: &Marc
 /// interpolated distances make the spacing irregular).
 fn soft_shadow(
     field: &dyn Sdf,
-    o: Vec3,
-    l: Vec3,
+    ray: &Ray,
     k: f32,
-    t0: f32,
-    t_max: f32,
+    (t0, t_max): (f32, f32),
     scale: f32,
     march: &MarchConfig,
 ) -> f32 {
@@ -160,7 +158,7 @@ fn soft_shadow(
         if t > t_max {
             break;
         }
-        let d = field.distance(o + l * t) * inv_l;
+        let d = field.distance(ray.at(t)) * inv_l;
         if d < march.eps {
             return 0.0;
         }
