@@ -164,10 +164,16 @@ fn soft_shadow(
         }
         // Closest approach between this sample and the previous one: the spheres of radius
         // `prev` (a step `step` back) and `d` meet in a circle `y` back from t, of radius dd.
-        // (Quilez's form y = d^2 / 2 prev assumes the step equals prev; ours is clamped.)
-        let (y, dd) = if step > 0.0 {
-            let y = ((d * d - prev * prev + step * step) / (2.0 * step)).clamp(0.0, d);
-            (y, (d * d - y * y).max(0.0).sqrt())
+        // (Quilez's form y = d^2 / 2 prev assumes the step equals prev; ours is clamped.) Only
+        // a circle between the two samples is a closest approach; otherwise (one sphere inside
+        // the other, the ray moving straight away) the sample itself is used.
+        let y = if step > 0.0 {
+            (d * d - prev * prev + step * step) / (2.0 * step)
+        } else {
+            0.0
+        };
+        let (y, dd) = if y > 0.0 && y < step && y < d {
+            (y, (d * d - y * y).sqrt())
         } else {
             (0.0, d)
         };
