@@ -41,8 +41,10 @@ pub mod aabb;
 pub mod bake;
 pub mod error;
 pub mod grid;
+pub mod march;
 pub mod mesh;
 pub mod query;
+pub mod render;
 pub mod sdf;
 
 pub use aabb::Aabb;

@@ -7,6 +7,9 @@ mod bake;
 mod common;
 mod info;
 mod query;
+mod input;
+mod ray;
+mod render;
 
 use std::process::ExitCode;
 
@@ -40,6 +43,10 @@ enum Command {
     Query(query::Args),
     /// Bake a mesh into a signed distance grid.
     Bake(bake::Args),
+    /// Render a field (scene:NAME, grid or mesh) to PNG or EXR; report rays, steps and speed.
+    Render(render::Args),
+    /// March one ray and print every step and the hit (t, steps, normal).
+    Ray(ray::Args),
 }
 
 /// Parses the command line, runs it and maps the outcome to an exit code.
@@ -75,6 +82,8 @@ fn run(command: Command) -> anyhow::Result<Outcome> {
         Command::Info(a) => info::run(a),
         Command::Query(a) => query::run(a),
         Command::Bake(a) => bake::run(a),
+        Command::Render(a) => render::run(a),
+        Command::Ray(a) => ray::run(a),
     }
 }
 

@@ -1,0 +1,67 @@
+//! Resolving a command's INPUT argument to a field: `scene:NAME` (built-in analytic scenes), a
+//! grid file (native, NPY with sidecar, EXR; recognised by content), or a mesh (`.obj`, `.gltf`,
+//! `.glb`; baked on the fly at `--res`).
+
+use std::path::Path;
+
+use sdfbake::grid::GridSpec;
+use sdfbake::query::{MeshSdf, SignMethod};
+use sdfbake::render::Field;
+use sdfbake::sdf::scenes::{self, SCENE_NAMES};
+use sdfbake::{Error, Result};
+
+/// How inputs that need work are turned into fields.
+#[derive(Clone, Copy, Debug)]
+pub struct InputOptions {
+    /// Samples along the longest axis when a mesh is baked on the fly.
+    pub res: u32,
+}
+
+/// The field named by `input`:
+///
+/// - `scene:NAME`: a built-in analytic scene ([`SCENE_NAMES`]); an unknown name is an error
+///   listing the known ones.
+/// - a path with a mesh extension: the mesh, baked densely at `opts.res` samples along its
+///   longest axis (2 voxels of padding, fast-winding signs);
+/// - any other path: a grid file, its format found from its first bytes.
+pub fn load_input(input: &str, opts: &InputOptions) -> Result<Field> {
+    if let Some(name) = input.strip_prefix("scene:") {
+        let s = scenes::scene(name).ok_or_else(|| {
+            Error::InvalidArgument(format!(
+                "unknown scene '{name}' (known: {})",
+                SCENE_NAMES
+                    .iter()
+                    .map(|n| format!("scene:{n}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ))
+        })?;
+        return Ok(Field::Analytic {
+            sdf: s.sdf,
+            view: Some(s.view),
+        });
+    }
+    let path = Path::new(input);
+    if !path.exists() {
+        return Err(Error::io(
+            path,
+            std::io::Error::new(std::io::ErrorKind::NotFound, "no such file"),
+        ));
+    }
+    if is_mesh_path(path) {
+        let (mesh, _) = sdfbake::mesh::load(path)?;
+        let sdf = MeshSdf::new(&mesh, SignMethod::FastWinding);
+        let spec = GridSpec::from_bounds_res(mesh.bounds(), opts.res, 2.0)?;
+        let (grid, _) = sdfbake::bake::bake_mesh(&sdf, &spec, None);
+        return Ok(Field::Grid(Box::new(grid)));
+    }
+    let (grid, _meta) = sdfbake::grid::io::load(path)?;
+    Ok(Field::Grid(Box::new(grid)))
+}
+
+/// True for file names with a mesh extension (`.obj`, `.gltf`, `.glb`, any case).
+pub fn is_mesh_path(path: &Path) -> bool {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| ["obj", "gltf", "glb"].contains(&e.to_ascii_lowercase().as_str()))
+}
