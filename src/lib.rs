@@ -41,6 +41,7 @@ pub mod aabb;
 pub mod bake;
 pub mod error;
 pub mod grid;
+pub mod measure;
 pub mod mesh;
 pub mod query;
 pub mod sdf;

@@ -1,0 +1,749 @@
+//! Resolution sweeps: bake a field at several resolutions, measure each grid against a
+//! reference (near the surface, uniformly, on the surface, by sharp feature, optionally
+//! through the analytic -> mesh -> grid chain and through a renderer), fit convergence orders,
+//! and write `sweep.csv` and `sweep.md`.
+//!
+//! The driver takes the bake and the renderer as closures, so any bake (analytic field, mesh,
+//! narrow band) and any marcher plug in without this module knowing them.
+
+use std::io::Write;
+use std::path::Path;
+
+use glam::Vec3;
+use serde::Serialize;
+
+use super::chain::{ChainSplit, split};
+use super::reference::{Feature, Reference, ReferenceKind};
+use super::samples::SampleSet;
+use super::stats::{
+    CompareOptions, ErrorStats, OrderFit, Summary, compare, compare_grouped, convergence_order,
+    normal_angle_error, surface_error,
+};
+use crate::bake::bake_field;
+use crate::error::{Error, Result};
+use crate::grid::io::write_atomic;
+use crate::grid::{DenseGrid, MAX_DIM};
+
+/// What to sweep and how densely to measure.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SweepConfig {
+    /// Resolutions (samples along the longest axis of each grid), in the order given.
+    pub resolutions: Vec<u32>,
+    /// Points per sample set.
+    pub samples: usize,
+    /// Half-width of the near-surface band, in voxels of each grid.
+    pub band_voxels: f32,
+    /// Seed of every sample set.
+    pub seed: u64,
+    /// Measure `|grad| - 1` of each grid on the near-surface set (six evaluations per point).
+    pub gradient: bool,
+}
+
+impl Default for SweepConfig {
+    fn default() -> Self {
+        SweepConfig {
+            resolutions: vec![16, 32, 64, 128, 256],
+            samples: 20_000,
+            band_voxels: 2.0,
+            seed: 1,
+            gradient: true,
+        }
+    }
+}
+
+impl SweepConfig {
+    /// Checks the configuration: at least one resolution, each in `2..=MAX_DIM`, no repeats,
+    /// at least one sample, a positive finite band.
+    pub fn validate(&self) -> Result<()> {
+        if self.resolutions.is_empty() {
+            return Err(Error::InvalidArgument(
+                "a sweep needs at least one resolution".into(),
+            ));
+        }
+        for (i, &r) in self.resolutions.iter().enumerate() {
+            if !(2..=MAX_DIM).contains(&r) {
+                return Err(Error::InvalidArgument(format!(
+                    "resolution {r} must be between 2 and {MAX_DIM}"
+                )));
+            }
+            if self.resolutions[..i].contains(&r) {
+                return Err(Error::InvalidArgument(format!(
+                    "resolution {r} is listed twice"
+                )));
+            }
+        }
+        if self.samples == 0 {
+            return Err(Error::InvalidArgument(
+                "the number of samples must be at least 1".into(),
+            ));
+        }
+        if !(self.band_voxels > 0.0 && self.band_voxels.is_finite()) {
+            return Err(Error::InvalidArgument(format!(
+                "band {} must be a positive number of voxels",
+                self.band_voxels
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// One bake, as the sweep's bake closure returns it.
+#[derive(Clone, Debug)]
+pub struct Baked {
+    /// The grid.
+    pub grid: DenseGrid,
+    /// Wall-clock seconds the bake took.
+    pub seconds: f64,
+    /// Bytes the baked representation takes (for a dense grid, 4 per sample).
+    pub bytes: u64,
+}
+
+/// What a renderer reports about one image of a grid; the sweep measures the hits against the
+/// reference.
+#[derive(Clone, Debug, Default)]
+pub struct RenderStats {
+    /// Wall-clock seconds for the image.
+    pub seconds: f64,
+    /// Rays traced.
+    pub rays: usize,
+    /// Mean march steps per ray.
+    pub mean_steps: f64,
+    /// World-space hit points.
+    pub hits: Vec<Vec3>,
+    /// The renderer's normal at each hit (same order as `hits`).
+    pub normals: Vec<Vec3>,
+}
+
+/// A renderer's figures and the error of its hits.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct RenderRow {
+    /// Wall-clock seconds for the image.
+    pub seconds: f64,
+    /// Rays traced.
+    pub rays: usize,
+    /// Rays that hit.
+    pub hits: usize,
+    /// Mean march steps per ray.
+    pub mean_steps: f64,
+    /// `|reference(hit)|`, world units.
+    pub surface_error: Summary,
+    /// Angle between the rendered normal and the reference gradient, degrees.
+    pub normal_error_deg: Summary,
+}
+
+/// Error by sharp feature for references that have them.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct FeatureErrors {
+    /// A point is an edge (corner) point when within this distance of an edge (corner):
+    /// `2 * band + 4 * voxel_size`, wide enough that every near-surface point whose cell
+    /// meets an edge, a corner or the medial planes running inwards from the edges is in
+    /// the edge or corner group.
+    pub radius: f32,
+    /// Near-surface error away from edges and corners.
+    pub face: ErrorStats,
+    /// Near-surface error near edges.
+    pub edge: ErrorStats,
+    /// Near-surface error near corners.
+    pub corner: ErrorStats,
+}
+
+impl FeatureErrors {
+    /// The stats of one feature.
+    #[must_use]
+    pub fn get(&self, f: Feature) -> &ErrorStats {
+        match f {
+            Feature::Face => &self.face,
+            Feature::Edge => &self.edge,
+            Feature::Corner => &self.corner,
+        }
+    }
+}
+
+/// The measurements of one resolution.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SweepRow {
+    /// Requested resolution.
+    pub res: u32,
+    /// Grid samples per axis.
+    pub dims: [u32; 3],
+    /// Voxel size (the `h` of the convergence fits), world units.
+    pub voxel_size: f32,
+    /// Bake wall-clock seconds.
+    pub bake_seconds: f64,
+    /// Bytes of the baked grid.
+    pub bytes: u64,
+    /// Near-surface band half-width, world units (`band_voxels * voxel_size`).
+    pub band: f32,
+    /// Error within the band (with `|grad| - 1` when configured).
+    pub near: ErrorStats,
+    /// Error over points uniform in the reference's box.
+    pub uniform: ErrorStats,
+    /// Error on the reference's zero set.
+    pub surface: ErrorStats,
+    /// Near-surface error by sharp feature, when the reference has them.
+    pub features: Option<FeatureErrors>,
+    /// Tessellation / grid split of the near-surface error, when an analytic field behind a
+    /// mesh reference was given.
+    pub chain: Option<ChainSplit>,
+    /// Renderer figures, when a renderer was given.
+    pub render: Option<RenderRow>,
+}
+
+/// Fitted convergence orders (slope of log error against log voxel size).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Orders {
+    /// Near-surface RMS error: the sweep's `convergence_order`.
+    pub near_rms: Option<OrderFit>,
+    /// Near-surface max error.
+    pub near_max: Option<OrderFit>,
+    /// Uniform RMS error.
+    pub uniform_rms: Option<OrderFit>,
+    /// On-surface RMS error.
+    pub surface_rms: Option<OrderFit>,
+    /// Near-surface RMS error near faces, edges and corners.
+    pub face_rms: Option<OrderFit>,
+    /// See `face_rms`.
+    pub edge_rms: Option<OrderFit>,
+    /// See `face_rms`.
+    pub corner_rms: Option<OrderFit>,
+}
+
+/// A finished sweep.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Sweep {
+    /// The reference's name (`scene:box`, a mesh path).
+    pub reference: String,
+    /// Analytic or mesh.
+    pub reference_kind: ReferenceKind,
+    /// The reference's description.
+    pub description: String,
+    /// The analytic field behind a mesh reference, when given.
+    pub analytic: Option<String>,
+    /// How it was measured.
+    pub config: SweepConfig,
+    /// Sample points on the surface that every row shares.
+    pub surface_samples: usize,
+    /// Largest coordinate magnitude of the reference's box: f32 rounding of positions and
+    /// distances is relative to it.
+    pub scale: f32,
+    /// One row per resolution.
+    pub rows: Vec<SweepRow>,
+    /// Fitted orders.
+    pub orders: Orders,
+}
+
+impl Sweep {
+    /// The headline figure: order of the near-surface RMS error.
+    #[must_use]
+    pub fn convergence_order(&self) -> Option<f64> {
+        self.orders.near_rms.map(|f| f.order)
+    }
+}
+
+/// Runs a sweep: for each resolution, `bake(res)` makes a grid; the grid is compared with
+/// `reference` on three seeded sample sets (near the surface within `band_voxels` of that
+/// grid's voxels, uniform in the reference's box, on the surface); when the reference has
+/// sharp features the near-surface error is also split by feature; when `analytic` is given
+/// (the exact field a mesh reference tessellates), the near-surface error is split into
+/// tessellation and grid parts (with a grid baked from `analytic` on the same spec); when
+/// `render` is given, its hits are measured against the reference. `progress(done, total)` is
+/// called after each resolution.
+///
+/// Errors come only from the configuration and from `bake`.
+pub fn sweep(
+    cfg: &SweepConfig,
+    reference: &Reference,
+    analytic: Option<&Reference>,
+    bake: &mut dyn FnMut(u32) -> Result<Baked>,
+    render: Option<&dyn Fn(&DenseGrid) -> RenderStats>,
+    progress: Option<&dyn Fn(u64, u64)>,
+) -> Result<Sweep> {
+    cfg.validate()?;
+    let rf = reference.field();
+    let b = reference.bounds;
+    let diag = b.diagonal().max(f32::MIN_POSITIVE);
+    let uniform = SampleSet::uniform(b, cfg.samples, cfg.seed);
+    let surface = SampleSet::on_surface(
+        rf,
+        b,
+        0.01 * diag,
+        cfg.samples,
+        cfg.seed.wrapping_add(1),
+        1e-6 * diag,
+    );
+    let mut rows = Vec::with_capacity(cfg.resolutions.len());
+    for (i, &res) in cfg.resolutions.iter().enumerate() {
+        let baked = bake(res)?;
+        let grid = &baked.grid;
+        let spec = *grid.spec();
+        let h = spec.voxel_size;
+        let band = cfg.band_voxels * h;
+        let sb = spec.sample_bounds();
+        let pb = b.padded(band);
+        let near_box = crate::aabb::Aabb::new(pb.min.max(sb.min), pb.max.min(sb.max));
+        let near = SampleSet::near_surface(rf, near_box, band, cfg.samples, cfg.seed + 2);
+        let near_opts = CompareOptions {
+            gradient_step: cfg.gradient.then_some(0.1 * h),
+        };
+        let plain = CompareOptions::default();
+        let near_stats = compare(grid, rf, &near.points, &near_opts);
+        let features = reference.has_features().then(|| {
+            let radius = 2.0 * band + 4.0 * h;
+            let groups: Vec<usize> = near
+                .points
+                .iter()
+                .map(|&p| reference.feature(p, radius).map_or(3, Feature::index))
+                .collect();
+            let s = compare_grouped(grid, rf, &near.points, &groups, 3, &plain);
+            FeatureErrors {
+                radius,
+                face: s[0],
+                edge: s[1],
+                corner: s[2],
+            }
+        });
+        let chain = analytic.map(|a| {
+            let ag = bake_field(a.field(), &spec, None);
+            split(a.field(), rf, grid, &ag, &near.points)
+        });
+        let render = render.map(|r| {
+            let st = r(grid);
+            RenderRow {
+                seconds: st.seconds,
+                rays: st.rays,
+                hits: st.hits.len(),
+                mean_steps: st.mean_steps,
+                surface_error: surface_error(rf, &st.hits),
+                normal_error_deg: normal_angle_error(rf, &st.hits, &st.normals, 0.1 * h),
+            }
+        });
+        rows.push(SweepRow {
+            res,
+            dims: spec.dims.to_array(),
+            voxel_size: h,
+            bake_seconds: baked.seconds,
+            bytes: baked.bytes,
+            band,
+            near: near_stats,
+            uniform: compare(grid, rf, &uniform.points, &plain),
+            surface: compare(grid, rf, &surface.points, &plain),
+            features,
+            chain,
+            render,
+        });
+        if let Some(p) = progress {
+            p(i as u64 + 1, cfg.resolutions.len() as u64);
+        }
+    }
+    let orders = fit_orders(&rows);
+    Ok(Sweep {
+        reference: reference.name.clone(),
+        reference_kind: reference.kind,
+        description: reference.description.clone(),
+        analytic: analytic.map(|a| a.name.clone()),
+        config: cfg.clone(),
+        surface_samples: surface.points.len(),
+        scale: b.min.abs().max(b.max.abs()).max_element(),
+        rows,
+        orders,
+    })
+}
+
+fn fit_orders(rows: &[SweepRow]) -> Orders {
+    let hs: Vec<f64> = rows.iter().map(|r| r.voxel_size as f64).collect();
+    let fit = |f: &dyn Fn(&SweepRow) -> Option<f64>| {
+        let (h, e): (Vec<f64>, Vec<f64>) = rows
+            .iter()
+            .zip(&hs)
+            .filter_map(|(r, &h)| f(r).map(|e| (h, e)))
+            .unzip();
+        convergence_order(&h, &e)
+    };
+    let feat = |k: Feature| {
+        fit(&move |r: &SweepRow| {
+            r.features
+                .as_ref()
+                .map(|f| f.get(k))
+                .filter(|s| s.count > 0)
+                .map(|s| s.rms)
+        })
+    };
+    let nonempty = |s: &ErrorStats, v: f64| (s.count > 0).then_some(v);
+    Orders {
+        near_rms: fit(&|r| nonempty(&r.near, r.near.rms)),
+        near_max: fit(&|r| nonempty(&r.near, r.near.max)),
+        uniform_rms: fit(&|r| nonempty(&r.uniform, r.uniform.rms)),
+        surface_rms: fit(&|r| nonempty(&r.surface, r.surface.rms)),
+        face_rms: feat(Feature::Face),
+        edge_rms: feat(Feature::Edge),
+        corner_rms: feat(Feature::Corner),
+    }
+}
+
+/// Below this many units in the last place of the reference box's size, an error is f32
+/// rounding rather than a property of the grid.
+const ROUNDING_ULPS: f64 = 16.0;
+
+/// One paragraph on where the error concentrates, computed from the finest row that has
+/// per-feature figures, or `None` when the reference has no sharp features.
+#[must_use]
+pub fn feature_verdict(s: &Sweep) -> Option<String> {
+    let row = s.rows.iter().rev().find(|r| r.features.is_some())?;
+    let f = row.features.as_ref()?;
+    let rounding = ROUNDING_ULPS * f32::EPSILON as f64 * (s.scale as f64).max(1.0);
+    let mut out = format!("At resolution {} (h = {:.4}): ", row.res, row.voxel_size);
+    let face = &f.face;
+    if face.count == 0 {
+        out.push_str("no near-surface point is away from the edges at this resolution; ");
+    } else if face.max <= rounding {
+        out.push_str(&format!(
+            "near faces the max error is {:.2e}, f32 rounding: the field is linear there and trilinear interpolation reproduces it exactly; ",
+            face.max
+        ));
+    } else {
+        out.push_str(&format!(
+            "near faces the max error is {:.2e} (RMS {:.2e}); ",
+            face.max, face.rms
+        ));
+    }
+    let mut worse = Vec::new();
+    for (k, stats, order) in [
+        (Feature::Edge, &f.edge, s.orders.edge_rms),
+        (Feature::Corner, &f.corner, s.orders.corner_rms),
+    ] {
+        if stats.count == 0 {
+            continue;
+        }
+        let ord = order.map_or("no fit".to_string(), |o| format!("order {:.2}", o.order));
+        out.push_str(&format!(
+            "near {}s it is {:.2e} (RMS {:.2e}, RMS converging at {ord}); ",
+            k.name(),
+            stats.max,
+            stats.rms
+        ));
+        let degraded = stats.max > 10.0 * face.max.max(rounding)
+            || order.is_some_and(|o| o.order < SMOOTH_ORDER_LOW);
+        if degraded {
+            worse.push(k.name());
+        }
+    }
+    if worse.is_empty() {
+        out.push_str("the error does not concentrate at edges or corners.");
+    } else {
+        out.push_str(&format!(
+            "the grid degrades at {}: the distance field is not smooth there (curvature 1/r around edges and corners outside, a gradient kink on the medial planes inside), so trilinear interpolation loses its second order.",
+            worse
+                .iter()
+                .map(|w| format!("{w}s"))
+                .collect::<Vec<_>>()
+                .join(" and ")
+        ));
+    }
+    Some(out)
+}
+
+/// Trilinear interpolation of a smooth field converges at order 2; fitted orders from 1.7 up
+/// count as that.
+pub const SMOOTH_ORDER_LOW: f64 = 1.7;
+
+fn fit_text(f: Option<OrderFit>) -> String {
+    f.map_or("n/a".into(), |f| format!("{:.2}", f.order))
+}
+
+fn csv_header(s: &Sweep) -> Vec<String> {
+    let mut h: Vec<String> = [
+        "res",
+        "nx",
+        "ny",
+        "nz",
+        "voxel_size",
+        "bake_seconds",
+        "grid_bytes",
+        "band",
+        "near_count",
+        "near_max",
+        "near_mean",
+        "near_rms",
+        "near_bias",
+        "near_wrong_sign",
+        "grad_norm_mean",
+        "grad_norm_rms",
+        "grad_norm_max_abs",
+        "uniform_count",
+        "uniform_max",
+        "uniform_mean",
+        "uniform_rms",
+        "uniform_wrong_sign",
+        "surface_count",
+        "surface_max",
+        "surface_mean",
+        "surface_rms",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    if s.rows.iter().any(|r| r.features.is_some()) {
+        h.push("feature_radius".into());
+        for f in Feature::ALL {
+            for m in ["count", "max", "rms"] {
+                h.push(format!("{}_{m}", f.name()));
+            }
+        }
+    }
+    if s.rows.iter().any(|r| r.chain.is_some()) {
+        for part in ["tessellation", "grid", "total", "grid_from_analytic"] {
+            h.push(format!("{part}_max"));
+            h.push(format!("{part}_rms"));
+        }
+    }
+    if s.rows.iter().any(|r| r.render.is_some()) {
+        for c in [
+            "render_seconds",
+            "rays",
+            "hits",
+            "mean_steps",
+            "hit_surface_max",
+            "hit_surface_rms",
+            "normal_deg_max",
+            "normal_deg_mean",
+        ] {
+            h.push(c.into());
+        }
+    }
+    h
+}
+
+fn csv_row(s: &Sweep, r: &SweepRow) -> Vec<String> {
+    let g = r.near.gradient;
+    let opt = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:e}"));
+    let mut c = vec![
+        r.res.to_string(),
+        r.dims[0].to_string(),
+        r.dims[1].to_string(),
+        r.dims[2].to_string(),
+        format!("{:e}", r.voxel_size),
+        format!("{:e}", r.bake_seconds),
+        r.bytes.to_string(),
+        format!("{:e}", r.band),
+        r.near.count.to_string(),
+        format!("{:e}", r.near.max),
+        format!("{:e}", r.near.mean),
+        format!("{:e}", r.near.rms),
+        format!("{:e}", r.near.bias),
+        r.near.wrong_sign.to_string(),
+        opt(g.map(|g| g.mean)),
+        opt(g.map(|g| g.rms)),
+        opt(g.map(|g| g.max_abs)),
+        r.uniform.count.to_string(),
+        format!("{:e}", r.uniform.max),
+        format!("{:e}", r.uniform.mean),
+        format!("{:e}", r.uniform.rms),
+        r.uniform.wrong_sign.to_string(),
+        r.surface.count.to_string(),
+        format!("{:e}", r.surface.max),
+        format!("{:e}", r.surface.mean),
+        format!("{:e}", r.surface.rms),
+    ];
+    if s.rows.iter().any(|r| r.features.is_some()) {
+        match &r.features {
+            Some(f) => {
+                c.push(format!("{:e}", f.radius));
+                for k in Feature::ALL {
+                    let e = f.get(k);
+                    c.push(e.count.to_string());
+                    c.push(format!("{:e}", e.max));
+                    c.push(format!("{:e}", e.rms));
+                }
+            }
+            None => c.extend(std::iter::repeat_n(String::new(), 10)),
+        }
+    }
+    if s.rows.iter().any(|r| r.chain.is_some()) {
+        match &r.chain {
+            Some(ch) => {
+                for e in [&ch.tessellation, &ch.grid, &ch.total, &ch.grid_from_analytic] {
+                    c.push(format!("{:e}", e.max));
+                    c.push(format!("{:e}", e.rms));
+                }
+            }
+            None => c.extend(std::iter::repeat_n(String::new(), 8)),
+        }
+    }
+    if s.rows.iter().any(|r| r.render.is_some()) {
+        match &r.render {
+            Some(x) => c.extend([
+                format!("{:e}", x.seconds),
+                x.rays.to_string(),
+                x.hits.to_string(),
+                format!("{:e}", x.mean_steps),
+                format!("{:e}", x.surface_error.max),
+                format!("{:e}", x.surface_error.rms),
+                format!("{:e}", x.normal_error_deg.max),
+                format!("{:e}", x.normal_error_deg.mean),
+            ]),
+            None => c.extend(std::iter::repeat_n(String::new(), 8)),
+        }
+    }
+    c
+}
+
+/// The sweep as CSV text: a header line, then one line per resolution. Numbers are plain
+/// (`1.5e-3` style for reals); no field needs quoting. Absent optional figures are empty.
+#[must_use]
+pub fn csv(s: &Sweep) -> String {
+    let mut out = csv_header(s).join(",");
+    out.push('\n');
+    for r in &s.rows {
+        out.push_str(&csv_row(s, r).join(","));
+        out.push('\n');
+    }
+    out
+}
+
+/// The sweep as a Markdown report: what was measured, the main table, the fitted orders, and
+/// the per-feature, chain and render tables when present. `title_note` (e.g. machine and
+/// date, from the CLI) is printed under the title when not empty.
+#[must_use]
+pub fn markdown(s: &Sweep, title_note: &str) -> String {
+    let c = &s.config;
+    let mut o = String::new();
+    o.push_str(&format!("# Resolution sweep: `{}`\n\n", s.reference));
+    if !title_note.is_empty() {
+        o.push_str(&format!("{title_note}\n\n"));
+    }
+    o.push_str(&format!(
+        "Reference ({}): {}.{}\n\n",
+        match s.reference_kind {
+            ReferenceKind::Analytic => "analytic",
+            ReferenceKind::Mesh => "mesh",
+        },
+        s.description,
+        s.analytic
+            .as_ref()
+            .map_or(String::new(), |a| format!(" Analytic field behind it: `{a}`."))
+    ));
+    o.push_str(&format!(
+        "Errors are absolute, in world units, of the trilinear grid against the reference: **near** = {} points uniform within {} voxels of the surface (`|ref| < band`), **uniform** = {} points in the reference's box, **surface** = {} points on the zero set (shared by all rows). Seed {}. `|∇|-1` is the RMS deviation of the grid's gradient norm from 1 on the near set (central differences, step h/10). Order = least-squares slope of log error against log h.\n\n",
+        s.rows.first().map_or(c.samples, |r| r.near.count),
+        c.band_voxels,
+        s.rows.first().map_or(c.samples, |r| r.uniform.count),
+        s.surface_samples,
+        c.seed
+    ));
+    o.push_str("| res | dims | h | bake s | MiB | near max | near mean | near RMS | wrong sign | `|∇|-1` RMS | uniform max | uniform RMS | surface max | surface RMS |\n");
+    o.push_str("|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    for r in &s.rows {
+        o.push_str(&format!(
+            "| {} | {}×{}×{} | {:.4} | {:.3} | {:.2} | {:.2e} | {:.2e} | {:.2e} | {} | {} | {:.2e} | {:.2e} | {:.2e} | {:.2e} |\n",
+            r.res,
+            r.dims[0],
+            r.dims[1],
+            r.dims[2],
+            r.voxel_size,
+            r.bake_seconds,
+            r.bytes as f64 / (1024.0 * 1024.0),
+            r.near.max,
+            r.near.mean,
+            r.near.rms,
+            r.near.wrong_sign,
+            r.near
+                .gradient
+                .map_or("n/a".into(), |g| format!("{:.2e}", g.rms)),
+            r.uniform.max,
+            r.uniform.rms,
+            r.surface.max,
+            r.surface.rms,
+        ));
+    }
+    let ord = &s.orders;
+    o.push_str(&format!(
+        "\n**Convergence order** (near-surface RMS): **{}**{}. Near-surface max: {}; uniform RMS: {}; surface RMS: {}.\n",
+        fit_text(ord.near_rms),
+        ord.near_rms
+            .map_or(String::new(), |f| format!(" (R² = {:.4}, {} points)", f.r_squared, f.points)),
+        fit_text(ord.near_max),
+        fit_text(ord.uniform_rms),
+        fit_text(ord.surface_rms),
+    ));
+    if s.rows.iter().any(|r| r.features.is_some()) {
+        o.push_str("\n## Where the error is\n\n");
+        o.push_str("Near-surface points grouped by the box feature they are near (within `radius = 2·band + 4h` of an edge or corner).\n\n");
+        o.push_str("| res | radius | face n | face max | face RMS | edge n | edge max | edge RMS | corner n | corner max | corner RMS |\n");
+        o.push_str("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+        for r in &s.rows {
+            if let Some(f) = &r.features {
+                o.push_str(&format!(
+                    "| {} | {:.4} | {} | {:.2e} | {:.2e} | {} | {:.2e} | {:.2e} | {} | {:.2e} | {:.2e} |\n",
+                    r.res, f.radius, f.face.count, f.face.max, f.face.rms, f.edge.count, f.edge.max,
+                    f.edge.rms, f.corner.count, f.corner.max, f.corner.rms
+                ));
+            }
+        }
+        o.push_str(&format!(
+            "\nRMS orders: face {}, edge {}, corner {}.\n",
+            fit_text(ord.face_rms),
+            fit_text(ord.edge_rms),
+            fit_text(ord.corner_rms)
+        ));
+        if let Some(v) = feature_verdict(s) {
+            o.push_str(&format!("\n{v}\n"));
+        }
+    }
+    if s.rows.iter().any(|r| r.chain.is_some()) {
+        o.push_str("\n## Tessellation and grid error\n\n");
+        o.push_str("On the near-surface set: **tessellation** = mesh distance vs analytic field, **grid** = grid of the mesh vs mesh distance, **total** = grid of the mesh vs analytic field (at most the sum of the two, point by point), **grid from analytic** = a grid baked straight from the analytic field on the same spec.\n\n");
+        o.push_str("| res | tessellation max | tessellation RMS | grid max | grid RMS | total max | total RMS | grid from analytic max | grid from analytic RMS | bound holds |\n");
+        o.push_str("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|\n");
+        for r in &s.rows {
+            if let Some(ch) = &r.chain {
+                o.push_str(&format!(
+                    "| {} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {} |\n",
+                    r.res,
+                    ch.tessellation.max,
+                    ch.tessellation.rms,
+                    ch.grid.max,
+                    ch.grid.rms,
+                    ch.total.max,
+                    ch.total.rms,
+                    ch.grid_from_analytic.max,
+                    ch.grid_from_analytic.rms,
+                    if ch.max_bound_holds() && ch.triangle_violations == 0 {
+                        "yes"
+                    } else {
+                        "NO"
+                    }
+                ));
+            }
+        }
+    }
+    if s.rows.iter().any(|r| r.render.is_some()) {
+        o.push_str("\n## Rendering\n\n");
+        o.push_str("| res | render s | rays | hits | mean steps | hit surface max | hit surface RMS | normal max ° | normal mean ° |\n");
+        o.push_str("|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+        for r in &s.rows {
+            if let Some(x) = &r.render {
+                o.push_str(&format!(
+                    "| {} | {:.3} | {} | {} | {:.1} | {:.2e} | {:.2e} | {:.2} | {:.2} |\n",
+                    r.res,
+                    x.seconds,
+                    x.rays,
+                    x.hits,
+                    x.mean_steps,
+                    x.surface_error.max,
+                    x.surface_error.rms,
+                    x.normal_error_deg.max,
+                    x.normal_error_deg.mean
+                ));
+            }
+        }
+    }
+    o
+}
+
+/// Writes `text` to `path` atomically.
+pub fn write_text(path: &Path, text: &str) -> Result<()> {
+    write_atomic(path, |w| {
+        w.write_all(text.as_bytes())
+            .map_err(|e| Error::io(path, e))
+    })
+}
