@@ -3,7 +3,9 @@
 //! Exit codes for every subcommand: 0 ok, 1 a requested threshold was exceeded, 2 error (the
 //! message goes to stderr; a panic is reported as an internal error, also with code 2).
 
+mod eval;
 mod info;
+mod sweep;
 
 use std::process::ExitCode;
 
@@ -14,7 +16,6 @@ pub enum Outcome {
     /// Everything asked for was done and met.
     Ok,
     /// The work was done, but a threshold the user set (e.g. `--max-error`) was exceeded.
-    #[allow(dead_code)] // constructed by `eval --max-error`, which lands with the metrics
     ThresholdExceeded,
 }
 
@@ -33,6 +34,10 @@ struct Cli {
 enum Command {
     /// Load a mesh and report its size, bounds and topology.
     Info(info::Args),
+    /// Measure a grid against a reference (mesh or scene:NAME); exit 1 over --max-error.
+    Eval(eval::Args),
+    /// Bake at several resolutions and measure each: sweep.csv, sweep.md, PNG plots.
+    Sweep(sweep::Args),
 }
 
 /// Parses the command line, runs it and maps the outcome to an exit code.
@@ -66,6 +71,8 @@ pub fn main() -> ExitCode {
 fn run(command: Command) -> anyhow::Result<Outcome> {
     match command {
         Command::Info(a) => info::run(a),
+        Command::Eval(a) => eval::run(a),
+        Command::Sweep(a) => sweep::run(a),
     }
 }
 

@@ -8,6 +8,7 @@ use std::sync::Once;
 
 use plotters::prelude::*;
 
+use super::reference::Feature;
 use super::sweep::{Sweep, SweepRow};
 use crate::error::{Error, Result};
 use crate::grid::io::write_atomic;
@@ -18,7 +19,9 @@ static FONT: &[u8] = include_bytes!("../../data/fonts/DejaVuSans.ttf");
 const FAMILY: &str = "sans-serif";
 
 /// Width and height of every plot, pixels.
-pub const PLOT_SIZE: (u32, u32) = (1000, 700);
+pub const PLOT_SIZE: (u32, u32) = (1200, 700);
+/// Width of the legend panel at the right of each plot, pixels.
+const LEGEND_WIDTH: u32 = 340;
 
 fn register_font() {
     static ONCE: Once = Once::new();
@@ -41,6 +44,9 @@ const RED_: RGBColor = RGBColor(214, 39, 40);
 const GREEN_: RGBColor = RGBColor(44, 160, 44);
 const ORANGE_: RGBColor = RGBColor(255, 127, 14);
 const GREY_: RGBColor = RGBColor(90, 90, 90);
+const PURPLE_: RGBColor = RGBColor(148, 103, 189);
+const BROWN_: RGBColor = RGBColor(140, 86, 75);
+const PINK_: RGBColor = RGBColor(227, 119, 194);
 
 fn positive(points: impl IntoIterator<Item = (f64, f64)>) -> Vec<(f64, f64)> {
     points
@@ -56,14 +62,12 @@ fn error_curves(s: &Sweep, x: impl Fn(&SweepRow) -> f64) -> Vec<Curve> {
         points: positive(s.rows.iter().filter_map(|r| f(r).map(|e| (x(r), e)))),
     };
     let band = s.config.band_voxels;
-    vec![
+    let mut curves = vec![
+        pick(&format!("near-surface max (< {band} voxels)"), RED_, &|r| {
+            (r.near.count > 0).then_some(r.near.max)
+        }),
         pick(
-            &format!("near-surface max (|ref| < {band} voxels)"),
-            RED_,
-            &|r| (r.near.count > 0).then_some(r.near.max),
-        ),
-        pick(
-            &format!("near-surface RMS (|ref| < {band} voxels)"),
+            &format!("near-surface RMS (< {band} voxels)"),
             BLUE_,
             &|r| (r.near.count > 0).then_some(r.near.rms),
         ),
@@ -73,7 +77,25 @@ fn error_curves(s: &Sweep, x: impl Fn(&SweepRow) -> f64) -> Vec<Curve> {
         pick("uniform-in-box RMS", ORANGE_, &|r| {
             (r.uniform.count > 0).then_some(r.uniform.rms)
         }),
-    ]
+    ];
+    // Shapes with sharp features also get their near-surface RMS by feature, which shows
+    // where the error is.
+    if s.rows.iter().any(|r| r.features.is_some()) {
+        for (k, color) in [
+            (Feature::Edge, PURPLE_),
+            (Feature::Corner, PINK_),
+            (Feature::Face, BROWN_),
+        ] {
+            curves.push(pick(&format!("near {}s RMS", k.name()), color, &|r| {
+                r.features
+                    .as_ref()
+                    .map(|f| f.get(k))
+                    .filter(|e| e.count > 0)
+                    .map(|e| e.rms)
+            }));
+        }
+    }
+    curves
 }
 
 /// A log range holding every value, widened to whole decades when the data span less.
@@ -122,6 +144,7 @@ fn draw(
     x_keys: Option<Vec<f64>>,
     x_fmt: &dyn Fn(&f64) -> String,
     point_labels: &[(f64, f64, String)],
+    x_pad: f64,
 ) -> Result<Vec<u8>> {
     register_font();
     let (w, h) = PLOT_SIZE;
@@ -129,17 +152,21 @@ fn draw(
     {
         let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| draw_err(e, path))?;
+        let root = root
+            .margin(14, 0, 0, 0)
+            .titled(title, (FAMILY, 26))
+            .map_err(|e| draw_err(e, path))?;
+        // The legend gets its own panel on the right, so it never covers a point.
+        let (plot_area, legend_area) = root.split_horizontally(w - LEGEND_WIDTH);
+        draw_legend(&legend_area, curves, fit.as_ref()).map_err(|e| draw_err(e, path))?;
         let all = curves
             .iter()
             .flat_map(|c| c.points.iter())
             .chain(fit.iter().flat_map(|c| c.points.iter()));
-        let xr = log_range(all.clone().map(|p| p.0), 1.15);
+        let xr = log_range(all.clone().map(|p| p.0), x_pad);
         let yr = log_range(all.map(|p| p.1), 2.0);
-        let mut b = ChartBuilder::on(&root);
-        b.caption(title, (FAMILY, 26))
-            .margin(24)
-            .x_label_area_size(60)
-            .y_label_area_size(90);
+        let mut b = ChartBuilder::on(&plot_area);
+        b.margin(24).x_label_area_size(60).y_label_area_size(90);
         let y_axis = (yr.0..yr.1).log_scale();
         macro_rules! body {
             ($chart:expr) => {{
@@ -156,16 +183,6 @@ fn draw(
                     .bold_line_style(RGBColor(205, 205, 205))
                     .draw()
                     .map_err(|e| draw_err(e, path))?;
-                if let Some(f) = &fit {
-                    let c = f.color;
-                    chart
-                        .draw_series(LineSeries::new(f.points.iter().copied(), c.stroke_width(2)))
-                        .map_err(|e| draw_err(e, path))?
-                        .label(f.label.clone())
-                        .legend(move |(x, y)| {
-                            PathElement::new(vec![(x, y), (x + 24, y)], c.stroke_width(2))
-                        });
-                }
                 for cv in curves.iter().filter(|c| !c.points.is_empty()) {
                     let c = cv.color;
                     chart
@@ -173,11 +190,19 @@ fn draw(
                             LineSeries::new(cv.points.iter().copied(), c.stroke_width(3))
                                 .point_size(5),
                         )
-                        .map_err(|e| draw_err(e, path))?
-                        .label(cv.label.clone())
-                        .legend(move |(x, y)| {
-                            PathElement::new(vec![(x, y), (x + 24, y)], c.stroke_width(3))
-                        });
+                        .map_err(|e| draw_err(e, path))?;
+                }
+                // The fit goes on top, dashed, so it stays visible where it runs along its data.
+                if let Some(f) = &fit {
+                    let c = f.color;
+                    chart
+                        .draw_series(DashedLineSeries::new(
+                            f.points.iter().copied(),
+                            10,
+                            6,
+                            c.stroke_width(2),
+                        ))
+                        .map_err(|e| draw_err(e, path))?;
                 }
                 for (x, y, t) in point_labels {
                     chart
@@ -188,14 +213,6 @@ fn draw(
                         )))
                         .map_err(|e| draw_err(e, path))?;
                 }
-                chart
-                    .configure_series_labels()
-                    .position(SeriesLabelPosition::LowerRight)
-                    .label_font((FAMILY, 17))
-                    .background_style(WHITE.mix(0.9))
-                    .border_style(BLACK)
-                    .draw()
-                    .map_err(|e| draw_err(e, path))?;
             }};
         }
         match x_keys {
@@ -211,6 +228,47 @@ fn draw(
         root.present().map_err(|e| draw_err(e, path))?;
     }
     Ok(buf)
+}
+
+/// The legend panel: a line sample and the label of each curve, the fit last (dashed).
+fn draw_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    curves: &[Curve],
+    fit: Option<&Curve>,
+) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let x0 = 10;
+    let mut y = 60;
+    let font = (FAMILY, 17).into_font();
+    for c in curves.iter().filter(|c| !c.points.is_empty()) {
+        area.draw(&PathElement::new(
+            vec![(x0, y), (x0 + 30, y)],
+            c.color.stroke_width(3),
+        ))?;
+        area.draw(&Circle::new((x0 + 15, y), 5, c.color.stroke_width(2)))?;
+        area.draw(&Text::new(c.label.clone(), (x0 + 40, y - 9), font.clone()))?;
+        y += 28;
+    }
+    if let Some(f) = fit {
+        let mut x = x0;
+        while x < x0 + 30 {
+            area.draw(&PathElement::new(
+                vec![(x, y), ((x + 10).min(x0 + 30), y)],
+                f.color.stroke_width(2),
+            ))?;
+            x += 16;
+        }
+        area.draw(&Text::new(f.label.clone(), (x0 + 40, y - 9), font.clone()))?;
+        y += 28;
+    }
+    let note = (FAMILY, 15).into_font().color(&GREY_);
+    for line in [
+        "error = |grid(p) - reference(p)| at seeded",
+        "sample points p; h = voxel size",
+    ] {
+        y += 20;
+        area.draw(&Text::new(line, (x0, y), note.clone()))?;
+    }
+    Ok(())
 }
 
 /// Encodes an 8-bit RGB buffer of `PLOT_SIZE` as PNG bytes.
@@ -229,7 +287,9 @@ fn encode_png(path: &Path, rgb: &[u8]) -> Result<Vec<u8>> {
 
 fn save_png(path: &Path, rgb: &[u8]) -> Result<()> {
     let bytes = encode_png(path, rgb)?;
-    write_atomic(path, |w| w.write_all(&bytes).map_err(|e| Error::io(path, e)))
+    write_atomic(path, |w| {
+        w.write_all(&bytes).map_err(|e| Error::io(path, e))
+    })
 }
 
 /// Error against resolution, log-log, with the fitted near-surface RMS line and its order in
@@ -238,11 +298,8 @@ pub fn error_vs_resolution(s: &Sweep, path: &Path) -> Result<()> {
     let curves = error_curves(s, |r| r.res as f64);
     // The fit is in h; drawn against resolution through each row's own (res, h).
     let fit = s.orders.near_rms.map(|f| Curve {
-        label: format!(
-            "fit: near RMS ∝ h^{:.2}  (order {:.2}, R² {:.3})",
-            f.order, f.order, f.r_squared
-        ),
-        color: GREY_,
+        label: format!("fit: near RMS ∝ h^{:.2} (R² {:.3})", f.order, f.r_squared),
+        color: BLACK,
         points: positive(
             s.rows
                 .iter()
@@ -266,6 +323,7 @@ pub fn error_vs_resolution(s: &Sweep, path: &Path) -> Result<()> {
         Some(keys),
         &|v| format!("{:.0}", v),
         &[],
+        1.15,
     )?;
     save_png(path, &rgb)
 }
@@ -299,6 +357,7 @@ pub fn error_vs_bake_time(s: &Sweep, path: &Path) -> Result<()> {
         None,
         &|v| sci(*v),
         &labels,
+        1.6,
     )?;
     save_png(path, &rgb)
 }

@@ -367,7 +367,10 @@ mod tests {
         let r = 0.05;
         assert_eq!(BOX.feature(Vec3::new(0.0, 0.0, 0.41), r), Feature::Face);
         assert_eq!(BOX.feature(Vec3::new(0.0, -0.58, 0.39), r), Feature::Edge);
-        assert_eq!(BOX.feature(Vec3::new(-0.79, 0.61, -0.4), r), Feature::Corner);
+        assert_eq!(
+            BOX.feature(Vec3::new(-0.79, 0.61, -0.4), r),
+            Feature::Corner
+        );
         // Beyond the end of an edge, near the corner it ends at.
         assert_eq!(BOX.feature(Vec3::new(0.83, 0.6, 0.4), r), Feature::Corner);
         assert!(scene("box").unwrap().has_features());

@@ -114,7 +114,11 @@ impl ErrorStats {
         let mut max_at = None;
         for ((&p, &f), &r) in points.iter().zip(field).zip(reference) {
             let d = f as f64 - r as f64;
-            let e = if d.is_finite() { d.abs() } else { f64::INFINITY };
+            let e = if d.is_finite() {
+                d.abs()
+            } else {
+                f64::INFINITY
+            };
             if max_at.is_none() || e > a.max {
                 max_at = Some(p.to_array());
             }
@@ -360,7 +364,9 @@ mod tests {
 
     #[test]
     fn a_field_against_itself_has_no_error_and_a_unit_gradient() {
-        let pts: Vec<Vec3> = (0..50).map(|i| Vec3::new(i as f32 * 0.1, 0.3, -0.2)).collect();
+        let pts: Vec<Vec3> = (0..50)
+            .map(|i| Vec3::new(i as f32 * 0.1, 0.3, -0.2))
+            .collect();
         let s = compare(
             &Plane(0.2),
             &Plane(0.2),

@@ -561,7 +561,12 @@ fn csv_row(s: &Sweep, r: &SweepRow) -> Vec<String> {
     if s.rows.iter().any(|r| r.chain.is_some()) {
         match &r.chain {
             Some(ch) => {
-                for e in [&ch.tessellation, &ch.grid, &ch.total, &ch.grid_from_analytic] {
+                for e in [
+                    &ch.tessellation,
+                    &ch.grid,
+                    &ch.total,
+                    &ch.grid_from_analytic,
+                ] {
                     c.push(format!("{:e}", e.max));
                     c.push(format!("{:e}", e.rms));
                 }
@@ -618,9 +623,9 @@ pub fn markdown(s: &Sweep, title_note: &str) -> String {
             ReferenceKind::Mesh => "mesh",
         },
         s.description,
-        s.analytic
-            .as_ref()
-            .map_or(String::new(), |a| format!(" Analytic field behind it: `{a}`."))
+        s.analytic.as_ref().map_or(String::new(), |a| format!(
+            " Analytic field behind it: `{a}`."
+        ))
     ));
     o.push_str(&format!(
         "Errors are absolute, in world units, of the trilinear grid against the reference: **near** = {} points uniform within {} voxels of the surface (`|ref| < band`), **uniform** = {} points in the reference's box, **surface** = {} points on the zero set (shared by all rows). Seed {}. `|∇|-1` is the RMS deviation of the grid's gradient norm from 1 on the near set (central differences, step h/10). Order = least-squares slope of log error against log h.\n\n",
@@ -679,9 +684,19 @@ pub fn markdown(s: &Sweep, title_note: &str) -> String {
                 ));
             }
         }
+        let rounding = ROUNDING_ULPS * f32::EPSILON as f64 * (s.scale as f64).max(1.0);
+        let face_rounding = s
+            .rows
+            .iter()
+            .filter_map(|r| r.features.as_ref())
+            .all(|f| f.face.max <= rounding);
         o.push_str(&format!(
             "\nRMS orders: face {}, edge {}, corner {}.\n",
-            fit_text(ord.face_rms),
+            if face_rounding {
+                "none (f32 rounding only)".to_string()
+            } else {
+                fit_text(ord.face_rms)
+            },
             fit_text(ord.edge_rms),
             fit_text(ord.corner_rms)
         ));
@@ -743,7 +758,6 @@ pub fn markdown(s: &Sweep, title_note: &str) -> String {
 /// Writes `text` to `path` atomically.
 pub fn write_text(path: &Path, text: &str) -> Result<()> {
     write_atomic(path, |w| {
-        w.write_all(text.as_bytes())
-            .map_err(|e| Error::io(path, e))
+        w.write_all(text.as_bytes()).map_err(|e| Error::io(path, e))
     })
 }

@@ -1,0 +1,195 @@
+//! `sdfbake eval GRID --reference MESH|scene:NAME [--max-error E] [--json]`: error metrics of
+//! one grid against a reference; exit 1 when the near-surface max error exceeds `E`.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use serde_json::json;
+
+use super::Outcome;
+use sdfbake::Aabb;
+use sdfbake::grid::DenseGrid;
+use sdfbake::measure::reference::{self, Reference};
+use sdfbake::measure::{CompareOptions, ErrorStats, SampleSet, compare};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Grid file (.sdfb, .npy with its .npy.json sidecar, or .exr).
+    grid: PathBuf,
+    /// What the grid should be: a mesh file (.obj, .gltf, .glb; exact mesh distance) or
+    /// scene:NAME (sphere, torus, box; analytic).
+    #[arg(long, value_name = "MESH|scene:NAME")]
+    reference: String,
+    /// Exit with code 1 when the near-surface max error exceeds E (world units).
+    #[arg(long, value_name = "E")]
+    max_error: Option<f64>,
+    /// Points per sample set.
+    #[arg(long, default_value_t = 20_000)]
+    samples: usize,
+    /// Near-surface band half-width, in voxels of the grid.
+    #[arg(long, default_value_t = 2.0, value_name = "VOXELS")]
+    band: f32,
+    /// Seed of the sample sets.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Print one JSON object instead of the human summary.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Turns `scene:NAME` or a mesh path into a reference field.
+///
+/// LEAD: stand-in for `cli::input` (which unifies mesh / grid / `scene:NAME` inputs); replace
+/// this function with it at merge, and point `scene:` at the `sdf::` scenes.
+pub(super) fn resolve_reference(input: &str) -> Result<Reference> {
+    if let Some(name) = input.strip_prefix("scene:") {
+        return reference::scene(name).with_context(|| {
+            format!(
+                "unknown scene '{name}'; built-in scenes: {}",
+                reference::SCENE_NAMES
+                    .iter()
+                    .map(|n| format!("scene:{n}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        });
+    }
+    let (mesh, _) = sdfbake::mesh::load(input)?;
+    Ok(Reference::mesh(input, &mesh))
+}
+
+/// The three sets of one evaluation.
+struct Evaluation {
+    near: ErrorStats,
+    uniform: ErrorStats,
+    surface: ErrorStats,
+    band: f32,
+}
+
+fn evaluate(grid: &DenseGrid, r: &Reference, args: &Args) -> Result<Evaluation> {
+    let sb = grid.spec().sample_bounds();
+    let b = Aabb::new(r.bounds.min.max(sb.min), r.bounds.max.min(sb.max));
+    if b.is_empty() {
+        bail!(
+            "{}: the grid's box does not overlap the reference {} (grid {:?}..{:?}, reference {:?}..{:?})",
+            args.grid.display(),
+            r.name,
+            sb.min,
+            sb.max,
+            r.bounds.min,
+            r.bounds.max
+        );
+    }
+    if !(args.band > 0.0 && args.band.is_finite()) || args.samples == 0 {
+        bail!("--band must be a positive number of voxels and --samples at least 1");
+    }
+    let h = grid.spec().voxel_size;
+    let band = args.band * h;
+    let rf = r.field();
+    let nb = b.padded(band);
+    let near_box = Aabb::new(nb.min.max(sb.min), nb.max.min(sb.max));
+    let near = SampleSet::near_surface(rf, near_box, band, args.samples, args.seed + 2);
+    if near.points.is_empty() {
+        bail!(
+            "{}: no point within {} voxels of the surface of {} lies in the grid; is it the grid of that shape?",
+            args.grid.display(),
+            args.band,
+            r.name
+        );
+    }
+    let diag = b.diagonal();
+    let uniform = SampleSet::uniform(b, args.samples, args.seed);
+    let surface =
+        SampleSet::on_surface(rf, b, 0.01 * diag, args.samples, args.seed + 1, 1e-6 * diag);
+    let plain = CompareOptions::default();
+    Ok(Evaluation {
+        near: compare(
+            grid,
+            rf,
+            &near.points,
+            &CompareOptions {
+                gradient_step: Some(0.1 * h),
+            },
+        ),
+        uniform: compare(grid, rf, &uniform.points, &plain),
+        surface: compare(grid, rf, &surface.points, &plain),
+        band,
+    })
+}
+
+pub fn run(args: Args) -> Result<Outcome> {
+    if let Some(e) = args.max_error
+        && !(e >= 0.0 && e.is_finite())
+    {
+        bail!("--max-error {e} must be a non-negative number");
+    }
+    let (grid, meta) = sdfbake::grid::io::load(&args.grid)?;
+    let r = resolve_reference(&args.reference)?;
+    let ev = evaluate(&grid, &r, &args)?;
+    let exceeded = args.max_error.is_some_and(|e| ev.near.max > e);
+    let spec = grid.spec();
+    if args.json {
+        super::print_json(&json!({
+            "grid": args.grid.display().to_string(),
+            "source": meta.source,
+            "reference": r.name,
+            "reference_kind": r.kind,
+            "dims": spec.dims.to_array(),
+            "voxel_size": spec.voxel_size,
+            "band": ev.band,
+            "band_voxels": args.band,
+            "seed": args.seed,
+            "near": ev.near,
+            "uniform": ev.uniform,
+            "surface": ev.surface,
+            "max_error": args.max_error,
+            "checked": "near.max",
+            "exceeded": exceeded,
+        }));
+    } else {
+        println!(
+            "{} ({}x{}x{}, h = {}) against {}",
+            args.grid.display(),
+            spec.dims.x,
+            spec.dims.y,
+            spec.dims.z,
+            spec.voxel_size,
+            r.name
+        );
+        println!(
+            "  {:<34} {:>7} {:>10} {:>10} {:>10} {:>6}",
+            "set", "points", "max", "mean", "RMS", "sign"
+        );
+        for (name, s) in [
+            (
+                format!("near surface (|ref| < {} vox)", args.band),
+                &ev.near,
+            ),
+            ("uniform in box".to_string(), &ev.uniform),
+            ("on surface".to_string(), &ev.surface),
+        ] {
+            println!(
+                "  {:<34} {:>7} {:>10.3e} {:>10.3e} {:>10.3e} {:>6}",
+                name, s.count, s.max, s.mean, s.rms, s.wrong_sign
+            );
+        }
+        if let Some(g) = ev.near.gradient {
+            println!(
+                "  |grad| - 1 near the surface: mean {:.3e}, RMS {:.3e}, max {:.3e}",
+                g.mean, g.rms, g.max_abs
+            );
+        }
+        if let Some(e) = args.max_error {
+            println!(
+                "  near-surface max error {:.3e} {} --max-error {e}",
+                ev.near.max,
+                if exceeded { "EXCEEDS" } else { "within" }
+            );
+        }
+    }
+    Ok(if exceeded {
+        Outcome::ThresholdExceeded
+    } else {
+        Outcome::Ok
+    })
+}

@@ -1,0 +1,188 @@
+//! `sdfbake sweep INPUT --res 16,32,64,128,256 -o DIR [--json]`: bake INPUT at each
+//! resolution, measure each grid against the reference, and write `sweep.csv`, `sweep.md` and
+//! two PNG plots into DIR.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use serde_json::json;
+
+use super::Outcome;
+use sdfbake::bake::bake_field;
+use sdfbake::grid::GridSpec;
+use sdfbake::measure::sweep::{self as sw, Baked, SweepConfig};
+use sdfbake::measure::{ReferenceKind, plot};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// A mesh file (.obj, .gltf, .glb; reference = exact mesh distance) or scene:NAME (sphere,
+    /// torus, box; reference = the analytic field).
+    input: String,
+    /// Resolutions: samples along the longest axis of each grid, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "16,32,64,128,256")]
+    res: Vec<u32>,
+    /// Output directory (created if missing).
+    #[arg(short = 'o', long = "out", value_name = "DIR")]
+    out: PathBuf,
+    /// Points per sample set.
+    #[arg(long, default_value_t = 20_000)]
+    samples: usize,
+    /// Near-surface band half-width, in voxels of each grid.
+    #[arg(long, default_value_t = 2.0, value_name = "VOXELS")]
+    band: f32,
+    /// Padding around the input's box, in voxels of each grid.
+    #[arg(long, default_value_t = 4.0, value_name = "VOXELS")]
+    pad: f32,
+    /// Seed of the sample sets.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// For a mesh of an analytic shape: that shape (scene:NAME), to split the error into
+    /// tessellation and grid parts.
+    #[arg(long, value_name = "scene:NAME")]
+    analytic: Option<String>,
+    /// Print the rows and `convergence_order` as one JSON object instead of the human summary.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Today's date (UTC) as `YYYY-MM-DD`, from the system clock (Hinnant's `civil_from_days`).
+fn today_utc() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs()) as i64;
+    let z = secs.div_euclid(86_400) + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!("{y:04}-{m:02}-{d:02}")
+}
+
+pub fn run(args: Args) -> Result<Outcome> {
+    let cfg = SweepConfig {
+        resolutions: args.res.clone(),
+        samples: args.samples,
+        band_voxels: args.band,
+        seed: args.seed,
+        gradient: true,
+    };
+    cfg.validate()?;
+    if !(args.pad >= 0.0 && args.pad.is_finite()) {
+        bail!("--pad {} must be a non-negative number of voxels", args.pad);
+    }
+    let reference = super::eval::resolve_reference(&args.input)?;
+    let analytic = match &args.analytic {
+        Some(a) if a.starts_with("scene:") => Some(super::eval::resolve_reference(a)?),
+        Some(a) => bail!("--analytic {a}: expected scene:NAME"),
+        None => None,
+    };
+    if analytic.is_some() && reference.kind != ReferenceKind::Mesh {
+        bail!("--analytic only applies to a mesh INPUT (the tessellation of that shape)");
+    }
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("{}: cannot create the output directory", args.out.display()))?;
+    let csv_path = args.out.join("sweep.csv");
+    let md_path = args.out.join("sweep.md");
+    let res_png = args.out.join("error_vs_resolution.png");
+    let time_png = args.out.join("error_vs_bake_time.png");
+    for p in [&csv_path, &md_path, &res_png, &time_png] {
+        sdfbake::grid::io::check_writable(p)?;
+    }
+
+    // LEAD: a mesh INPUT is baked here by sampling the reference field itself (BVH closest
+    // point + fast winding sign at every sample: what an exact dense mesh bake computes, but
+    // without its far-field tricks). Plug in the mesh bake when it lands.
+    let bounds = reference.bounds;
+    let field = reference.field();
+    let pad = args.pad;
+    let quiet = args.json;
+    let mut bake = |res: u32| -> sdfbake::Result<Baked> {
+        let spec = GridSpec::from_bounds_res(bounds, res, pad)?;
+        let t0 = Instant::now();
+        let grid = bake_field(field, &spec, None);
+        let seconds = t0.elapsed().as_secs_f64();
+        if !quiet {
+            eprintln!(
+                "  res {res}: {}x{}x{} baked in {seconds:.3} s, measuring",
+                spec.dims.x, spec.dims.y, spec.dims.z
+            );
+        }
+        Ok(Baked {
+            bytes: spec.dense_bytes(),
+            grid,
+            seconds,
+        })
+    };
+    let sweep = sw::sweep(&cfg, &reference, analytic.as_ref(), &mut bake, None, None)?;
+
+    let bake_note = match reference.kind {
+        ReferenceKind::Analytic => "the analytic field sampled at every grid sample",
+        ReferenceKind::Mesh => {
+            "the mesh reference field sampled at every grid sample (stand-in for the mesh bake)"
+        }
+    };
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let note = format!(
+        "Bake: {bake_note}, padding {pad} voxels. Measured {} on {} {} with {cores} threads available (sdfbake {}). No renderer plugged in yet: render time and mean steps are not measured.",
+        today_utc(),
+        std::env::consts::OS,
+        std::env::consts::ARCH,
+        env!("CARGO_PKG_VERSION")
+    );
+    sw::write_text(&csv_path, &sw::csv(&sweep))?;
+    sw::write_text(
+        &md_path,
+        &format!(
+            "{}\n![error vs resolution](error_vs_resolution.png)\n\n![error vs bake time](error_vs_bake_time.png)\n",
+            sw::markdown(&sweep, &note)
+        ),
+    )?;
+    plot::error_vs_resolution(&sweep, &res_png)?;
+    plot::error_vs_bake_time(&sweep, &time_png)?;
+
+    let files: Vec<String> = [&csv_path, &md_path, &res_png, &time_png]
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect();
+    if args.json {
+        super::print_json(&json!({
+            "input": args.input,
+            "reference_kind": sweep.reference_kind,
+            "analytic": sweep.analytic,
+            "config": sweep.config,
+            "pad_voxels": pad,
+            "rows": sweep.rows,
+            "convergence_order": sweep.convergence_order(),
+            "orders": sweep.orders,
+            "files": files,
+        }));
+    } else {
+        println!("{} against {}", args.input, sweep.reference);
+        println!(
+            "  {:>5} {:>9} {:>9} {:>10} {:>10} {:>10}",
+            "res", "h", "bake s", "near max", "near RMS", "surf RMS"
+        );
+        for r in &sweep.rows {
+            println!(
+                "  {:>5} {:>9.5} {:>9.3} {:>10.3e} {:>10.3e} {:>10.3e}",
+                r.res, r.voxel_size, r.bake_seconds, r.near.max, r.near.rms, r.surface.rms
+            );
+        }
+        match sweep.convergence_order() {
+            Some(o) => println!("  convergence order (near-surface RMS): {o:.2}"),
+            None => println!("  convergence order: needs two resolutions with non-zero error"),
+        }
+        if let Some(v) = sw::feature_verdict(&sweep) {
+            println!("  {v}");
+        }
+        for f in &files {
+            println!("  wrote {f}");
+        }
+    }
+    Ok(Outcome::Ok)
+}
