@@ -11,7 +11,7 @@
 //!   [`surface_error`] and [`normal_angle_error`] measure a renderer's hits;
 //!   [`convergence_order`] fits the slope of log error against log voxel size.
 //! - [`chain`]: analytic -> mesh -> grid, tessellation and grid error apart.
-//! - [`reference`]: built-in analytic scenes (`scene:sphere`, `scene:torus`, `scene:box`) and
+//! - [`reference`](mod@reference): built-in analytic scenes (`scene:sphere`, `scene:torus`, `scene:box`) and
 //!   the mesh distance reference.
 //! - [`sweep`](mod@sweep): the resolution sweep driver and its `sweep.csv` / `sweep.md`
 //!   writers; [`plot`]: the PNG plots.
