@@ -628,14 +628,14 @@ pub fn markdown(s: &Sweep, title_note: &str) -> String {
         ))
     ));
     o.push_str(&format!(
-        "Errors are absolute, in world units, of the trilinear grid against the reference: **near** = {} points uniform within {} voxels of the surface (`|ref| < band`), **uniform** = {} points in the reference's box, **surface** = {} points on the zero set (shared by all rows). Seed {}. `|∇|-1` is the RMS deviation of the grid's gradient norm from 1 on the near set (central differences, step h/10). Order = least-squares slope of log error against log h.\n\n",
+        "Errors are absolute, in world units, of the trilinear grid against the reference: **near** = {} points uniform within {} voxels of the surface (`|ref| < band`), **uniform** = {} points in the reference's box, **surface** = {} points on the zero set (shared by all rows). Seed {}. ‖∇‖−1 RMS is the RMS over the near set of the grid’s gradient norm minus 1 (central differences, step h/10; 0 for an exact distance field). Order = least-squares slope of log error against log h.\n\n",
         s.rows.first().map_or(c.samples, |r| r.near.count),
         c.band_voxels,
         s.rows.first().map_or(c.samples, |r| r.uniform.count),
         s.surface_samples,
         c.seed
     ));
-    o.push_str("| res | dims | h | bake s | MiB | near max | near mean | near RMS | wrong sign | `|∇|-1` RMS | uniform max | uniform RMS | surface max | surface RMS |\n");
+    o.push_str("| res | dims | h | bake s | MiB | near max | near mean | near RMS | wrong sign | ‖∇‖−1 RMS | uniform max | uniform RMS | surface max | surface RMS |\n");
     o.push_str("|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
     for r in &s.rows {
         o.push_str(&format!(
