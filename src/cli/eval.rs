@@ -157,8 +157,8 @@ pub fn run(args: Args) -> Result<Outcome> {
             r.name
         );
         println!(
-            "  {:<34} {:>7} {:>10} {:>10} {:>10} {:>6}",
-            "set", "points", "max", "mean", "RMS", "sign"
+            "  {:<34} {:>7} {:>10} {:>10} {:>10} {:>11}",
+            "set", "points", "max", "mean", "RMS", "wrong sign"
         );
         for (name, s) in [
             (
@@ -169,7 +169,7 @@ pub fn run(args: Args) -> Result<Outcome> {
             ("on surface".to_string(), &ev.surface),
         ] {
             println!(
-                "  {:<34} {:>7} {:>10.3e} {:>10.3e} {:>10.3e} {:>6}",
+                "  {:<34} {:>7} {:>10.3e} {:>10.3e} {:>10.3e} {:>11}",
                 name, s.count, s.max, s.mean, s.rms, s.wrong_sign
             );
         }
