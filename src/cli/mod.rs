@@ -5,11 +5,13 @@
 
 mod bake;
 mod common;
+mod eval;
 mod info;
-mod query;
 mod input;
+mod query;
 mod ray;
 mod render;
+mod sweep;
 
 use std::process::ExitCode;
 
@@ -20,7 +22,6 @@ pub enum Outcome {
     /// Everything asked for was done and met.
     Ok,
     /// The work was done, but a threshold the user set (e.g. `--max-error`) was exceeded.
-    #[allow(dead_code)] // constructed by `eval --max-error`, which lands with the metrics
     ThresholdExceeded,
 }
 
@@ -47,6 +48,10 @@ enum Command {
     Render(render::Args),
     /// March one ray and print every step and the hit (t, steps, normal).
     Ray(ray::Args),
+    /// Measure a grid against a reference (mesh or scene:NAME); exit 1 over --max-error.
+    Eval(eval::Args),
+    /// Bake at several resolutions and measure each: sweep.csv, sweep.md, PNG plots.
+    Sweep(sweep::Args),
 }
 
 /// Parses the command line, runs it and maps the outcome to an exit code.
@@ -84,6 +89,8 @@ fn run(command: Command) -> anyhow::Result<Outcome> {
         Command::Bake(a) => bake::run(a),
         Command::Render(a) => render::run(a),
         Command::Ray(a) => ray::run(a),
+        Command::Eval(a) => eval::run(a),
+        Command::Sweep(a) => sweep::run(a),
     }
 }
 

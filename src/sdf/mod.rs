@@ -77,3 +77,18 @@ impl<T: Sdf + ?Sized> Sdf for Box<T> {
         (**self).lipschitz()
     }
 }
+
+impl<T: Sdf + ?Sized> Sdf for std::sync::Arc<T> {
+    fn distance(&self, p: Vec3) -> f32 {
+        (**self).distance(p)
+    }
+    fn distance_batch(&self, points: &[Vec3], out: &mut [f32]) {
+        (**self).distance_batch(points, out)
+    }
+    fn bounds(&self) -> Option<Aabb> {
+        (**self).bounds()
+    }
+    fn lipschitz(&self) -> f32 {
+        (**self).lipschitz()
+    }
+}

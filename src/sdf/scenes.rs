@@ -34,7 +34,12 @@ pub struct Scene {
 }
 
 /// Names of the built-in scenes, in the order [`scene`] knows them.
-pub const SCENE_NAMES: &[&str] = &["seed", "sphere", "torus", "csg", "grazing"];
+pub const SCENE_NAMES: &[&str] = &["seed", "sphere", "torus", "box", "csg", "grazing"];
+
+/// The box of `scene:box`: unequal half extents, so no two edge families coincide.
+pub const BOX: super::primitives::Cuboid = super::primitives::Cuboid {
+    half: Vec3::new(0.8, 0.6, 0.4),
+};
 
 /// The seed page's scene: two unit spheres at `x = -0.8` and `x = 0.8` blended with `smin(k =
 /// 0.6)`, minus the box of half extents `(0.6, 0.6, 2)` (a square tunnel along z).
@@ -102,6 +107,12 @@ pub fn scene(name: &str) -> Option<Scene> {
             description: "a torus (ring radius 1, tube 0.35) tilted towards the camera",
             sdf: torus(1.0, 0.35).rotate(Quat::from_rotation_x(-0.6)).boxed(),
             view: front(Vec3::new(0.0, 1.0, -4.5)),
+        },
+        "box" => Scene {
+            name: "box",
+            description: "a box with half extents 0.8 x 0.6 x 0.4 (sharp edges and corners)",
+            sdf: BOX.boxed(),
+            view: front(Vec3::new(1.6, 1.3, -3.2)),
         },
         "csg" => Scene {
             name: "csg",
