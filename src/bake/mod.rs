@@ -5,11 +5,13 @@
 
 pub mod dense;
 pub mod sign;
+pub mod sparse;
 pub mod unsigned;
 
 use rayon::prelude::*;
 
 pub use dense::{BakeStats, bake_mesh};
+pub use sparse::{SparseBakeStats, bake_mesh_sparse};
 
 use crate::grid::{DenseGrid, GridSpec};
 use crate::sdf::Sdf;

@@ -6,6 +6,7 @@
 //! voxel `[0, 0, 0]`, not its corner. Storage is x fastest: index `i + nx * (j + ny * k)`.
 
 pub mod io;
+pub mod sparse;
 
 use glam::{UVec3, Vec3};
 
@@ -286,16 +287,20 @@ impl DenseGrid {
         let base = x.floor().as_uvec3().min(d - UVec3::splat(2));
         let t = x - base.as_vec3();
         let i0 = self.spec.index(base.x, base.y, base.z);
-        let sx = 1;
         let sy = d.x as usize;
         let sz = d.x as usize * d.y as usize;
         let v = &self.values;
-        let lerp = |a: f32, b: f32, t: f32| a + (b - a) * t;
-        let c00 = lerp(v[i0], v[i0 + sx], t.x);
-        let c10 = lerp(v[i0 + sy], v[i0 + sy + sx], t.x);
-        let c01 = lerp(v[i0 + sz], v[i0 + sz + sx], t.x);
-        let c11 = lerp(v[i0 + sz + sy], v[i0 + sz + sy + sx], t.x);
-        lerp(lerp(c00, c10, t.y), lerp(c01, c11, t.y), t.z)
+        let corners = [
+            v[i0],
+            v[i0 + 1],
+            v[i0 + sy],
+            v[i0 + sy + 1],
+            v[i0 + sz],
+            v[i0 + sz + 1],
+            v[i0 + sz + sy],
+            v[i0 + sz + sy + 1],
+        ];
+        trilinear_corners(&corners, t)
     }
 
     /// World-space sample: trilinear inside the sample box, the documented lower bound outside.
@@ -309,6 +314,20 @@ impl DenseGrid {
             b.distance(p) + self.outside_floor
         }
     }
+}
+
+/// Trilinear blend of a cell's corner values, ordered `[i + 2 j + 4 k]` for corner offset
+/// `(i, j, k)`, at fractional position `t` in `[0, 1]^3`. Every grid type interpolates through
+/// this one function, so equal samples give bit-identical values.
+#[must_use]
+#[inline]
+pub fn trilinear_corners(c: &[f32; 8], t: Vec3) -> f32 {
+    let lerp = |a: f32, b: f32, t: f32| a + (b - a) * t;
+    let c00 = lerp(c[0], c[1], t.x);
+    let c10 = lerp(c[2], c[3], t.x);
+    let c01 = lerp(c[4], c[5], t.x);
+    let c11 = lerp(c[6], c[7], t.x);
+    lerp(lerp(c00, c10, t.y), lerp(c01, c11, t.y), t.z)
 }
 
 /// `max(0, min boundary sample - h / sqrt 2)`: a lower bound on the distance from any point of

@@ -81,6 +81,14 @@ pub struct MeshBvh {
     pub tri_ids: Vec<u32>,
 }
 
+/// Factor applied to every node bound. The bound and a triangle's distance are computed by
+/// different f32 formulas, so a triangle can come out a few ulps closer than its node's bound;
+/// shrinking bounds by 2^-16 (far more than that rounding) means a node is only pruned when none
+/// of its triangles can beat or tie the best distance as computed. Every query then returns the
+/// minimum over *all* triangles of the same per-triangle formula, whatever the traversal order,
+/// seeding or packet grouping: the bit-identical results the bakes promise rest on this.
+pub const BOUND_SLACK: f32 = 1.0 - 1.0 / 65536.0;
+
 /// Squared distance from `p` to the box `[min, max]`.
 #[must_use]
 #[inline]
@@ -174,6 +182,7 @@ impl MeshBvh {
     pub fn node_distance_squared(&self, n: usize, p: Vec3) -> f32 {
         let node = &self.nodes[n];
         aabb_distance_squared(p, node.min, node.max).max(self.obbs[n].distance_squared(p))
+            * BOUND_SLACK
     }
 
     /// Checks the structural invariants; tests call it after every build. Returns a description

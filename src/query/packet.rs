@@ -17,7 +17,7 @@
 
 use glam::Vec3;
 
-use super::bvh::MeshBvh;
+use super::bvh::{BOUND_SLACK, MeshBvh};
 
 /// Lanes per packet.
 pub const LANES: usize = 16;
@@ -211,7 +211,7 @@ impl MeshBvh {
                 let s = ((qx * ax.x + qy * ax.y + qz * ax.z).abs() - obb.half[a]).max(0.0);
                 o += s * s;
             }
-            out[l] = aabb.max(o);
+            out[l] = aabb.max(o) * BOUND_SLACK;
         }
         out
     }

@@ -1,0 +1,593 @@
+//! Narrow-band sparse bakes: exact values only in bricks near the surface, sign and a lower
+//! bound everywhere else, at a cost proportional to the band rather than to the grid.
+//!
+//! 1. **Activation, driven by triangles.** A brick is dense when some triangle comes within
+//!    `band` voxels of its region: each triangle visits only the bricks its padded box touches,
+//!    and keeps a brick when the distance from the region's centre to the triangle is at most
+//!    `band * h` plus the region's half diagonal. For open meshes, bricks where the winding
+//!    number may cross 1/2 away from the surface (across a hole) are made dense too: the winding
+//!    number is evaluated at the brick corners, and a brick whose corners do not all agree with
+//!    a margin is stored in full.
+//! 2. **Distances** of the dense bricks' samples, exactly as the dense bake computes them
+//!    (16-lane packets), so band values equal a dense bake's bit for bit.
+//! 3. **Bounds of the empty bricks** from one exact distance per group of 4x4x4 bricks: the
+//!    distance at the group's centre minus the farthest a brick's region is from it (and never
+//!    below the band, which activation guarantees).
+//! 4. **Signs.** Closed meshes: regions of free space, as in the dense bake, but over bricks:
+//!    empty bricks join their empty neighbours and every dense-brick region touching them (the
+//!    edge from a band sample to an empty brick's sample is always free, since the latter is at
+//!    least `band >= 2` voxels from the surface); dense bricks are labelled inside and joined
+//!    across their faces. One winding number per region, at its point farthest from the
+//!    surface. Open meshes: empty bricks take the sign their agreeing corners gave, band samples
+//!    are evaluated one by one.
+//!
+//! Nothing touches all N³ samples: the work is the band's samples plus one number per brick.
+
+use std::time::Instant;
+
+use glam::{UVec3, Vec3};
+use rayon::prelude::*;
+
+use super::Progress;
+use super::unsigned::{UnsignedScratch, unsigned_box};
+use crate::aabb::Aabb;
+use crate::error::{Error, Result};
+use crate::grid::GridSpec;
+use crate::grid::sparse::{
+    BRICK, BRICK_SAMPLES, BrickData, MIN_BAND, SparseGrid, brick_dims, brick_region,
+};
+use crate::query::closest_point_triangle::closest_point_triangle;
+use crate::query::{MeshSdf, QueryScratch, SignMethod};
+
+/// What a sparse bake did.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct SparseBakeStats {
+    /// Seconds choosing the dense bricks.
+    pub activate_seconds: f64,
+    /// Seconds computing the dense bricks' distances and the empty bricks' bounds.
+    pub distance_seconds: f64,
+    /// Seconds signing.
+    pub sign_seconds: f64,
+    /// Bricks stored in full.
+    pub dense_bricks: u64,
+    /// Bricks reduced to sign and bound.
+    pub empty_bricks: u64,
+    /// Samples in dense bricks.
+    pub band_cells: u64,
+    /// Winding numbers evaluated.
+    pub winding_evaluations: u64,
+    /// Samples with a negative value among the band cells.
+    pub inside_band_cells: u64,
+}
+
+/// Winding-number margin around 1/2 for an empty brick's corners.
+const CORNER_MARGIN: f64 = 0.1;
+/// Relative margin of the free-edge test (as in the dense bake).
+const FREE_MARGIN: f32 = 1e-4;
+/// Bricks per edge of a bound group.
+const GROUP: u32 = 4;
+
+fn find(parent: &mut [u32], mut x: u32) -> u32 {
+    while parent[x as usize] != x {
+        let g = parent[parent[x as usize] as usize];
+        parent[x as usize] = g;
+        x = g;
+    }
+    x
+}
+
+fn union(parent: &mut [u32], a: u32, b: u32) {
+    let (ra, rb) = (find(parent, a), find(parent, b));
+    if ra < rb {
+        parent[rb as usize] = ra;
+    } else if rb < ra {
+        parent[ra as usize] = rb;
+    }
+}
+
+/// A dense brick during the bake: its coordinates, samples (`BRICK`³ slots) and, for closed
+/// meshes, the local free-space label of each real sample.
+struct DenseBrick {
+    coords: UVec3,
+    values: Box<[f32; BRICK_SAMPLES]>,
+    labels: Vec<u16>,
+    /// Per label: (slot of its sample farthest from the surface, that distance).
+    label_best: Vec<(u16, f32)>,
+}
+
+/// Bakes `sdf`'s mesh into a narrow-band grid on `spec` with a band of `band` voxels (at least
+/// [`MIN_BAND`]). Deterministic for any thread count. Signs by the mesh's method when it is a
+/// winding-number method; pseudo-normal and ray-parity signs are for dense bakes and are refused.
+pub fn bake_mesh_sparse(
+    sdf: &MeshSdf,
+    spec: &GridSpec,
+    band: f32,
+    progress: Option<Progress<'_>>,
+) -> Result<(SparseGrid, SparseBakeStats)> {
+    if !(band.is_finite() && band >= MIN_BAND) {
+        return Err(Error::InvalidArgument(format!(
+            "--band {band}: a narrow band must be at least {MIN_BAND} voxels wide"
+        )));
+    }
+    let method = sdf.method();
+    if !matches!(method, SignMethod::Winding | SignMethod::FastWinding) {
+        return Err(Error::InvalidArgument(format!(
+            "narrow-band bakes sign by winding numbers; --sign {method} is available for dense bakes"
+        )));
+    }
+    let report = |d: u64| {
+        if let Some(cb) = progress {
+            cb(d, 4);
+        }
+    };
+    let dims = spec.dims;
+    let h = spec.voxel_size;
+    let bdims = brick_dims(dims);
+    let nb = (bdims.x * bdims.y * bdims.z) as usize;
+    let bidx = |c: UVec3| {
+        c.x as usize + bdims.x as usize * (c.y as usize + bdims.y as usize * c.z as usize)
+    };
+    let bcoords = |b: usize| {
+        let (bx, by) = (bdims.x as usize, bdims.y as usize);
+        UVec3::new(
+            (b % bx) as u32,
+            ((b / bx) % by) as u32,
+            (b / (bx * by)) as u32,
+        )
+    };
+    let region_box = |c: UVec3| {
+        let (lo, hi) = brick_region(dims, c);
+        Aabb::new(
+            spec.origin + lo.as_vec3() * h,
+            spec.origin + hi.as_vec3() * h,
+        )
+    };
+    let closed = sdf.is_closed();
+
+    // 1. Activation.
+    let t0 = Instant::now();
+    let reach = band * h;
+    let words = nb.div_ceil(64);
+    let tris = &sdf.bvh().tris;
+    let mut active = tris
+        .par_chunks(2048)
+        .map(|chunk| {
+            let mut bits = vec![0u64; words];
+            for &[a, b, c] in chunk {
+                let tb = Aabb::from_points([a, b, c]);
+                let lo = ((tb.min - spec.origin) / h - Vec3::splat(band)).max(Vec3::ZERO);
+                let hi = ((tb.max - spec.origin) / h + Vec3::splat(band))
+                    .min((dims - UVec3::ONE).as_vec3());
+                if lo.cmpgt(hi).any() {
+                    continue; // the triangle's band lies outside the grid
+                }
+                let bmin = ((lo / BRICK as f32).ceil() - Vec3::ONE)
+                    .max(Vec3::ZERO)
+                    .as_uvec3();
+                let bmax = (hi / BRICK as f32)
+                    .floor()
+                    .as_uvec3()
+                    .min(bdims - UVec3::ONE);
+                for bz in bmin.z..=bmax.z {
+                    for by in bmin.y..=bmax.y {
+                        for bx in bmin.x..=bmax.x {
+                            let bc = UVec3::new(bx, by, bz);
+                            let i = bidx(bc);
+                            if bits[i / 64] & (1 << (i % 64)) != 0 {
+                                continue;
+                            }
+                            let r = region_box(bc);
+                            let lim = reach + 0.5 * r.diagonal();
+                            if closest_point_triangle(r.center(), a, b, c).distance_squared
+                                <= lim * lim
+                            {
+                                bits[i / 64] |= 1 << (i % 64);
+                            }
+                        }
+                    }
+                }
+            }
+            bits
+        })
+        .reduce(
+            || vec![0u64; words],
+            |mut x, y| {
+                for (a, b) in x.iter_mut().zip(y) {
+                    *a |= b;
+                }
+                x
+            },
+        );
+    let is_active = |bits: &[u64], i: usize| bits[i / 64] & (1 << (i % 64)) != 0;
+    let mut evaluations = 0u64;
+    // Open meshes: winding numbers at the brick corners; bricks that may straddle 1/2 are dense,
+    // the others take their corners' sign.
+    let mut corner_inside: Vec<bool> = Vec::new();
+    if !closed {
+        let cd = bdims + UVec3::ONE;
+        let corner_pos = |c: UVec3| {
+            let s = (c * BRICK).min(dims - UVec3::ONE);
+            spec.position(s.x, s.y, s.z)
+        };
+        let ncorner = (cd.x * cd.y * cd.z) as usize;
+        let w: Vec<f64> = (0..ncorner)
+            .into_par_iter()
+            .map_init(Vec::new, |stack, n| {
+                let c = UVec3::new(
+                    n as u32 % cd.x,
+                    (n as u32 / cd.x) % cd.y,
+                    n as u32 / (cd.x * cd.y),
+                );
+                winding(sdf, method, corner_pos(c), stack)
+            })
+            .collect();
+        evaluations += ncorner as u64;
+        corner_inside = vec![false; nb];
+        for b in 0..nb {
+            let c = bcoords(b);
+            let ws: Vec<f64> = (0..8u32)
+                .map(|n| {
+                    let o = c + UVec3::new(n & 1, (n >> 1) & 1, (n >> 2) & 1);
+                    w[(o.x + cd.x * (o.y + cd.y * o.z)) as usize]
+                })
+                .collect();
+            let all_in = ws.iter().all(|&x| x > 0.5 + CORNER_MARGIN);
+            let all_out = ws.iter().all(|&x| x < 0.5 - CORNER_MARGIN);
+            if all_in || all_out {
+                corner_inside[b] = all_in;
+            } else {
+                active[b / 64] |= 1 << (b % 64);
+            }
+        }
+    }
+    let dense_ids: Vec<usize> = (0..nb).filter(|&b| is_active(&active, b)).collect();
+    let mut slot_of = vec![u32::MAX; nb];
+    for (s, &b) in dense_ids.iter().enumerate() {
+        slot_of[b] = s as u32;
+    }
+    let activate_seconds = t0.elapsed().as_secs_f64();
+    report(1);
+
+    // 2. Distances of the dense bricks, and their local free-space labels.
+    let t1 = Instant::now();
+    let free = |a: f32, b: f32| a + b > h * (1.0 + FREE_MARGIN);
+    let mut dense: Vec<DenseBrick> = dense_ids
+        .par_iter()
+        .map_init(UnsignedScratch::default, |scratch, &b| {
+            let c = bcoords(b);
+            let lo = c * BRICK;
+            let hi = ((c + UVec3::ONE) * BRICK).min(dims);
+            let size = hi - lo;
+            let mut boxv = vec![0.0f32; (size.x * size.y * size.z) as usize];
+            unsigned_box(sdf, spec, lo, hi, &mut boxv, None, scratch);
+            let mut values = Box::new([0.0f32; BRICK_SAMPLES]);
+            for l in 0..BRICK_SAMPLES as u32 {
+                let o = UVec3::new(l % BRICK, (l / BRICK) % BRICK, l / (BRICK * BRICK))
+                    .min(size - UVec3::ONE);
+                values[l as usize] = boxv[(o.x + size.x * (o.y + size.y * o.z)) as usize];
+            }
+            let (labels, label_best) = if closed {
+                local_labels(&values, size, &free)
+            } else {
+                (Vec::new(), Vec::new())
+            };
+            DenseBrick {
+                coords: c,
+                values,
+                labels,
+                label_best,
+            }
+        })
+        .collect();
+    // Bounds of the empty bricks from one exact distance per group of bricks.
+    let gdims = (bdims + UVec3::splat(GROUP - 1)) / GROUP;
+    let ngroups = (gdims.x * gdims.y * gdims.z) as usize;
+    let group_center = |g: usize| {
+        let gc = UVec3::new(
+            g as u32 % gdims.x,
+            (g as u32 / gdims.x) % gdims.y,
+            g as u32 / (gdims.x * gdims.y),
+        );
+        let lo = region_box(gc * GROUP);
+        let hi = region_box(((gc + UVec3::ONE) * GROUP).min(bdims) - UVec3::ONE);
+        lo.union(&hi).center()
+    };
+    let group_d: Vec<f32> = (0..ngroups)
+        .into_par_iter()
+        .map_init(QueryScratch::default, |scratch, g| {
+            sdf.closest_point(group_center(g), scratch).distance()
+        })
+        .collect();
+    let empty_bound: Vec<f32> = (0..nb)
+        .into_par_iter()
+        .map(|b| {
+            if slot_of[b] != u32::MAX {
+                return 0.0;
+            }
+            let c = bcoords(b);
+            let g = (c / GROUP).x as usize
+                + gdims.x as usize
+                    * ((c / GROUP).y as usize + gdims.y as usize * (c / GROUP).z as usize);
+            let far = region_box(c).max_distance(group_center(g));
+            (group_d[g] - far).max(reach)
+        })
+        .collect();
+    let distance_seconds = t1.elapsed().as_secs_f64();
+    report(2);
+
+    // 3. Signs.
+    let t2 = Instant::now();
+    let mut empty_inside = vec![false; nb];
+    if closed {
+        // Nodes: one per brick (empty bricks use theirs), then every local label of every dense
+        // brick.
+        let mut label_base = Vec::with_capacity(dense.len());
+        let mut total = nb as u32;
+        for d in &dense {
+            label_base.push(total);
+            total += d.label_best.len() as u32;
+        }
+        let mut parent: Vec<u32> = (0..total).collect();
+        let node = |b: usize, slot: usize| -> Option<u32> {
+            match slot_of[b] {
+                u32::MAX => Some(b as u32),
+                s => {
+                    let d = &dense[s as usize];
+                    let l = *d.labels.get(slot)?;
+                    (l != u16::MAX).then(|| label_base[s as usize] + l as u32)
+                }
+            }
+        };
+        let local_slot = |o: UVec3| (o.x + BRICK * (o.y + BRICK * o.z)) as usize;
+        for b in 0..nb {
+            let c = bcoords(b);
+            for axis in 0..3 {
+                let mut nc = c;
+                nc[axis] += 1;
+                if nc[axis] >= bdims[axis] {
+                    continue;
+                }
+                let nbi = bidx(nc);
+                match (slot_of[b], slot_of[nbi]) {
+                    (u32::MAX, u32::MAX) => union(&mut parent, b as u32, nbi as u32),
+                    (sa, sb) => {
+                        // Walk the shared face: sample at local index BRICK-1 in `b`, 0 in `nbi`.
+                        let lo_b = c * BRICK;
+                        let size_b = (((c + UVec3::ONE) * BRICK).min(dims)) - lo_b;
+                        let size_n = (((nc + UVec3::ONE) * BRICK).min(dims)) - nc * BRICK;
+                        let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
+                        for iv in 0..size_b[v].min(size_n[v]) {
+                            for iu in 0..size_b[u].min(size_n[u]) {
+                                let mut oa = UVec3::ZERO;
+                                oa[axis] = BRICK - 1;
+                                oa[u] = iu;
+                                oa[v] = iv;
+                                let mut ob = oa;
+                                ob[axis] = 0;
+                                let (va, vb) = (
+                                    if sa == u32::MAX {
+                                        f32::INFINITY
+                                    } else {
+                                        dense[sa as usize].values[local_slot(oa)]
+                                    },
+                                    if sb == u32::MAX {
+                                        f32::INFINITY
+                                    } else {
+                                        dense[sb as usize].values[local_slot(ob)]
+                                    },
+                                );
+                                if free(va, vb)
+                                    && let (Some(na), Some(nb2)) =
+                                        (node(b, local_slot(oa)), node(nbi, local_slot(ob)))
+                                {
+                                    union(&mut parent, na, nb2);
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        // One representative per root: an empty brick with the largest bound, else the label
+        // sample farthest from the surface; ties go to the lowest node.
+        let mut rep: Vec<(f32, Vec3)> = vec![(f32::NEG_INFINITY, Vec3::ZERO); total as usize];
+        for b in 0..nb {
+            if slot_of[b] == u32::MAX {
+                let r = find(&mut parent, b as u32) as usize;
+                // Empty bricks are preferred over any band sample: offset by a huge constant.
+                let score = 1e30 + empty_bound[b];
+                if score > rep[r].0 {
+                    rep[r] = (score, region_box(bcoords(b)).center());
+                }
+            }
+        }
+        for (s, d) in dense.iter().enumerate() {
+            let lo = d.coords * BRICK;
+            for (l, &(slot, u)) in d.label_best.iter().enumerate() {
+                let r = find(&mut parent, label_base[s] + l as u32) as usize;
+                if u > rep[r].0 {
+                    let o = UVec3::new(
+                        slot as u32 % BRICK,
+                        (slot as u32 / BRICK) % BRICK,
+                        slot as u32 / (BRICK * BRICK),
+                    );
+                    let p = lo + o;
+                    rep[r] = (u, spec.position(p.x, p.y, p.z));
+                }
+            }
+        }
+        let roots: Vec<u32> = (0..total).filter(|&n| find(&mut parent, n) == n).collect();
+        let inside_root: Vec<bool> = roots
+            .par_iter()
+            .map_init(Vec::new, |stack, &r| {
+                let (score, p) = rep[r as usize];
+                score > 0.0 && winding(sdf, method, p, stack) > 0.5
+            })
+            .collect();
+        evaluations += roots.len() as u64;
+        let mut root_inside = vec![false; total as usize];
+        for (&r, &i) in roots.iter().zip(&inside_root) {
+            root_inside[r as usize] = i;
+        }
+        for b in 0..nb {
+            if slot_of[b] == u32::MAX {
+                empty_inside[b] = root_inside[find(&mut parent, b as u32) as usize];
+            }
+        }
+        let label_inside: Vec<Vec<bool>> = dense
+            .iter()
+            .enumerate()
+            .map(|(s, d)| {
+                (0..d.label_best.len())
+                    .map(|l| root_inside[find(&mut parent, label_base[s] + l as u32) as usize])
+                    .collect()
+            })
+            .collect();
+        dense
+            .par_iter_mut()
+            .zip(label_inside.par_iter())
+            .for_each(|(d, ins)| {
+                for (v, &l) in d.values.iter_mut().zip(&d.labels) {
+                    if l != u16::MAX && ins[l as usize] {
+                        *v = -*v;
+                    }
+                }
+            });
+    } else {
+        empty_inside = corner_inside;
+        let counts: Vec<u64> = dense
+            .par_iter_mut()
+            .map_init(Vec::new, |stack, d| {
+                let lo = d.coords * BRICK;
+                let mut n = 0;
+                for (l, v) in d.values.iter_mut().enumerate() {
+                    let o = UVec3::new(
+                        l as u32 % BRICK,
+                        (l as u32 / BRICK) % BRICK,
+                        l as u32 / (BRICK * BRICK),
+                    );
+                    let s = lo + o;
+                    if s.cmpge(dims).any() || *v == 0.0 {
+                        continue;
+                    }
+                    n += 1;
+                    if winding(sdf, method, spec.position(s.x, s.y, s.z), stack) > 0.5 {
+                        *v = -*v;
+                    }
+                }
+                n
+            })
+            .collect();
+        evaluations += counts.iter().sum::<u64>();
+        // Padding slots past the grid's end copy their clamped neighbour, sign included.
+        dense.par_iter_mut().for_each(|d| {
+            let lo = d.coords * BRICK;
+            let size = (((d.coords + UVec3::ONE) * BRICK).min(dims)) - lo;
+            for l in 0..BRICK_SAMPLES as u32 {
+                let o = UVec3::new(l % BRICK, (l / BRICK) % BRICK, l / (BRICK * BRICK));
+                let c = o.min(size - UVec3::ONE);
+                if c != o {
+                    d.values[l as usize] = d.values[(c.x + BRICK * (c.y + BRICK * c.z)) as usize];
+                }
+            }
+        });
+    }
+    let sign_seconds = t2.elapsed().as_secs_f64();
+    report(3);
+
+    let mut band_cells = 0u64;
+    let mut inside_band_cells = 0u64;
+    for d in &dense {
+        let lo = d.coords * BRICK;
+        let size = (((d.coords + UVec3::ONE) * BRICK).min(dims)) - lo;
+        band_cells += (size.x * size.y * size.z) as u64;
+        for l in 0..BRICK_SAMPLES as u32 {
+            let o = UVec3::new(l % BRICK, (l / BRICK) % BRICK, l / (BRICK * BRICK));
+            if o.cmplt(size).all() && d.values[l as usize] < 0.0 {
+                inside_band_cells += 1;
+            }
+        }
+    }
+    let ndense = dense.len() as u64;
+    let mut dense_iter = dense.into_iter();
+    let bricks: Vec<BrickData> = (0..nb)
+        .map(|b| {
+            if slot_of[b] == u32::MAX {
+                let e = empty_bound[b];
+                BrickData::Empty(if empty_inside[b] { -e } else { e })
+            } else {
+                BrickData::Dense(dense_iter.next().expect("one dense brick per slot").values)
+            }
+        })
+        .collect();
+    let grid = SparseGrid::assemble(*spec, band, bricks)?;
+    report(4);
+    Ok((
+        grid,
+        SparseBakeStats {
+            activate_seconds,
+            distance_seconds,
+            sign_seconds,
+            dense_bricks: ndense,
+            empty_bricks: nb as u64 - ndense,
+            band_cells,
+            winding_evaluations: evaluations,
+            inside_band_cells,
+        },
+    ))
+}
+
+fn winding(sdf: &MeshSdf, method: SignMethod, p: Vec3, stack: &mut Vec<u32>) -> f64 {
+    match method {
+        SignMethod::Winding => sdf.winding_number_exact(p),
+        _ => sdf.winding_number(p, stack),
+    }
+}
+
+/// Free-space labels of one brick's real samples (`size` per axis; padding slots get
+/// `u16::MAX`), and each label's sample farthest from the surface.
+fn local_labels(
+    values: &[f32; BRICK_SAMPLES],
+    size: UVec3,
+    free: &dyn Fn(f32, f32) -> bool,
+) -> (Vec<u16>, Vec<(u16, f32)>) {
+    let slot = |x: u32, y: u32, z: u32| (x + BRICK * (y + BRICK * z)) as usize;
+    let mut parent: Vec<u32> = (0..BRICK_SAMPLES as u32).collect();
+    for z in 0..size.z {
+        for y in 0..size.y {
+            for x in 0..size.x {
+                let a = slot(x, y, z);
+                for (dx, dy, dz) in [(1, 0, 0), (0, 1, 0), (0, 0, 1)] {
+                    let (nx, ny, nz) = (x + dx, y + dy, z + dz);
+                    if nx < size.x && ny < size.y && nz < size.z {
+                        let b = slot(nx, ny, nz);
+                        if free(values[a], values[b]) {
+                            union(&mut parent, a as u32, b as u32);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    let mut labels = vec![u16::MAX; BRICK_SAMPLES];
+    let mut best: Vec<(u16, f32)> = Vec::new();
+    let mut label_of_root = vec![u16::MAX; BRICK_SAMPLES];
+    for z in 0..size.z {
+        for y in 0..size.y {
+            for x in 0..size.x {
+                let a = slot(x, y, z);
+                let r = find(&mut parent, a as u32) as usize;
+                if label_of_root[r] == u16::MAX {
+                    label_of_root[r] = best.len() as u16;
+                    best.push((a as u16, values[a]));
+                }
+                let l = label_of_root[r];
+                labels[a] = l;
+                if values[a] > best[l as usize].1 {
+                    best[l as usize] = (a as u16, values[a]);
+                }
+            }
+        }
+    }
+    (labels, best)
+}

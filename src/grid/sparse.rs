@@ -1,0 +1,553 @@
+//! Narrow-band sparse grids: samples stored only in bricks near the surface, every other brick
+//! reduced to its sign and a lower bound on distance.
+//!
+//! The sample lattice is the same as a [`DenseGrid`]'s ([`GridSpec`]). It is cut into bricks of
+//! [`BRICK`]³ samples; brick `b` owns samples `b * BRICK .. (b + 1) * BRICK` on each axis and
+//! the cells from them to the next sample, its *region* (in index space the box
+//! `[b * BRICK, min((b + 1) * BRICK, n - 1)]`). A brick is **dense** when the surface comes
+//! within the band of its region (or the winding number may cross 1/2 there, for open meshes):
+//! it stores all its samples, exactly as a dense bake of the same spec would. Every other brick
+//! is **empty**: it stores one signed number, a lower bound on the distance from any point of
+//! its region to the surface (negative inside).
+//!
+//! Sampling at `p`:
+//! - where all eight corners of `p`'s cell are stored (everywhere within the band), the same
+//!   trilinear interpolant as the dense grid, bit for bit;
+//! - elsewhere the sign of the empty brick and the largest of the lower bounds the corners give
+//!   (a stored corner `s`: `|v_s| - |p - s|`; an empty brick: its bound minus the distance from
+//!   `p` to its region). Every such value is a true lower bound by the 1-Lipschitz property, so
+//!   the field never overestimates distance there and sphere tracing stays safe. With a band of
+//!   at least 2 voxels no cell the surface crosses has an empty corner, so the sign is right;
+//! - outside the sample box, like the dense grid: the distance to the box plus a lower bound of
+//!   the distance from the box to the surface.
+
+use glam::{UVec3, Vec3};
+
+use super::{DenseGrid, GridSpec, trilinear_corners};
+use crate::aabb::Aabb;
+use crate::error::{Error, Result};
+use crate::sdf::Sdf;
+
+/// Samples per brick edge.
+pub const BRICK: u32 = 8;
+/// Samples per brick.
+pub const BRICK_SAMPLES: usize = (BRICK * BRICK * BRICK) as usize;
+/// Smallest band (in voxels) a sparse grid accepts: below it a cell the surface crosses could
+/// touch an empty brick.
+pub const MIN_BAND: f32 = 2.0;
+
+/// Flag bit of an empty brick in the brick table.
+const EMPTY: u32 = 1 << 31;
+
+/// A narrow-band grid (see the module docs).
+#[derive(Clone, Debug)]
+pub struct SparseGrid {
+    spec: GridSpec,
+    band: f32,
+    bdims: UVec3,
+    /// Per brick (x fastest): index of its samples in `values` (dense), or `EMPTY | index` into
+    /// `empty`.
+    table: Vec<u32>,
+    /// Samples of the dense bricks, `BRICK_SAMPLES` each, x fastest within the brick. Slots of
+    /// samples past the grid's end (in the last brick of an axis) hold copies and are never read.
+    values: Vec<f32>,
+    /// Signed lower bound of each empty brick.
+    empty: Vec<f32>,
+    outside_floor: f32,
+}
+
+/// What a sparse grid is made of, for [`SparseGrid::from_parts`] and the file format.
+#[derive(Clone, Debug)]
+pub struct SparseParts {
+    /// Where the samples are.
+    pub spec: GridSpec,
+    /// Band half-width in voxels the grid was built with.
+    pub band: f32,
+    /// Brick table (see [`SparseGrid::table`]).
+    pub table: Vec<u32>,
+    /// Dense brick samples.
+    pub values: Vec<f32>,
+    /// Signed lower bounds of the empty bricks.
+    pub empty: Vec<f32>,
+}
+
+/// Bricks per axis for `dims` samples.
+#[must_use]
+pub fn brick_dims(dims: UVec3) -> UVec3 {
+    (dims + UVec3::splat(BRICK - 1)) / BRICK
+}
+
+/// Region of brick `b` in index space: `[b * BRICK, min((b + 1) * BRICK, n - 1)]` per axis.
+#[must_use]
+pub fn brick_region(dims: UVec3, b: UVec3) -> (UVec3, UVec3) {
+    let lo = b * BRICK;
+    let hi = ((b + UVec3::ONE) * BRICK).min(dims - UVec3::ONE);
+    (lo, hi)
+}
+
+impl SparseGrid {
+    /// A grid from its parts, validated: table size, indices in range, value counts, finite
+    /// numbers, band at least [`MIN_BAND`].
+    pub fn from_parts(parts: SparseParts) -> Result<Self> {
+        let SparseParts {
+            spec,
+            band,
+            table,
+            values,
+            empty,
+        } = parts;
+        if !(band.is_finite() && band >= MIN_BAND) {
+            return Err(Error::InvalidArgument(format!(
+                "narrow band of {band} voxels: it must be at least {MIN_BAND}"
+            )));
+        }
+        let bdims = brick_dims(spec.dims);
+        let nb = bdims.x as usize * bdims.y as usize * bdims.z as usize;
+        if table.len() != nb {
+            return Err(Error::InvalidArgument(format!(
+                "brick table has {} entries, {}x{}x{} bricks need {nb}",
+                table.len(),
+                bdims.x,
+                bdims.y,
+                bdims.z
+            )));
+        }
+        if values.len() % BRICK_SAMPLES != 0 {
+            return Err(Error::InvalidArgument(format!(
+                "{} brick values is not a whole number of {BRICK_SAMPLES}-sample bricks",
+                values.len()
+            )));
+        }
+        let ndense = values.len() / BRICK_SAMPLES;
+        let (mut seen_dense, mut seen_empty) = (vec![false; ndense], vec![false; empty.len()]);
+        for (b, &e) in table.iter().enumerate() {
+            let (slot, seen, what) = if e & EMPTY != 0 {
+                ((e & !EMPTY) as usize, &mut seen_empty, "empty")
+            } else {
+                (e as usize, &mut seen_dense, "dense")
+            };
+            match seen.get_mut(slot) {
+                Some(s) if !*s => *s = true,
+                Some(_) => {
+                    return Err(Error::InvalidArgument(format!(
+                        "brick {b} reuses {what} slot {slot}"
+                    )));
+                }
+                None => {
+                    return Err(Error::InvalidArgument(format!(
+                        "brick {b} points at {what} slot {slot}, past the {} stored",
+                        seen.len()
+                    )));
+                }
+            }
+        }
+        if seen_dense.iter().chain(&seen_empty).any(|s| !s) {
+            return Err(Error::InvalidArgument(
+                "some stored bricks are not referenced by the table".into(),
+            ));
+        }
+        if let Some(i) = values.iter().chain(&empty).position(|v| v.is_nan()) {
+            return Err(Error::InvalidArgument(format!(
+                "value {i} of the sparse grid is NaN"
+            )));
+        }
+        let mut g = SparseGrid {
+            spec,
+            band,
+            bdims,
+            table,
+            values,
+            empty,
+            outside_floor: 0.0,
+        };
+        g.outside_floor = g.boundary_floor();
+        Ok(g)
+    }
+
+    /// The parts, for writing.
+    #[must_use]
+    pub fn parts(&self) -> SparseParts {
+        SparseParts {
+            spec: self.spec,
+            band: self.band,
+            table: self.table.clone(),
+            values: self.values.clone(),
+            empty: self.empty.clone(),
+        }
+    }
+
+    /// Where the samples are.
+    #[must_use]
+    pub fn spec(&self) -> &GridSpec {
+        &self.spec
+    }
+
+    /// Band half-width in voxels.
+    #[must_use]
+    pub fn band(&self) -> f32 {
+        self.band
+    }
+
+    /// Bricks per axis.
+    #[must_use]
+    pub fn brick_dims(&self) -> UVec3 {
+        self.bdims
+    }
+
+    /// Number of dense (stored) bricks.
+    #[must_use]
+    pub fn dense_bricks(&self) -> usize {
+        self.values.len() / BRICK_SAMPLES
+    }
+
+    /// Number of empty bricks.
+    #[must_use]
+    pub fn empty_bricks(&self) -> usize {
+        self.empty.len()
+    }
+
+    /// Samples of the grid that lie in dense bricks (excluding padding slots past the end).
+    #[must_use]
+    pub fn band_cells(&self) -> u64 {
+        let mut n = 0u64;
+        for (b, &e) in self.table.iter().enumerate() {
+            if e & EMPTY == 0 {
+                let c = self.brick_coords(b);
+                let lo = c * BRICK;
+                let hi = ((c + UVec3::ONE) * BRICK).min(self.spec.dims);
+                let s = hi - lo;
+                n += s.x as u64 * s.y as u64 * s.z as u64;
+            }
+        }
+        n
+    }
+
+    /// Bytes of the in-memory representation (values, bounds, table).
+    #[must_use]
+    pub fn bytes(&self) -> u64 {
+        4 * (self.values.len() + self.empty.len() + self.table.len()) as u64
+    }
+
+    fn brick_coords(&self, b: usize) -> UVec3 {
+        let (bx, by) = (self.bdims.x as usize, self.bdims.y as usize);
+        UVec3::new(
+            (b % bx) as u32,
+            ((b / bx) % by) as u32,
+            (b / (bx * by)) as u32,
+        )
+    }
+
+    #[inline]
+    fn brick_index(&self, c: UVec3) -> usize {
+        c.x as usize + self.bdims.x as usize * (c.y as usize + self.bdims.y as usize * c.z as usize)
+    }
+
+    /// The stored value of sample `[i, j, k]` if its brick is dense.
+    #[must_use]
+    #[inline]
+    pub fn stored(&self, i: u32, j: u32, k: u32) -> Option<f32> {
+        let e = self.table[self.brick_index(UVec3::new(i / BRICK, j / BRICK, k / BRICK))];
+        if e & EMPTY != 0 {
+            return None;
+        }
+        let l = (i % BRICK) + BRICK * ((j % BRICK) + BRICK * (k % BRICK));
+        Some(self.values[e as usize * BRICK_SAMPLES + l as usize])
+    }
+
+    /// The signed lower bound of the empty brick holding sample `[i, j, k]`, if it is empty.
+    #[must_use]
+    #[inline]
+    pub fn empty_bound(&self, i: u32, j: u32, k: u32) -> Option<f32> {
+        let e = self.table[self.brick_index(UVec3::new(i / BRICK, j / BRICK, k / BRICK))];
+        (e & EMPTY != 0).then(|| self.empty[(e & !EMPTY) as usize])
+    }
+
+    /// Value of sample `[i, j, k]`: exact in a dense brick, the brick's signed lower bound in an
+    /// empty one. Panics if out of range.
+    #[must_use]
+    pub fn value_at_index(&self, i: u32, j: u32, k: u32) -> f32 {
+        self.stored(i, j, k)
+            .or_else(|| self.empty_bound(i, j, k))
+            .expect("a brick is either dense or empty")
+    }
+
+    /// The eight corner values of cell `cell` if all are stored (the cell is in the band).
+    #[must_use]
+    #[inline]
+    pub fn cell_corners(&self, cell: UVec3) -> Option<[f32; 8]> {
+        if (cell + UVec3::ONE).cmpge(self.spec.dims).any() {
+            return None;
+        }
+        let mut c = [0.0f32; 8];
+        for (n, v) in c.iter_mut().enumerate() {
+            let o = UVec3::new(n as u32 & 1, (n as u32 >> 1) & 1, (n as u32 >> 2) & 1);
+            let s = cell + o;
+            *v = self.stored(s.x, s.y, s.z)?;
+        }
+        Some(c)
+    }
+
+    /// World-space sample (see the module docs for what it returns where).
+    #[must_use]
+    pub fn sample(&self, p: Vec3) -> f32 {
+        let b = self.spec.sample_bounds();
+        if !b.contains(p) {
+            return b.distance(p) + self.outside_floor;
+        }
+        let d = self.spec.dims;
+        let x = self
+            .spec
+            .to_index_space(p)
+            .clamp(Vec3::ZERO, (d - UVec3::ONE).as_vec3());
+        let base = x.floor().as_uvec3().min(d - UVec3::splat(2));
+        if let Some(c) = self.cell_corners(base) {
+            return trilinear_corners(&c, x - base.as_vec3());
+        }
+        self.bound_at(p, base)
+    }
+
+    /// The lower-bound value at `p` in cell `base`, which has at least one empty corner.
+    fn bound_at(&self, p: Vec3, base: UVec3) -> f32 {
+        let h = self.spec.voxel_size;
+        let mut best = 0.0f32;
+        let mut sign = 1.0f32;
+        for n in 0..8u32 {
+            let s = base + UVec3::new(n & 1, (n >> 1) & 1, (n >> 2) & 1);
+            if let Some(v) = self.stored(s.x, s.y, s.z) {
+                best = best.max(v.abs() - (p - self.spec.position(s.x, s.y, s.z)).length());
+            } else {
+                let bc = UVec3::new(s.x / BRICK, s.y / BRICK, s.z / BRICK);
+                let e = self.empty[(self.table[self.brick_index(bc)] & !EMPTY) as usize];
+                sign = if e < 0.0 { -1.0 } else { 1.0 };
+                let (lo, hi) = brick_region(self.spec.dims, bc);
+                let region = Aabb::new(
+                    self.spec.origin + lo.as_vec3() * h,
+                    self.spec.origin + hi.as_vec3() * h,
+                );
+                best = best.max(e.abs() - region.distance(p));
+            }
+        }
+        sign * best
+    }
+
+    fn boundary_floor(&self) -> f32 {
+        let d = self.spec.dims;
+        let mut m = f32::INFINITY;
+        let mut visit = |i: u32, j: u32, k: u32| m = m.min(self.value_at_index(i, j, k));
+        for k in 0..d.z {
+            for j in 0..d.y {
+                if k == 0 || k == d.z - 1 || j == 0 || j == d.y - 1 {
+                    for i in 0..d.x {
+                        visit(i, j, k);
+                    }
+                } else {
+                    visit(0, j, k);
+                    visit(d.x - 1, j, k);
+                }
+            }
+        }
+        // As for the dense grid: the smallest boundary value less the farthest a boundary point
+        // is from a boundary sample (an empty brick's bound already covers its whole region, so
+        // the allowance is only conservative there); 0 when the surface reaches the boundary.
+        (m - self.spec.voxel_size * std::f32::consts::FRAC_1_SQRT_2).max(0.0)
+    }
+
+    /// A dense grid with the same samples: exact values in the band, the empty bricks' signed
+    /// lower bounds elsewhere.
+    #[must_use]
+    pub fn to_dense(&self) -> DenseGrid {
+        let d = self.spec.dims;
+        let mut v = Vec::with_capacity(self.spec.num_samples() as usize);
+        for k in 0..d.z {
+            for j in 0..d.y {
+                for i in 0..d.x {
+                    v.push(self.value_at_index(i, j, k));
+                }
+            }
+        }
+        DenseGrid::new(self.spec, v).expect("sized from the spec")
+    }
+
+    /// A sparse grid of a dense one: bricks whose region holds a sample within `band + 1`
+    /// voxels of the surface (by the samples' own values) are stored; every other brick keeps
+    /// its sign and the bound `min |v| - h sqrt(3) / 2` over its region's samples (every point of
+    /// the region is within half a voxel diagonal of a sample).
+    pub fn from_dense(grid: &DenseGrid, band: f32) -> Result<SparseGrid> {
+        let spec = *grid.spec();
+        let h = spec.voxel_size;
+        let bdims = brick_dims(spec.dims);
+        let nb = (bdims.x * bdims.y * bdims.z) as usize;
+        let mut table = Vec::with_capacity(nb);
+        let mut values = Vec::new();
+        let mut empty = Vec::new();
+        for bz in 0..bdims.z {
+            for by in 0..bdims.y {
+                for bx in 0..bdims.x {
+                    let b = UVec3::new(bx, by, bz);
+                    let (lo, hi) = brick_region(spec.dims, b);
+                    let mut min_abs = f32::INFINITY;
+                    let mut negative = false;
+                    for k in lo.z..=hi.z {
+                        for j in lo.y..=hi.y {
+                            for i in lo.x..=hi.x {
+                                let v = grid.value_at_index(i, j, k);
+                                if v.abs() < min_abs {
+                                    min_abs = v.abs();
+                                    negative = v < 0.0;
+                                }
+                            }
+                        }
+                    }
+                    if min_abs <= (band + 1.0) * h {
+                        table.push((values.len() / BRICK_SAMPLES) as u32);
+                        for l in 0..BRICK_SAMPLES as u32 {
+                            let s = (b * BRICK
+                                + UVec3::new(l % BRICK, (l / BRICK) % BRICK, l / (BRICK * BRICK)))
+                            .min(spec.dims - UVec3::ONE);
+                            values.push(grid.value_at_index(s.x, s.y, s.z));
+                        }
+                    } else {
+                        table.push(EMPTY | empty.len() as u32);
+                        let bound = (min_abs - h * 0.5 * 3f32.sqrt()).max(0.0);
+                        empty.push(if negative { -bound } else { bound });
+                    }
+                }
+            }
+        }
+        SparseGrid::from_parts(SparseParts {
+            spec,
+            band,
+            table,
+            values,
+            empty,
+        })
+    }
+
+    /// Builds a grid from per-brick contents: `dense[b]` holds the samples of brick `b` if it is
+    /// stored, else `bound[b]` its signed lower bound. Used by the bake.
+    pub(crate) fn assemble(
+        spec: GridSpec,
+        band: f32,
+        bricks: Vec<BrickData>,
+    ) -> Result<SparseGrid> {
+        let mut table = Vec::with_capacity(bricks.len());
+        let mut values = Vec::new();
+        let mut empty = Vec::new();
+        for b in bricks {
+            match b {
+                BrickData::Dense(v) => {
+                    table.push((values.len() / BRICK_SAMPLES) as u32);
+                    values.extend_from_slice(&v[..]);
+                }
+                BrickData::Empty(bound) => {
+                    table.push(EMPTY | empty.len() as u32);
+                    empty.push(bound);
+                }
+            }
+        }
+        SparseGrid::from_parts(SparseParts {
+            spec,
+            band,
+            table,
+            values,
+            empty,
+        })
+    }
+}
+
+/// One brick's contents while a grid is assembled.
+#[derive(Clone, Debug)]
+pub(crate) enum BrickData {
+    /// All samples, x fastest within the brick.
+    Dense(Box<[f32; BRICK_SAMPLES]>),
+    /// Signed lower bound.
+    Empty(f32),
+}
+
+impl Sdf for SparseGrid {
+    fn distance(&self, p: Vec3) -> f32 {
+        self.sample(p)
+    }
+
+    fn bounds(&self) -> Option<Aabb> {
+        Some(self.spec.sample_bounds())
+    }
+
+    /// As for the dense grid, `sqrt(3)`: the trilinear part has that bound, and the lower-bound
+    /// part is a maximum of 1-Lipschitz functions.
+    fn lipschitz(&self) -> f32 {
+        3f32.sqrt()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sphere_grid(n: u32) -> DenseGrid {
+        let spec = GridSpec::new(Vec3::splat(-1.5), 3.0 / (n - 1) as f32, UVec3::splat(n)).unwrap();
+        let v = (0..spec.num_samples() as usize)
+            .map(|s| {
+                let c = spec.coords(s);
+                spec.position(c.x, c.y, c.z).length() - 1.0
+            })
+            .collect();
+        DenseGrid::new(spec, v).unwrap()
+    }
+
+    #[test]
+    fn from_dense_keeps_band_values_and_bounds_elsewhere() {
+        let g = sphere_grid(41);
+        let s = SparseGrid::from_dense(&g, 3.0).unwrap();
+        assert!(s.dense_bricks() > 0 && s.empty_bricks() > 0);
+        let h = g.spec().voxel_size;
+        let d = g.spec().dims;
+        for k in 0..d.z {
+            for j in 0..d.y {
+                for i in 0..d.x {
+                    let exact = g.value_at_index(i, j, k);
+                    let v = s.value_at_index(i, j, k);
+                    if exact.abs() <= 3.0 * h {
+                        assert_eq!(v, exact, "band sample [{i},{j},{k}]");
+                    } else {
+                        assert!(v.abs() <= exact.abs() + 1e-6 && v.signum() == exact.signum());
+                    }
+                }
+            }
+        }
+        // Sampling: equal to the dense interpolant in the band, a signed lower bound elsewhere.
+        for n in 0..4000 {
+            let p = Vec3::new(
+                ((n * 37) % 101) as f32 / 100.0 * 3.2 - 1.6,
+                ((n * 53) % 97) as f32 / 96.0 * 3.2 - 1.6,
+                ((n * 71) % 89) as f32 / 88.0 * 3.2 - 1.6,
+            );
+            let truth = p.length() - 1.0;
+            let v = s.sample(p);
+            // Trilinear interpolation of a convex distance overshoots by at most h^2 / (4 r);
+            // the bound part never overshoots.
+            assert!(v.abs() <= truth.abs() + h * h, "at {p}: {v} vs {truth}");
+            if truth.abs() > h {
+                assert_eq!(v.signum(), truth.signum(), "sign at {p}");
+            }
+            if truth.abs() < 1.5 * h {
+                assert_eq!(v, g.sample(p), "band sample at {p}");
+            }
+        }
+    }
+
+    #[test]
+    fn parts_are_validated() {
+        let g = sphere_grid(17);
+        let s = SparseGrid::from_dense(&g, 2.0).unwrap();
+        let mut p = s.parts();
+        p.table.pop();
+        assert!(SparseGrid::from_parts(p).is_err());
+        let mut p = s.parts();
+        p.table[0] = EMPTY | 9999;
+        assert!(SparseGrid::from_parts(p).is_err());
+        let mut p = s.parts();
+        p.band = 1.0;
+        assert!(SparseGrid::from_parts(p).is_err());
+    }
+}

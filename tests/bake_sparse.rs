@@ -1,0 +1,157 @@
+//! Narrow-band bakes against the dense bake of the same spec: band samples are bit-identical,
+//! every empty brick's sign equals the dense signs of all its samples and its bound never
+//! exceeds their distances, and sampling never overestimates distance outside the band.
+
+mod common;
+
+use glam::UVec3;
+use sdfbake::bake::{bake_mesh, bake_mesh_sparse};
+use sdfbake::grid::GridSpec;
+use sdfbake::grid::sparse::{BRICK, SparseGrid};
+use sdfbake::mesh::TriMesh;
+use sdfbake::query::{MeshSdf, SignMethod};
+
+fn compare(name: &str, m: &TriMesh, res: u32, band: f32) -> (SparseGrid, u64) {
+    let sdf = MeshSdf::new(m, SignMethod::FastWinding);
+    let spec = GridSpec::from_bounds_res(m.bounds(), res, 2.0).unwrap();
+    let (dense, _) = bake_mesh(&sdf, &spec, None);
+    let (sparse, stats) = bake_mesh_sparse(&sdf, &spec, band, None).unwrap();
+    let h = spec.voxel_size;
+    let d = spec.dims;
+    let mut band_checked = 0u64;
+    let mut sign_mismatch = Vec::new();
+    for k in 0..d.z {
+        for j in 0..d.y {
+            for i in 0..d.x {
+                let want = dense.value_at_index(i, j, k);
+                match sparse.stored(i, j, k) {
+                    Some(v) => {
+                        assert_eq!(
+                            v.to_bits(),
+                            want.to_bits(),
+                            "{name}: band sample [{i},{j},{k}]"
+                        );
+                        band_checked += 1;
+                    }
+                    None => {
+                        let b = sparse.empty_bound(i, j, k).unwrap();
+                        assert!(
+                            want.abs() > band * h,
+                            "{name}: sample [{i},{j},{k}] within the band ({want}) but its brick is empty"
+                        );
+                        assert!(
+                            b.abs() <= want.abs(),
+                            "{name}: bound {b} above distance {want} at [{i},{j},{k}]"
+                        );
+                        if (b < 0.0) != (want < 0.0) {
+                            sign_mismatch.push((i, j, k));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    assert!(
+        sign_mismatch.is_empty(),
+        "{name}: {} empty-brick samples signed unlike the dense bake, e.g. {:?}",
+        sign_mismatch.len(),
+        &sign_mismatch[..sign_mismatch.len().min(5)]
+    );
+    // Every sample within the band is stored.
+    assert_eq!(stats.band_cells, band_checked);
+    (sparse, band_checked)
+}
+
+#[test]
+fn sparse_bake_matches_dense_on_bundled_meshes() {
+    for (name, res) in [
+        ("bunny.obj", 128),
+        ("torus.obj", 80),
+        ("box.obj", 64),
+        ("scene.gltf", 72),
+    ] {
+        let (m, _) = sdfbake::mesh::load(common::data_dir().join(name)).unwrap();
+        let (sparse, band) = compare(name, &m, res, 3.0);
+        if name == "bunny.obj" {
+            let total = sparse.spec().num_samples();
+            assert!(band < total / 2, "{name}: {band} of {total} samples stored");
+        }
+    }
+}
+
+#[test]
+fn sparse_bake_matches_dense_on_corpus_meshes_open_ones_included() {
+    let Some(dir) = common::corpus_dir() else {
+        return;
+    };
+    for name in [
+        "spot.obj",
+        "horse.obj",
+        "stanford-bunny.obj",
+        "teapot.obj",
+        "suzanne.obj",
+        "CesiumMilkTruck.glb",
+    ] {
+        let (m, _) = sdfbake::mesh::load(dir.join(name)).unwrap();
+        compare(name, &m, 64, 3.0);
+    }
+}
+
+#[test]
+fn sampling_outside_the_band_never_overestimates_and_keeps_the_sign() {
+    let (m, _) = sdfbake::mesh::load(common::data_dir().join("bunny.obj")).unwrap();
+    let sdf = MeshSdf::new(&m, SignMethod::FastWinding);
+    let spec = GridSpec::from_bounds_res(m.bounds(), 64, 2.0).unwrap();
+    let (sparse, _) = bake_mesh_sparse(&sdf, &spec, 2.0, None).unwrap();
+    let (dense, _) = bake_mesh(&sdf, &spec, None);
+    let h = spec.voxel_size;
+    let b = spec.sample_bounds();
+    let mut scratch = sdfbake::query::QueryScratch::default();
+    let mut stack = Vec::new();
+    for n in 0..20000u32 {
+        // A deterministic scatter over the box (and a little beyond it).
+        let f = |a: u32| ((n.wrapping_mul(a) % 10007) as f32 / 10006.0) * 1.1 - 0.05;
+        let p = b.min + b.size() * glam::Vec3::new(f(7919), f(104729), f(15485863));
+        let v = sparse.sample(p);
+        let truth = sdf.closest_point(p, &mut scratch).distance();
+        let x = spec
+            .to_index_space(p)
+            .clamp(glam::Vec3::ZERO, (spec.dims - UVec3::ONE).as_vec3());
+        let cell = x.floor().as_uvec3().min(spec.dims - UVec3::splat(2));
+        if sparse.cell_corners(cell).is_some() && b.contains(p) {
+            assert_eq!(v.to_bits(), dense.sample(p).to_bits(), "band sample at {p}");
+        } else {
+            assert!(v.abs() <= truth + 1e-6, "at {p}: {v} overestimates {truth}");
+            if truth > h {
+                let inside = sdf.winding_number(p, &mut stack) > 0.5;
+                assert_eq!(v < 0.0, inside, "sign at {p}");
+            }
+        }
+    }
+    let _ = BRICK;
+}
+
+#[test]
+fn conversions_round_trip_the_band() {
+    let (m, _) = sdfbake::mesh::load(common::data_dir().join("torus.obj")).unwrap();
+    let sdf = MeshSdf::new(&m, SignMethod::FastWinding);
+    let spec = GridSpec::from_bounds_res(m.bounds(), 48, 2.0).unwrap();
+    let (sparse, _) = bake_mesh_sparse(&sdf, &spec, 3.0, None).unwrap();
+    let dense = sparse.to_dense();
+    let again = SparseGrid::from_dense(&dense, 3.0).unwrap();
+    let d = spec.dims;
+    for k in 0..d.z {
+        for j in 0..d.y {
+            for i in 0..d.x {
+                if let Some(v) = sparse.stored(i, j, k) {
+                    assert_eq!(again.value_at_index(i, j, k), v);
+                }
+            }
+        }
+    }
+    assert!(
+        bake_mesh_sparse(&sdf, &spec, 1.0, None).is_err(),
+        "a band under 2 voxels is refused"
+    );
+    assert!(bake_mesh_sparse(&MeshSdf::new(&m, SignMethod::RayParity), &spec, 3.0, None).is_err());
+}
