@@ -10,9 +10,11 @@
 //!    a margin is stored in full.
 //! 2. **Distances** of the dense bricks' samples, exactly as the dense bake computes them
 //!    (16-lane packets), so band values equal a dense bake's bit for bit.
-//! 3. **Bounds of the empty bricks** from one exact distance per group of 4x4x4 bricks: the
-//!    distance at the group's centre minus the farthest a brick's region is from it (and never
-//!    below the band, which activation guarantees).
+//! 3. **Bounds of the empty bricks**: the exact distance at the region's centre for empty
+//!    bricks within two bricks of the band (renderers' shadow and occlusion samples land there),
+//!    and farther out the exact distance at the centre of the group of 4x4x4 bricks less the
+//!    distance between the centres (a lower bound by the 1-Lipschitz property); never below what
+//!    activation guarantees (the band plus the radius of the ball inscribed in the region).
 //! 4. **Signs.** Closed meshes: regions of free space, as in the dense bake, but over bricks:
 //!    empty bricks join their empty neighbours and every dense-brick region touching them (the
 //!    edge from a band sample to an empty brick's sample is always free, since the latter is at
@@ -36,6 +38,7 @@ use crate::grid::GridSpec;
 use crate::grid::sparse::{
     BRICK, BRICK_SAMPLES, BrickData, MIN_BAND, SparseGrid, brick_dims, brick_region,
 };
+use crate::query::bvh::BOUND_SLACK;
 use crate::query::closest_point_triangle::closest_point_triangle;
 use crate::query::{MeshSdf, QueryScratch, SignMethod};
 
@@ -66,6 +69,8 @@ const CORNER_MARGIN: f64 = 0.1;
 const FREE_MARGIN: f32 = 1e-4;
 /// Bricks per edge of a bound group.
 const GROUP: u32 = 4;
+/// Empty bricks within this many bricks of a dense one get an exact centre distance.
+const NEAR: u32 = 2;
 
 fn find(parent: &mut [u32], mut x: u32) -> u32 {
     while parent[x as usize] != x {
@@ -84,6 +89,10 @@ fn union(parent: &mut [u32], a: u32, b: u32) {
         parent[ra as usize] = rb;
     }
 }
+
+/// A region inside the band without empty space in it: (its root, its representative sample,
+/// and a neighbour sample in known space with that neighbour's root, if one was found).
+type Pocket = (u32, UVec3, Option<(u32, UVec3)>);
 
 /// A dense brick during the bake: its coordinates, samples (`BRICK`³ slots) and, for closed
 /// meshes, the local free-space label of each real sample.
@@ -298,18 +307,47 @@ pub fn bake_mesh_sparse(
             sdf.closest_point(group_center(g), scratch).distance()
         })
         .collect();
+    // Centre bounds: exact for empty bricks within NEAR bricks of a dense one (where renderers'
+    // shadow and occlusion samples land), from the group's exact distance farther out; never
+    // below what activation guarantees (no triangle within band + half diagonal of the centre).
+    let mut near = vec![false; nb];
+    for &b in &dense_ids {
+        let c = bcoords(b).as_ivec3();
+        let r = NEAR as i32;
+        for dz in -r..=r {
+            for dy in -r..=r {
+                for dx in -r..=r {
+                    let n = c + glam::IVec3::new(dx, dy, dz);
+                    if n.cmpge(glam::IVec3::ZERO).all() && n.cmplt(bdims.as_ivec3()).all() {
+                        near[bidx(n.as_uvec3())] = true;
+                    }
+                }
+            }
+        }
+    }
     let empty_bound: Vec<f32> = (0..nb)
         .into_par_iter()
-        .map(|b| {
+        .map_init(QueryScratch::default, |scratch, b| {
             if slot_of[b] != u32::MAX {
                 return 0.0;
             }
             let c = bcoords(b);
-            let g = (c / GROUP).x as usize
-                + gdims.x as usize
-                    * ((c / GROUP).y as usize + gdims.y as usize * (c / GROUP).z as usize);
-            let far = region_box(c).max_distance(group_center(g));
-            (group_d[g] - far).max(reach)
+            let r = region_box(c);
+            let centre = r.center();
+            // Activation leaves every triangle farther than the band from the region, so the
+            // ball inscribed in the region, grown by the band, is empty.
+            let guaranteed = reach + 0.5 * r.size().min_element();
+            // Shrunk by 2^-16 so that f32 rounding of `bound - |p - centre|` never lifts a
+            // sample's bound above its exact distance.
+            let exact = if near[b] {
+                sdf.closest_point(centre, scratch).distance()
+            } else {
+                let gc = c / GROUP;
+                let g = gc.x as usize
+                    + gdims.x as usize * (gc.y as usize + gdims.y as usize * gc.z as usize);
+                group_d[g] - (centre - group_center(g)).length()
+            };
+            exact.max(guaranteed) * BOUND_SLACK
         })
         .collect();
     let distance_seconds = t1.elapsed().as_secs_f64();
@@ -388,23 +426,26 @@ pub fn bake_mesh_sparse(
                 }
             }
         }
+        // Flatten: every node's root, read-only from here on.
+        let root_of: Vec<u32> = (0..total).map(|n| find(&mut parent, n)).collect();
         // One representative per root: an empty brick with the largest bound, else the label
         // sample farthest from the surface; ties go to the lowest node.
-        let mut rep: Vec<(f32, Vec3)> = vec![(f32::NEG_INFINITY, Vec3::ZERO); total as usize];
+        let mut rep: Vec<(f32, Vec3, Option<UVec3>)> =
+            vec![(f32::NEG_INFINITY, Vec3::ZERO, None); total as usize];
         for b in 0..nb {
             if slot_of[b] == u32::MAX {
-                let r = find(&mut parent, b as u32) as usize;
+                let r = root_of[b] as usize;
                 // Empty bricks are preferred over any band sample: offset by a huge constant.
                 let score = 1e30 + empty_bound[b];
                 if score > rep[r].0 {
-                    rep[r] = (score, region_box(bcoords(b)).center());
+                    rep[r] = (score, region_box(bcoords(b)).center(), None);
                 }
             }
         }
         for (s, d) in dense.iter().enumerate() {
             let lo = d.coords * BRICK;
             for (l, &(slot, u)) in d.label_best.iter().enumerate() {
-                let r = find(&mut parent, label_base[s] + l as u32) as usize;
+                let r = root_of[(label_base[s] + l as u32) as usize] as usize;
                 if u > rep[r].0 {
                     let o = UVec3::new(
                         slot as u32 % BRICK,
@@ -412,26 +453,101 @@ pub fn bake_mesh_sparse(
                         slot as u32 / (BRICK * BRICK),
                     );
                     let p = lo + o;
-                    rep[r] = (u, spec.position(p.x, p.y, p.z));
+                    rep[r] = (u, spec.position(p.x, p.y, p.z), Some(p));
                 }
             }
         }
-        let roots: Vec<u32> = (0..total).filter(|&n| find(&mut parent, n) == n).collect();
-        let inside_root: Vec<bool> = roots
+        let roots: Vec<u32> = (0..total).filter(|&n| root_of[n as usize] == n).collect();
+        // Regions that reach empty space: a winding number at their far representative, which
+        // for a closed mesh is an integer (rounded: the fast estimate is far better than 1/2).
+        let open_space: Vec<u32> = roots
+            .iter()
+            .copied()
+            .filter(|&r| rep[r as usize].2.is_none())
+            .collect();
+        let w_open: Vec<f64> = open_space
             .par_iter()
             .map_init(Vec::new, |stack, &r| {
-                let (score, p) = rep[r as usize];
-                score > 0.0 && winding(sdf, method, p, stack) > 0.5
+                winding(sdf, method, rep[r as usize].1, stack).round()
             })
             .collect();
-        evaluations += roots.len() as u64;
+        evaluations += open_space.len() as u64;
+        let mut root_w: Vec<Option<f64>> = vec![None; total as usize];
+        for (&r, &w) in open_space.iter().zip(&w_open) {
+            root_w[r as usize] = Some(w);
+        }
+        // Pockets inside the band (typically single samples a hair from the surface): the winding
+        // number of a neighbouring sample in known space plus the signed crossings of the short
+        // segment between them (exact on closed meshes), else an evaluation of their own.
+        let sample_node = |p: UVec3| -> Option<(u32, f32)> {
+            let b = bidx(p / BRICK);
+            let l = p % BRICK;
+            let slot = (l.x + BRICK * (l.y + BRICK * l.z)) as usize;
+            match slot_of[b] {
+                u32::MAX => Some((b as u32, f32::INFINITY)),
+                s => {
+                    let d = &dense[s as usize];
+                    let lab = d.labels[slot];
+                    (lab != u16::MAX).then(|| (label_base[s as usize] + lab as u32, d.values[slot]))
+                }
+            }
+        };
+        let pockets: Vec<Pocket> = roots
+            .iter()
+            .filter_map(|&r| {
+                let (u, _, sample) = rep[r as usize];
+                let s = sample?;
+                if u <= 0.0 {
+                    return Some((r, s, None));
+                }
+                let mut via = None;
+                for (axis, dir) in [(0usize, 1i32), (0, -1), (1, 1), (1, -1), (2, 1), (2, -1)] {
+                    let mut t = s.as_ivec3();
+                    t[axis] += dir;
+                    if t.cmplt(glam::IVec3::ZERO).any() || t.cmpge(dims.as_ivec3()).any() {
+                        continue;
+                    }
+                    let t = t.as_uvec3();
+                    if let Some((n, ut)) = sample_node(t)
+                        && ut > 0.0
+                    {
+                        let rt = root_of[n as usize];
+                        if root_w[rt as usize].is_some() {
+                            via = Some((rt, t));
+                            break;
+                        }
+                    }
+                }
+                Some((r, s, via))
+            })
+            .collect();
+        let w_pocket: Vec<f64> = pockets
+            .par_iter()
+            .map_init(Vec::new, |stack, &(_, s, via)| {
+                let ps = spec.position(s.x, s.y, s.z);
+                match via {
+                    Some((rt, t)) => {
+                        let pt = spec.position(t.x, t.y, t.z);
+                        root_w[rt as usize].expect("known")
+                            + sdf.segment_winding_change(ps, pt, stack) as f64
+                    }
+                    None => winding(sdf, method, ps, stack),
+                }
+            })
+            .collect();
+        evaluations += pockets.iter().filter(|p| p.2.is_none()).count() as u64;
         let mut root_inside = vec![false; total as usize];
-        for (&r, &i) in roots.iter().zip(&inside_root) {
-            root_inside[r as usize] = i;
+        for (&r, &w) in open_space.iter().zip(&w_open) {
+            root_inside[r as usize] = w > 0.5;
+        }
+        for (&(r, s, _), &w) in pockets.iter().zip(&w_pocket) {
+            let u = dense[slot_of[bidx(s / BRICK)] as usize].values
+                [((s % BRICK).x + BRICK * ((s % BRICK).y + BRICK * (s % BRICK).z)) as usize];
+            root_inside[r as usize] = u > 0.0 && w > 0.5;
         }
         for b in 0..nb {
             if slot_of[b] == u32::MAX {
-                empty_inside[b] = root_inside[find(&mut parent, b as u32) as usize];
+                empty_inside[b] = root_inside[root_of[b] as usize];
             }
         }
         let label_inside: Vec<Vec<bool>> = dense
@@ -439,7 +555,7 @@ pub fn bake_mesh_sparse(
             .enumerate()
             .map(|(s, d)| {
                 (0..d.label_best.len())
-                    .map(|l| root_inside[find(&mut parent, label_base[s] + l as u32) as usize])
+                    .map(|l| root_inside[root_of[(label_base[s] + l as u32) as usize] as usize])
                     .collect()
             })
             .collect();

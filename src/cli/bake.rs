@@ -1,5 +1,5 @@
 //! `sdfbake bake MESH -o OUT [--res N | --dims X,Y,Z | --voxel H] [--pad VOXELS]
-//! [--sign METHOD] [--format native|npy|exr] [--f16] [--threads N] [--json]`.
+//! [--band VOXELS] [--sign METHOD] [--format native|npy|exr] [--f16] [--threads N] [--json]`.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -10,9 +10,10 @@ use serde_json::json;
 
 use super::Outcome;
 use super::common::{check_memory, parse_uvec3, progress_bar, with_threads};
-use sdfbake::bake::bake_mesh;
+use sdfbake::bake::{bake_mesh, bake_mesh_sparse};
 use sdfbake::grid::GridSpec;
 use sdfbake::grid::io::{self, GridFormat, GridMeta, ValueType};
+use sdfbake::grid::sparse::{MIN_BAND, brick_dims};
 use sdfbake::mesh;
 use sdfbake::query::{MeshSdf, SignMethod};
 
@@ -35,6 +36,10 @@ pub struct Args {
     /// Padding around the mesh's bounding box, in voxels.
     #[arg(long, default_value_t = 2.0)]
     pub pad: f32,
+    /// Narrow band: store exact values only within this many voxels of the surface (at least
+    /// 2), signs and distance bounds elsewhere. Native format only.
+    #[arg(long, value_name = "VOXELS")]
+    pub band: Option<f32>,
     /// Sign method: fast-winding (default), winding, pseudo-normal, ray-parity.
     #[arg(long, default_value = "fast-winding")]
     pub sign: SignMethod,
@@ -78,6 +83,38 @@ pub fn run(args: Args) -> Result<Outcome> {
     io::check_writable(&args.output)?;
     let (m, _) = mesh::load(&args.mesh)?;
     let spec = spec_from_args(m.bounds(), args.res, args.dims, args.voxel, args.pad)?;
+    if let Some(band) = args.band {
+        if format != GridFormat::Native {
+            bail!(sdfbake::Error::InvalidArgument(format!(
+                "{}: narrow-band grids are stored in the native format (.sdfb) only; drop --band for a dense {} file",
+                args.output.display(),
+                format.name()
+            )));
+        }
+        if !(band.is_finite() && band >= MIN_BAND) {
+            bail!(sdfbake::Error::InvalidArgument(format!(
+                "--band {band}: a narrow band must be at least {MIN_BAND} voxels wide"
+            )));
+        }
+        // Band samples: about the surface area over h^2, times the band's width and the
+        // bricks' rounding; one number per brick elsewhere.
+        let h = spec.voxel_size as f64;
+        let area = m.surface_area();
+        let band_samples = ((area / (h * h)) * (2.0 * band as f64 + 8.0) * 2.0)
+            .min(spec.num_samples() as f64) as u64;
+        let b = brick_dims(spec.dims);
+        let bricks = b.x as u64 * b.y as u64 * b.z as u64;
+        check_memory(
+            band_samples * 5 + bricks * 16 + m.num_triangles() as u64 * 600,
+            args.max_memory,
+            &format!(
+                "a narrow-band {}x{}x{} grid",
+                spec.dims.x, spec.dims.y, spec.dims.z
+            ),
+            "use a coarser --res or --voxel",
+        )?;
+        return run_sparse(&args, &m, &spec, band, format);
+    }
     let extra = match args.sign {
         SignMethod::PseudoNormal => 4,
         SignMethod::RayParity => 1,
@@ -120,15 +157,7 @@ pub fn run(args: Args) -> Result<Outcome> {
     })?;
     let seconds = t0.elapsed().as_secs_f64();
 
-    let source = args.mesh.file_name().map_or_else(
-        || args.mesh.display().to_string(),
-        |n| n.to_string_lossy().into_owned(),
-    );
-    let meta = GridMeta::new(source)
-        .with_sign_method(args.sign.name())
-        .with_param("pad_voxels", args.pad)
-        .with_param("triangles", m.num_triangles())
-        .with_param("sdfbake_version", env!("CARGO_PKG_VERSION"));
+    let meta = grid_meta(&args, &m);
     io::save(&args.output, &grid, &meta, format, value_type)?;
     let bytes = std::fs::metadata(&args.output)
         .map(|md| md.len())
@@ -196,6 +225,134 @@ pub fn run(args: Args) -> Result<Outcome> {
             "  wrote {} ({}, {} bytes)",
             args.output.display(),
             format.name(),
+            bytes
+        );
+    }
+    Ok(Outcome::Ok)
+}
+
+/// What a grid file records about its bake.
+fn grid_meta(args: &Args, m: &sdfbake::mesh::TriMesh) -> GridMeta {
+    let source = args.mesh.file_name().map_or_else(
+        || args.mesh.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    );
+    let mut meta = GridMeta::new(source)
+        .with_sign_method(args.sign.name())
+        .with_param("pad_voxels", args.pad)
+        .with_param("triangles", m.num_triangles())
+        .with_param("sdfbake_version", env!("CARGO_PKG_VERSION"));
+    if let Some(b) = args.band {
+        meta = meta.with_param("band_voxels", b);
+    }
+    meta
+}
+
+fn run_sparse(
+    args: &Args,
+    m: &sdfbake::mesh::TriMesh,
+    spec: &GridSpec,
+    band: f32,
+    format: GridFormat,
+) -> Result<Outcome> {
+    let value_type = if args.f16 {
+        ValueType::F16
+    } else {
+        ValueType::F32
+    };
+    let t0 = Instant::now();
+    let (grid, stats, prepare) = with_threads(args.threads, || -> sdfbake::Result<_> {
+        let tp = Instant::now();
+        let sdf = MeshSdf::new(m, args.sign);
+        let prepare = tp.elapsed().as_secs_f64();
+        let bar = progress_bar(!args.json, "baking band");
+        let cb = |d: u64, t: u64| {
+            if let Some(b) = &bar {
+                b.set_length(t);
+                b.set_position(d);
+            }
+        };
+        let (g, s) = bake_mesh_sparse(&sdf, spec, band, Some(&cb))?;
+        if let Some(b) = bar {
+            b.finish_and_clear();
+        }
+        Ok((g, s, prepare))
+    })??;
+    let seconds = t0.elapsed().as_secs_f64();
+    io::save_sparse(&args.output, &grid, &grid_meta(args, m), format, value_type)?;
+    let bytes = std::fs::metadata(&args.output)
+        .map(|md| md.len())
+        .unwrap_or(0);
+    let cells = spec.num_samples();
+    let cps = cells as f64 / seconds.max(1e-12);
+    let (min, max) = grid
+        .parts()
+        .values
+        .iter()
+        .chain(grid.parts().empty.iter())
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+    if args.json {
+        super::print_json(&json!({
+            "dims": spec.dims.to_array(),
+            "origin": spec.origin.to_array(),
+            "voxel_size": spec.voxel_size,
+            "band": band,
+            "seconds": seconds,
+            "prepare_seconds": prepare,
+            "activate_seconds": stats.activate_seconds,
+            "distance_seconds": stats.distance_seconds,
+            "sign_seconds": stats.sign_seconds,
+            "cells": cells,
+            "cells_per_second": cps,
+            "bricks": stats.dense_bricks,
+            "empty_bricks": stats.empty_bricks,
+            "band_cells": stats.band_cells,
+            "bytes": bytes,
+            "memory_bytes": grid.bytes(),
+            "dense_bytes": spec.dense_bytes(),
+            "format": format.name(),
+            "layout": "sparse",
+            "value_type": if args.f16 { "f16" } else { "f32" },
+            "sign_method": args.sign.name(),
+            "winding_evaluations": stats.winding_evaluations,
+            "min": min,
+            "max": max,
+            "inside_cells": stats.inside_band_cells,
+            "triangles": m.num_triangles(),
+            "output": args.output.display().to_string(),
+        }));
+    } else {
+        println!(
+            "baked {} ({} triangles) into a {}-voxel band of {}x{}x{} samples, voxel {:.6}, in {:.3} s",
+            args.mesh.display(),
+            m.num_triangles(),
+            band,
+            spec.dims.x,
+            spec.dims.y,
+            spec.dims.z,
+            spec.voxel_size,
+            seconds
+        );
+        println!(
+            "  {} dense bricks ({} band samples), {} empty bricks; {:.1} MiB in memory, {:.1}% of the dense grid",
+            stats.dense_bricks,
+            stats.band_cells,
+            stats.empty_bricks,
+            grid.bytes() as f64 / (1u64 << 20) as f64,
+            100.0 * grid.bytes() as f64 / spec.dense_bytes() as f64
+        );
+        println!(
+            "  activation {:.3} s, distances {:.3} s, signs {:.3} s ({} winding evaluations)",
+            stats.activate_seconds,
+            stats.distance_seconds,
+            stats.sign_seconds,
+            stats.winding_evaluations
+        );
+        println!(
+            "  wrote {} (native, sparse bricks, {} bytes)",
+            args.output.display(),
             bytes
         );
     }

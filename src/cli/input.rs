@@ -5,6 +5,7 @@
 use std::path::Path;
 
 use sdfbake::grid::GridSpec;
+use sdfbake::grid::io::native::AnyGrid;
 use sdfbake::query::{MeshSdf, SignMethod};
 use sdfbake::render::Field;
 use sdfbake::sdf::scenes::{self, SCENE_NAMES};
@@ -55,8 +56,11 @@ pub fn load_input(input: &str, opts: &InputOptions) -> Result<Field> {
         let (grid, _) = sdfbake::bake::bake_mesh(&sdf, &spec, None);
         return Ok(Field::Grid(Box::new(grid)));
     }
-    let (grid, _meta) = sdfbake::grid::io::load(path)?;
-    Ok(Field::Grid(Box::new(grid)))
+    let (grid, _meta) = sdfbake::grid::io::load_any(path)?;
+    Ok(match grid {
+        AnyGrid::Dense(g) => Field::Grid(Box::new(g)),
+        AnyGrid::Sparse(g) => Field::Grid(Box::new(g)),
+    })
 }
 
 /// True for file names with a mesh extension (`.obj`, `.gltf`, `.glb`, any case).

@@ -7,15 +7,16 @@
 //! `[b * BRICK, min((b + 1) * BRICK, n - 1)]`). A brick is **dense** when the surface comes
 //! within the band of its region (or the winding number may cross 1/2 there, for open meshes):
 //! it stores all its samples, exactly as a dense bake of the same spec would. Every other brick
-//! is **empty**: it stores one signed number, a lower bound on the distance from any point of
-//! its region to the surface (negative inside).
+//! is **empty**: it stores one signed number, a lower bound on the distance from its region's
+//! centre to the surface (negative inside; exact near the band, where it matters for shading).
+//! By the 1-Lipschitz property that bound minus `|p - centre|` bounds the distance at any `p`.
 //!
 //! Sampling at `p`:
 //! - where all eight corners of `p`'s cell are stored (everywhere within the band), the same
 //!   trilinear interpolant as the dense grid, bit for bit;
 //! - elsewhere the sign of the empty brick and the largest of the lower bounds the corners give
-//!   (a stored corner `s`: `|v_s| - |p - s|`; an empty brick: its bound minus the distance from
-//!   `p` to its region). Every such value is a true lower bound by the 1-Lipschitz property, so
+//!   (a stored corner `s`: `|v_s| - |p - s|`; an empty brick with centre `c`: its bound minus
+//!   `|p - c|`). Every such value is a true lower bound by the 1-Lipschitz property, so
 //!   the field never overestimates distance there and sphere tracing stays safe. With a band of
 //!   at least 2 voxels no cell the surface crosses has an empty corner, so the sign is right;
 //! - outside the sample box, like the dense grid: the distance to the box plus a lower bound of
@@ -51,7 +52,7 @@ pub struct SparseGrid {
     /// Samples of the dense bricks, `BRICK_SAMPLES` each, x fastest within the brick. Slots of
     /// samples past the grid's end (in the last brick of an axis) hold copies and are never read.
     values: Vec<f32>,
-    /// Signed lower bound of each empty brick.
+    /// Signed lower bound of the distance at each empty brick's region centre.
     empty: Vec<f32>,
     outside_floor: f32,
 }
@@ -67,7 +68,7 @@ pub struct SparseParts {
     pub table: Vec<u32>,
     /// Dense brick samples.
     pub values: Vec<f32>,
-    /// Signed lower bounds of the empty bricks.
+    /// Signed lower bounds of the distance at the empty bricks' region centres.
     pub empty: Vec<f32>,
 }
 
@@ -254,16 +255,30 @@ impl SparseGrid {
         Some(self.values[e as usize * BRICK_SAMPLES + l as usize])
     }
 
-    /// The signed lower bound of the empty brick holding sample `[i, j, k]`, if it is empty.
+    /// Signed lower bound of the distance at sample `[i, j, k]` if its brick is empty: the
+    /// brick's centre bound less the sample's distance from the centre.
     #[must_use]
     #[inline]
     pub fn empty_bound(&self, i: u32, j: u32, k: u32) -> Option<f32> {
-        let e = self.table[self.brick_index(UVec3::new(i / BRICK, j / BRICK, k / BRICK))];
-        (e & EMPTY != 0).then(|| self.empty[(e & !EMPTY) as usize])
+        let bc = UVec3::new(i / BRICK, j / BRICK, k / BRICK);
+        let e = self.table[self.brick_index(bc)];
+        (e & EMPTY != 0).then(|| {
+            let v = self.empty[(e & !EMPTY) as usize];
+            let d = (self.spec.position(i, j, k) - self.region_center(bc)).length();
+            (v.abs() - d).max(0.0).copysign(v)
+        })
     }
 
-    /// Value of sample `[i, j, k]`: exact in a dense brick, the brick's signed lower bound in an
-    /// empty one. Panics if out of range.
+    /// World-space centre of brick `bc`'s region.
+    #[must_use]
+    #[inline]
+    pub fn region_center(&self, bc: UVec3) -> Vec3 {
+        let (lo, hi) = brick_region(self.spec.dims, bc);
+        self.spec.origin + (lo + hi).as_vec3() * (0.5 * self.spec.voxel_size)
+    }
+
+    /// Value of sample `[i, j, k]`: exact in a dense brick, a signed lower bound in an empty one.
+    /// Panics if out of range.
     #[must_use]
     pub fn value_at_index(&self, i: u32, j: u32, k: u32) -> f32 {
         self.stored(i, j, k)
@@ -277,6 +292,28 @@ impl SparseGrid {
     pub fn cell_corners(&self, cell: UVec3) -> Option<[f32; 8]> {
         if (cell + UVec3::ONE).cmpge(self.spec.dims).any() {
             return None;
+        }
+        let local = cell % BRICK;
+        if local.cmplt(UVec3::splat(BRICK - 1)).all() {
+            // All eight corners in one brick (7/8 of the cells in every direction).
+            let e = self.table[self.brick_index(cell / BRICK)];
+            if e & EMPTY != 0 {
+                return None;
+            }
+            let base = e as usize * BRICK_SAMPLES;
+            let l0 = (local.x + BRICK * (local.y + BRICK * local.z)) as usize;
+            let (sy, sz) = (BRICK as usize, (BRICK * BRICK) as usize);
+            let v = &self.values[base + l0..base + l0 + sz + sy + 2];
+            return Some([
+                v[0],
+                v[1],
+                v[sy],
+                v[sy + 1],
+                v[sz],
+                v[sz + 1],
+                v[sz + sy],
+                v[sz + sy + 1],
+            ]);
         }
         let mut c = [0.0f32; 8];
         for (n, v) in c.iter_mut().enumerate() {
@@ -308,7 +345,6 @@ impl SparseGrid {
 
     /// The lower-bound value at `p` in cell `base`, which has at least one empty corner.
     fn bound_at(&self, p: Vec3, base: UVec3) -> f32 {
-        let h = self.spec.voxel_size;
         let mut best = 0.0f32;
         let mut sign = 1.0f32;
         for n in 0..8u32 {
@@ -319,12 +355,7 @@ impl SparseGrid {
                 let bc = UVec3::new(s.x / BRICK, s.y / BRICK, s.z / BRICK);
                 let e = self.empty[(self.table[self.brick_index(bc)] & !EMPTY) as usize];
                 sign = if e < 0.0 { -1.0 } else { 1.0 };
-                let (lo, hi) = brick_region(self.spec.dims, bc);
-                let region = Aabb::new(
-                    self.spec.origin + lo.as_vec3() * h,
-                    self.spec.origin + hi.as_vec3() * h,
-                );
-                best = best.max(e.abs() - region.distance(p));
+                best = best.max(e.abs() - (p - self.region_center(bc)).length());
             }
         }
         sign * best
@@ -370,8 +401,8 @@ impl SparseGrid {
 
     /// A sparse grid of a dense one: bricks whose region holds a sample within `band + 1`
     /// voxels of the surface (by the samples' own values) are stored; every other brick keeps
-    /// its sign and the bound `min |v| - h sqrt(3) / 2` over its region's samples (every point of
-    /// the region is within half a voxel diagonal of a sample).
+    /// its sign and the centre bound `max over its samples s of |v_s| - |s - centre|` (each
+    /// sample is an exact distance, so each term bounds the distance at the centre).
     pub fn from_dense(grid: &DenseGrid, band: f32) -> Result<SparseGrid> {
         let spec = *grid.spec();
         let h = spec.voxel_size;
@@ -385,7 +416,9 @@ impl SparseGrid {
                 for bx in 0..bdims.x {
                     let b = UVec3::new(bx, by, bz);
                     let (lo, hi) = brick_region(spec.dims, b);
+                    let centre = spec.origin + (lo + hi).as_vec3() * (0.5 * h);
                     let mut min_abs = f32::INFINITY;
+                    let mut centre_bound = 0.0f32;
                     let mut negative = false;
                     for k in lo.z..=hi.z {
                         for j in lo.y..=hi.y {
@@ -395,6 +428,8 @@ impl SparseGrid {
                                     min_abs = v.abs();
                                     negative = v < 0.0;
                                 }
+                                let d = (spec.position(i, j, k) - centre).length();
+                                centre_bound = centre_bound.max(v.abs() - d);
                             }
                         }
                     }
@@ -408,8 +443,9 @@ impl SparseGrid {
                         }
                     } else {
                         table.push(EMPTY | empty.len() as u32);
-                        let bound = (min_abs - h * 0.5 * 3f32.sqrt()).max(0.0);
-                        empty.push(if negative { -bound } else { bound });
+                        // Shrunk by 2^-16 against f32 rounding (as the bake does).
+                        let b = centre_bound * crate::query::bvh::BOUND_SLACK;
+                        empty.push(if negative { -b } else { b });
                     }
                 }
             }
@@ -423,8 +459,8 @@ impl SparseGrid {
         })
     }
 
-    /// Builds a grid from per-brick contents: `dense[b]` holds the samples of brick `b` if it is
-    /// stored, else `bound[b]` its signed lower bound. Used by the bake.
+    /// Builds a grid from per-brick contents (samples, or the signed centre bound). Used by the
+    /// bake.
     pub(crate) fn assemble(
         spec: GridSpec,
         band: f32,
@@ -460,7 +496,7 @@ impl SparseGrid {
 pub(crate) enum BrickData {
     /// All samples, x fastest within the brick.
     Dense(Box<[f32; BRICK_SAMPLES]>),
-    /// Signed lower bound.
+    /// Signed lower bound of the distance at the region's centre.
     Empty(f32),
 }
 

@@ -144,10 +144,32 @@ fn dda_loop<G: MarchGrid + ?Sized>(
                     }
                 }
             } else {
+                // No stored corners (outside a narrow band): the grid's value here is a lower
+                // bound `v` on the true distance. Every sample at or below zero is at least `v`
+                // away, and the interpolant can only cross zero in a cell with such a corner,
+                // i.e. within a cell diagonal of it: a jump of `v - sqrt(3) h` is safe.
+                let v = grid.distance(ray.at(t));
+                let jump = v - 3f32.sqrt() * spec.voxel_size;
+                if jump > t_exit - t {
+                    observe(&Step {
+                        index,
+                        t,
+                        value: v,
+                        kind: StepKind::Jump {
+                            cell: cu,
+                            length: jump,
+                        },
+                    });
+                    t += jump;
+                    if t >= t1 {
+                        return miss(t1, steps);
+                    }
+                    continue 'locate;
+                }
                 observe(&Step {
                     index,
                     t,
-                    value: f32::NAN,
+                    value: v,
                     kind: StepKind::Cell { cell: cu },
                 });
             }

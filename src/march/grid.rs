@@ -103,6 +103,18 @@ impl MarchGrid for DenseGrid {
     }
 }
 
+impl MarchGrid for crate::grid::sparse::SparseGrid {
+    fn spec(&self) -> &GridSpec {
+        crate::grid::sparse::SparseGrid::spec(self)
+    }
+
+    /// Stored corners only: `None` outside the band, where DDA skips ahead by the bound.
+    #[inline]
+    fn cell_corners(&self, cell: UVec3) -> Option<[f32; 8]> {
+        crate::grid::sparse::SparseGrid::cell_corners(self, cell)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -295,26 +295,34 @@ impl MeshSdf {
         winding_number_exact(&self.mesh, p)
     }
 
-    /// Crossings along the ray from `origin` along `dir`: (number of hits, signed sum). For a
-    /// closed mesh the signed sum is the winding number at `origin`.
-    #[must_use]
-    pub fn ray_crossings(&self, origin: Vec3, dir: Vec3, stack: &mut Vec<u32>) -> (u32, i32) {
+    /// Calls `f(t, contribution)` for every crossing of the ray from `origin` along `dir` with
+    /// parameter `0 < t < t_max` (in units of `dir`), in no particular order. Crossings are
+    /// watertight ([`RayShear::crossing`]); `contribution` is the crossing's share of the winding
+    /// number at `origin`.
+    pub fn for_each_crossing(
+        &self,
+        origin: Vec3,
+        dir: Vec3,
+        t_max: f32,
+        stack: &mut Vec<u32>,
+        mut f: impl FnMut(f32, i32),
+    ) {
         let shear = RayShear::new(origin, dir);
         let inv = dir.recip();
-        let (mut hits, mut sum) = (0u32, 0i32);
         stack.clear();
         stack.push(0);
         while let Some(n) = stack.pop() {
             let node = self.bvh.nodes[n as usize];
-            if !ray_hits_box(origin, inv, node.min, node.max) {
+            if !ray_hits_box(origin, inv, node.min, node.max, t_max) {
                 continue;
             }
             if node.is_leaf() {
                 for t in node.start..node.end {
                     let [a, b, c] = self.bvh.tris[t as usize];
-                    if let Some((_, s)) = shear.crossing(a, b, c) {
-                        hits += 1;
-                        sum += s;
+                    if let Some((tt, s)) = shear.crossing(a, b, c)
+                        && tt < t_max
+                    {
+                        f(tt, s);
                     }
                 }
             } else {
@@ -322,33 +330,37 @@ impl MeshSdf {
                 stack.push(n + 1);
             }
         }
+    }
+
+    /// Crossings along the ray from `origin` along `dir`: (number of hits, signed sum). For a
+    /// closed mesh the signed sum is the winding number at `origin`.
+    #[must_use]
+    pub fn ray_crossings(&self, origin: Vec3, dir: Vec3, stack: &mut Vec<u32>) -> (u32, i32) {
+        let (mut hits, mut sum) = (0u32, 0i32);
+        self.for_each_crossing(origin, dir, f32::INFINITY, stack, |_, s| {
+            hits += 1;
+            sum += s;
+        });
         (hits, sum)
     }
 
     /// Every crossing of the ray from `origin` along `dir` (parameter `t > 0` in units of
     /// `dir`, and its winding contribution), in no particular order, into `hits`.
     pub fn ray_hits(&self, origin: Vec3, dir: Vec3, hits: &mut Vec<(f32, i32)>) {
-        let shear = RayShear::new(origin, dir);
-        let inv = dir.recip();
         hits.clear();
-        let mut stack = vec![0u32];
-        while let Some(n) = stack.pop() {
-            let node = self.bvh.nodes[n as usize];
-            if !ray_hits_box(origin, inv, node.min, node.max) {
-                continue;
-            }
-            if node.is_leaf() {
-                for t in node.start..node.end {
-                    let [a, b, c] = self.bvh.tris[t as usize];
-                    if let Some(hit) = shear.crossing(a, b, c) {
-                        hits.push(hit);
-                    }
-                }
-            } else {
-                stack.push(node.right);
-                stack.push(n + 1);
-            }
-        }
+        self.for_each_crossing(origin, dir, f32::INFINITY, &mut Vec::new(), |t, s| {
+            hits.push((t, s))
+        });
+    }
+
+    /// `w(a) - w(b)` for a closed mesh: the signed crossings of the open segment from `a` to
+    /// `b`. Exact (watertight) unless the segment runs inside a triangle's plane or an end lies
+    /// on the surface; callers keep both ends off the surface.
+    #[must_use]
+    pub fn segment_winding_change(&self, a: Vec3, b: Vec3, stack: &mut Vec<u32>) -> i32 {
+        let mut sum = 0;
+        self.for_each_crossing(a, b - a, 1.0, stack, |_, s| sum += s);
+        sum
     }
 
     /// Inside test for `p` whose closest point is `c`, by the configured method.
@@ -490,13 +502,13 @@ impl MeshSdf {
 }
 
 #[inline]
-fn ray_hits_box(o: Vec3, inv: Vec3, min: Vec3, max: Vec3) -> bool {
+fn ray_hits_box(o: Vec3, inv: Vec3, min: Vec3, max: Vec3, t_max: f32) -> bool {
     let t1 = (min - o) * inv;
     let t2 = (max - o) * inv;
     // NaN from 0 * inf (origin on a slab plane of a flat box) is dropped by min/max, keeping
     // the test conservative.
     let tmin = t1.min(t2).max_element().max(0.0);
-    let tmax = t1.max(t2).min_element();
+    let tmax = t1.max(t2).min_element().min(t_max);
     tmin <= tmax
 }
 

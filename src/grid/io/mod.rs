@@ -279,7 +279,8 @@ pub fn save(
     }
 }
 
-/// Reads a grid file of any of the three formats, found from its magic bytes. An NPY grid needs
+/// Reads a grid file of any of the three formats, found from its magic bytes, as a dense grid (a
+/// native narrow-band file is expanded; see [`load_any`] to keep it sparse). An NPY grid needs
 /// its sidecar `path.json`; loading fails with an error naming it when it is absent.
 pub fn load(path: impl AsRef<Path>) -> Result<(DenseGrid, GridMeta)> {
     let path = path.as_ref();
@@ -287,6 +288,39 @@ pub fn load(path: impl AsRef<Path>) -> Result<(DenseGrid, GridMeta)> {
         GridFormat::Native => native::read(path),
         GridFormat::Npy => npy::read_grid(path),
         GridFormat::Exr => exr::read(path),
+    }
+}
+
+/// Reads a grid file of any format, keeping a native narrow-band grid sparse (NPY and EXR
+/// always hold dense grids).
+pub fn load_any(path: impl AsRef<Path>) -> Result<(native::AnyGrid, GridMeta)> {
+    let path = path.as_ref();
+    match detect_format(path)? {
+        GridFormat::Native => native::read_any(path),
+        GridFormat::Npy => npy::read_grid(path).map(|(g, m)| (native::AnyGrid::Dense(g), m)),
+        GridFormat::Exr => exr::read(path).map(|(g, m)| (native::AnyGrid::Dense(g), m)),
+    }
+}
+
+/// Writes a narrow-band grid. Only the native format stores the sparse layout; NPY and EXR hold
+/// dense arrays, so asking for them is an error that says so (expand with
+/// [`crate::grid::sparse::SparseGrid::to_dense`] and [`save`] if a dense file is wanted).
+pub fn save_sparse(
+    path: impl AsRef<Path>,
+    grid: &crate::grid::sparse::SparseGrid,
+    meta: &GridMeta,
+    format: GridFormat,
+    value_type: ValueType,
+) -> Result<()> {
+    let path = path.as_ref();
+    match format {
+        GridFormat::Native => native::write_sparse(path, grid, meta, value_type),
+        other => Err(Error::InvalidArgument(format!(
+            "{}: narrow-band grids are stored in the native format (.sdfb) only, not {}; drop --band for a dense {} file",
+            path.display(),
+            other.name(),
+            other.name()
+        ))),
     }
 }
 

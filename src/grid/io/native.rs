@@ -9,7 +9,7 @@
 //! |---|---|---|---|
 //! | 0 | 8 | bytes | magic `SDFBGRID` (`53 44 46 42 47 52 49 44`) |
 //! | 8 | 4 | u32 | format version, `1` |
-//! | 12 | 4 | u32 | layout: `0` dense; `1` reserved for sparse bricks (narrow band) |
+//! | 12 | 4 | u32 | layout: `0` dense; `1` sparse bricks (narrow band, payload in [`write_sparse`]) |
 //! | 16 | 4 | u32 | value type: `0` f32, `1` f16 (IEEE binary16) |
 //! | 20 | 4 | u32 | sign convention: `0` = negative inside, positive outside |
 //! | 24 | 12 | 3 × u32 | dims `nx, ny, nz` (each 2 ..= [`MAX_DIM`](crate::grid::MAX_DIM)) |
@@ -48,6 +48,7 @@ use glam::{UVec3, Vec3};
 
 use super::{GridMeta, MetaJson, ValueType, check_no_nan, check_values, file_len, spec_from_file};
 use crate::error::{Error, Result};
+use crate::grid::sparse::{BRICK, BRICK_SAMPLES, SparseGrid, SparseParts, brick_dims};
 use crate::grid::{DenseGrid, GridSpec};
 
 /// First eight bytes of every native grid file.
@@ -71,7 +72,7 @@ const SIGN_NEGATIVE_INSIDE: u32 = 0;
 pub enum Layout {
     /// Every sample, x fastest.
     Dense,
-    /// Reserved for the sparse brick layout of narrow-band grids; not readable yet.
+    /// Bricks of a narrow-band grid ([`write_sparse`] documents the payload).
     SparseBricks,
 }
 
@@ -333,12 +334,7 @@ fn parse_fixed(path: &Path, head: &[u8], got: usize, len: u64) -> Result<Fixed> 
     }
     let layout = match u32_at(head, 12) {
         0 => Layout::Dense,
-        1 => {
-            return Err(Error::unsupported(
-                path,
-                "sparse brick layout (layout 1): this build reads only dense grids",
-            ));
-        }
+        1 => Layout::SparseBricks,
         c => {
             return Err(Error::unsupported(
                 path,
@@ -379,7 +375,22 @@ fn parse_fixed(path: &Path, head: &[u8], got: usize, len: u64) -> Result<Fixed> 
         .num_samples()
         .checked_mul(value_type.size_bytes() as u64)
         .expect("dims <= 2^16 per axis: at most 2^51 bytes");
-    if payload_len != expected_payload {
+    if layout == Layout::SparseBricks {
+        // The brick counts are in the payload; here only its smallest possible size is known.
+        let b = brick_dims(spec.dims);
+        let nb = b.x as u64 * b.y as u64 * b.z as u64;
+        let min = SPARSE_HEADER_BYTES as u64 + 4 * nb;
+        let max = min + nb * (BRICK_SAMPLES as u64 * value_type.size_bytes() as u64).max(4);
+        if payload_len < min || payload_len > max {
+            return Err(Error::parse(
+                path,
+                format!(
+                    "payload length {payload_len} is impossible for a sparse {}x{}x{} grid",
+                    dims.x, dims.y, dims.z
+                ),
+            ));
+        }
+    } else if payload_len != expected_payload {
         return Err(Error::parse(
             path,
             format!(
@@ -453,9 +464,18 @@ pub fn read_header(path: impl AsRef<Path>) -> Result<Header> {
     })
 }
 
-/// Reads a native grid file, verifying every header field against the file length before
-/// allocating, and the checksum over the whole file before trusting any of it.
-pub fn read(path: impl AsRef<Path>) -> Result<(DenseGrid, GridMeta)> {
+/// A grid of either layout, as read from a native file.
+#[derive(Clone, Debug)]
+pub enum AnyGrid {
+    /// Every sample stored.
+    Dense(DenseGrid),
+    /// A narrow-band grid.
+    Sparse(SparseGrid),
+}
+
+/// Reads a native grid file of either layout, verifying every header field against the file
+/// length before allocating, and the checksum over the whole file before trusting any of it.
+pub fn read_any(path: impl AsRef<Path>) -> Result<(AnyGrid, GridMeta)> {
     let path = path.as_ref();
     let io = |e| Error::io(path, e);
     let f = File::open(path).map_err(io)?;
@@ -469,28 +489,10 @@ pub fn read(path: impl AsRef<Path>) -> Result<(DenseGrid, GridMeta)> {
     let fx = parse_fixed(path, &head, got, len)?;
     let mut meta = vec![0u8; fx.meta_len];
     r.read_exact(&mut meta).map_err(io)?;
-
-    let n = fx.spec.num_samples() as usize;
-    let mut values = Vec::with_capacity(n);
-    let mut buf = vec![0u8; 1 << 16];
-    let mut left = fx.payload_len as usize;
-    let size = fx.value_type.size_bytes();
-    while left > 0 {
-        // Whole values per chunk: the chunk is a multiple of 4, hence of every value size.
-        let take = left.min(buf.len());
-        r.read_exact(&mut buf[..take]).map_err(io)?;
-        match fx.value_type {
-            ValueType::F32 => values.extend(
-                buf[..take]
-                    .chunks_exact(size)
-                    .map(|b| f32::from_le_bytes(b.try_into().expect("4 bytes"))),
-            ),
-            ValueType::F16 => values.extend(buf[..take].chunks_exact(size).map(|b| {
-                half::f16::from_bits(u16::from_le_bytes(b.try_into().expect("2 bytes"))).to_f32()
-            })),
-        }
-        left -= take;
-    }
+    // The payload length was checked against the file length: reading it whole is bounded by
+    // what is on disk.
+    let mut payload = vec![0u8; fx.payload_len as usize];
+    r.read_exact(&mut payload).map_err(io)?;
     let computed = r.crc.clone().finalize();
     let mut stored = [0u8; 4];
     r.inner.read_exact(&mut stored).map_err(io)?;
@@ -505,9 +507,168 @@ pub fn read(path: impl AsRef<Path>) -> Result<(DenseGrid, GridMeta)> {
         ));
     }
     let meta = parse_meta(path, &meta, fx.value_type)?;
-    check_no_nan(path, &fx.spec, &values)?;
-    let grid = DenseGrid::new(fx.spec, values).expect("payload length checked against the spec");
+    let grid = match fx.layout {
+        Layout::Dense => {
+            let values = decode_values(&payload, fx.value_type);
+            check_no_nan(path, &fx.spec, &values)?;
+            AnyGrid::Dense(
+                DenseGrid::new(fx.spec, values).expect("payload length checked against the spec"),
+            )
+        }
+        Layout::SparseBricks => AnyGrid::Sparse(parse_sparse(path, &fx, &payload)?),
+    };
     Ok((grid, meta))
+}
+
+/// Reads a native grid file as a dense grid (a sparse file is expanded: exact values in its
+/// band, its empty bricks' signed lower bounds elsewhere). See [`read_any`].
+pub fn read(path: impl AsRef<Path>) -> Result<(DenseGrid, GridMeta)> {
+    let (g, meta) = read_any(path)?;
+    Ok((
+        match g {
+            AnyGrid::Dense(d) => d,
+            AnyGrid::Sparse(s) => s.to_dense(),
+        },
+        meta,
+    ))
+}
+
+fn decode_values(bytes: &[u8], value_type: ValueType) -> Vec<f32> {
+    match value_type {
+        ValueType::F32 => bytes
+            .chunks_exact(4)
+            .map(|b| f32::from_le_bytes(b.try_into().expect("4 bytes")))
+            .collect(),
+        ValueType::F16 => bytes
+            .chunks_exact(2)
+            .map(|b| {
+                half::f16::from_bits(u16::from_le_bytes(b.try_into().expect("2 bytes"))).to_f32()
+            })
+            .collect(),
+    }
+}
+
+/// Bytes of the sparse layout's own header at the start of its payload.
+pub const SPARSE_HEADER_BYTES: usize = 32;
+
+/// Writes a narrow-band grid as a native file with the sparse brick layout (code 1):
+///
+/// | payload offset | size | field |
+/// |---|---|---|
+/// | 0 | 4 | u32 brick edge in samples (8) |
+/// | 4 | 4 | f32 band half-width in voxels |
+/// | 8 | 12 | u32 × 3 bricks per axis (`ceil(dims / 8)`) |
+/// | 20 | 4 | u32 `D`: dense bricks |
+/// | 24 | 4 | u32 `E`: empty bricks (`D + E` = bricks) |
+/// | 28 | 4 | u32 reserved, 0 |
+/// | 32 | 4 × bricks | u32 brick table, x fastest: a dense brick's slot, or `2^31 + slot` of an empty one |
+/// | .. | `D` × 512 × value size | dense bricks' samples, x fastest within each brick |
+/// | .. | 4 × `E` | f32 signed lower bound of each empty brick |
+pub fn write_sparse(
+    path: impl AsRef<Path>,
+    grid: &SparseGrid,
+    meta: &GridMeta,
+    value_type: ValueType,
+) -> Result<()> {
+    let path = path.as_ref();
+    let parts = grid.parts();
+    if value_type == ValueType::F16
+        && let Some(v) = parts
+            .values
+            .iter()
+            .find(|v| v.is_finite() && v.abs() > 65504.0)
+    {
+        return Err(Error::InvalidArgument(format!(
+            "{}: value {v} is beyond the f16 range; store it as f32",
+            path.display()
+        )));
+    }
+    let nb = parts.table.len() as u64;
+    let nd = (parts.values.len() / BRICK_SAMPLES) as u64;
+    let ne = parts.empty.len() as u64;
+    let payload_len = SPARSE_HEADER_BYTES as u64
+        + 4 * nb
+        + parts.values.len() as u64 * value_type.size_bytes() as u64
+        + 4 * ne;
+    let b = grid.brick_dims();
+    write_file(
+        path,
+        grid.spec(),
+        meta,
+        value_type,
+        Layout::SparseBricks,
+        payload_len,
+        |w| {
+            let mut head = Vec::with_capacity(SPARSE_HEADER_BYTES);
+            head.extend_from_slice(&BRICK.to_le_bytes());
+            head.extend_from_slice(&parts.band.to_le_bytes());
+            for d in b.to_array() {
+                head.extend_from_slice(&d.to_le_bytes());
+            }
+            head.extend_from_slice(&(nd as u32).to_le_bytes());
+            head.extend_from_slice(&(ne as u32).to_le_bytes());
+            head.extend_from_slice(&0u32.to_le_bytes());
+            w.write_all(&head)?;
+            let mut table = Vec::with_capacity(parts.table.len() * 4);
+            for t in &parts.table {
+                table.extend_from_slice(&t.to_le_bytes());
+            }
+            w.write_all(&table)?;
+            write_values_le(w, &parts.values, value_type)?;
+            write_values_le(w, &parts.empty, ValueType::F32)
+        },
+    )
+}
+
+fn parse_sparse(path: &Path, fx: &Fixed, payload: &[u8]) -> Result<SparseGrid> {
+    let bad = |m: String| Error::parse(path, m);
+    let brick = u32_at(payload, 0);
+    if brick != BRICK {
+        return Err(Error::unsupported(
+            path,
+            format!("brick edge {brick}; this build reads {BRICK}"),
+        ));
+    }
+    let band = f32_at(payload, 4);
+    let bd = UVec3::new(u32_at(payload, 8), u32_at(payload, 12), u32_at(payload, 16));
+    if bd != brick_dims(fx.spec.dims) {
+        return Err(bad(format!(
+            "{}x{}x{} bricks do not tile the grid's dims",
+            bd.x, bd.y, bd.z
+        )));
+    }
+    let nb = bd.x as u64 * bd.y as u64 * bd.z as u64;
+    let (nd, ne) = (u32_at(payload, 20) as u64, u32_at(payload, 24) as u64);
+    if nd + ne != nb {
+        return Err(bad(format!(
+            "{nd} dense and {ne} empty bricks, but the grid has {nb}"
+        )));
+    }
+    let vs = fx.value_type.size_bytes() as u64;
+    let want = SPARSE_HEADER_BYTES as u64 + 4 * nb + nd * BRICK_SAMPLES as u64 * vs + 4 * ne;
+    if want != payload.len() as u64 {
+        return Err(bad(format!(
+            "sparse payload is {} bytes, its counts need {want}",
+            payload.len()
+        )));
+    }
+    let mut off = SPARSE_HEADER_BYTES;
+    let table: Vec<u32> = (0..nb as usize)
+        .map(|i| u32_at(payload, off + 4 * i))
+        .collect();
+    off += 4 * nb as usize;
+    let vbytes = nd as usize * BRICK_SAMPLES * vs as usize;
+    let values = decode_values(&payload[off..off + vbytes], fx.value_type);
+    off += vbytes;
+    let empty = decode_values(&payload[off..], ValueType::F32);
+    SparseGrid::from_parts(SparseParts {
+        spec: fx.spec,
+        band,
+        table,
+        values,
+        empty,
+    })
+    .map_err(|e| bad(format!("inconsistent sparse grid: {e}")))
 }
 
 #[cfg(test)]
@@ -588,15 +749,48 @@ mod tests {
     }
 
     #[test]
-    fn sparse_layout_is_refused_as_unsupported_not_as_garbage() {
+    fn sparse_layout_round_trips_and_its_counts_are_checked() {
         let d = tempfile::tempdir().unwrap();
-        let p = d.path().join("g.sdfb");
-        write(&p, &small_grid(), &GridMeta::default(), ValueType::F32).unwrap();
-        let mut b = std::fs::read(&p).unwrap();
-        b[12] = 1;
-        std::fs::write(&p, &b).unwrap();
-        let e = read(&p).unwrap_err();
-        assert!(matches!(e, Error::Unsupported { .. }), "{e}");
-        assert!(e.to_string().contains("sparse"), "{e}");
+        let p = d.path().join("s.sdfb");
+        let spec = GridSpec::new(Vec3::splat(-1.2), 0.1, UVec3::splat(25)).unwrap();
+        let v = (0..spec.num_samples() as usize)
+            .map(|n| {
+                let c = spec.coords(n);
+                spec.position(c.x, c.y, c.z).length() - 0.8
+            })
+            .collect();
+        let dense = DenseGrid::new(spec, v).unwrap();
+        let sparse = SparseGrid::from_dense(&dense, 2.0).unwrap();
+        write_sparse(&p, &sparse, &GridMeta::new("sphere"), ValueType::F32).unwrap();
+        let (back, meta) = read_any(&p).unwrap();
+        assert_eq!(meta.source, "sphere");
+        let AnyGrid::Sparse(back) = back else {
+            panic!("layout lost")
+        };
+        let (a, b) = (sparse.parts(), back.parts());
+        assert_eq!(a.table, b.table);
+        assert!(
+            a.values
+                .iter()
+                .zip(&b.values)
+                .all(|(x, y)| x.to_bits() == y.to_bits())
+        );
+        assert!(
+            a.empty
+                .iter()
+                .zip(&b.empty)
+                .all(|(x, y)| x.to_bits() == y.to_bits())
+        );
+        // Corrupt the dense-brick count (and fix the CRC so only the count check can catch it).
+        let mut bytes = std::fs::read(&p).unwrap();
+        let meta_len = u32::from_le_bytes(bytes[52..56].try_into().unwrap()) as usize;
+        let at = FIXED_HEADER_BYTES + meta_len + 20;
+        bytes[at] = bytes[at].wrapping_add(1);
+        let n = bytes.len() - 4;
+        let crc = crc32_bitwise(&bytes[..n]);
+        bytes[n..].copy_from_slice(&crc.to_le_bytes());
+        std::fs::write(&p, &bytes).unwrap();
+        let e = read_any(&p).unwrap_err();
+        assert!(matches!(e, Error::Parse { .. }), "{e}");
     }
 }
