@@ -5,6 +5,7 @@
 
 mod bake;
 mod common;
+mod demo;
 mod eval;
 mod info;
 mod input;
@@ -38,6 +39,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Bake the bundled bunny, write the grid, render it, and print the error and speed summary.
+    Demo(demo::Args),
     /// Load a mesh and report its size, bounds and topology.
     Info(info::Args),
     /// Signed distances at points from an NPY file.
@@ -84,6 +87,7 @@ pub fn main() -> ExitCode {
 
 fn run(command: Command) -> anyhow::Result<Outcome> {
     match command {
+        Command::Demo(a) => demo::run(a),
         Command::Info(a) => info::run(a),
         Command::Query(a) => query::run(a),
         Command::Bake(a) => bake::run(a),

@@ -15,7 +15,7 @@ use sdfbake::march::Method;
 use sdfbake::measure::sweep::RenderStats;
 use sdfbake::measure::sweep::{self as sw, Baked, SweepConfig};
 use sdfbake::measure::{ReferenceKind, plot};
-use sdfbake::render::{Camera, Field, RenderConfig};
+use sdfbake::render::Field;
 use sdfbake::sdf::scenes::{self, SceneView};
 
 #[derive(clap::Args)]
@@ -207,36 +207,25 @@ const RENDER_SIZE: u32 = 256;
 /// The camera for the sweep's renders: the scene's own view for `scene:NAME`, else a view that
 /// frames the input's box.
 fn view_for(input: &str, bounds: sdfbake::Aabb) -> SceneView {
-    if let Some(s) = input.strip_prefix("scene:").and_then(scenes::scene) {
-        return s.view;
-    }
-    let fov = 40.0f32;
-    let dist = 0.5 * bounds.diagonal() / (0.5 * fov.to_radians()).sin() * 1.05;
-    SceneView {
-        eye: bounds.center() + glam::Vec3::new(0.35, 0.3, -1.0).normalize() * dist,
-        target: bounds.center(),
-        up: glam::Vec3::Y,
-        fov_degrees: fov,
-    }
+    input
+        .strip_prefix("scene:")
+        .and_then(scenes::scene)
+        .map_or_else(|| sdfbake::render::field::framing_view(bounds), |s| s.view)
 }
 
 /// Sphere-traces `grid` (primary rays only) and reports time, steps, hit points and normals.
 fn render_grid(grid: &DenseGrid, view: SceneView) -> RenderStats {
     let field = Field::Grid(Box::new(grid.clone()));
-    let camera = Camera::pinhole(view.eye, view.target, view.up, view.fov_degrees)
-        .expect("a view built from a finite box is a valid camera");
-    let marcher = field
-        .marcher(Method::Sphere)
-        .expect("sphere tracing takes any field");
-    let cfg = RenderConfig {
-        width: RENDER_SIZE,
-        height: RENDER_SIZE,
-        march: field.march_config(view.eye),
-        shading: None,
-        normals: Some(field.normal_h()),
-    };
     let t0 = Instant::now();
-    let frame = sdfbake::render::render(&marcher, &camera, &cfg);
+    let (frame, camera) = sdfbake::render::render_view(
+        &field,
+        view,
+        RENDER_SIZE,
+        RENDER_SIZE,
+        Method::Sphere,
+        false,
+    )
+    .expect("a view built from a finite box is a valid camera, and sphere tracing takes any field");
     let seconds = t0.elapsed().as_secs_f64();
     let (mut hits, mut normals) = (Vec::new(), Vec::new());
     for (k, t) in frame.traces.iter().enumerate() {

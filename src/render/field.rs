@@ -105,17 +105,7 @@ impl Field {
         if let Field::Analytic { view: Some(v), .. } = self {
             return Some(*v);
         }
-        let b = self.bounds()?;
-        let fov = 40.0f32;
-        let radius = 0.5 * b.diagonal();
-        let dist = radius / (0.5 * fov.to_radians()).sin() * 1.05;
-        let dir = Vec3::new(0.35, 0.3, -1.0).normalize();
-        Some(SceneView {
-            eye: b.center() + dir * dist,
-            target: b.center(),
-            up: Vec3::Y,
-            fov_degrees: fov,
-        })
+        self.bounds().map(framing_view)
     }
 
     /// March settings for a view from `eye`: `eps` one ten-thousandth of the bounds' diagonal
@@ -141,5 +131,21 @@ impl Field {
             Some(h) => 0.5 * h,
             None => 1e-3 * self.scale(),
         }
+    }
+}
+
+/// A view that frames `b` from the front (`-z`), a little above and to the side, with a 40
+/// degree field of view: the default camera for anything without a view of its own.
+#[must_use]
+pub fn framing_view(b: Aabb) -> SceneView {
+    let fov = 40.0f32;
+    let radius = 0.5 * b.diagonal();
+    let dist = radius / (0.5 * fov.to_radians()).sin() * 1.05;
+    let dir = Vec3::new(0.35, 0.3, -1.0).normalize();
+    SceneView {
+        eye: b.center() + dir * dist,
+        target: b.center(),
+        up: Vec3::Y,
+        fov_degrees: fov,
     }
 }

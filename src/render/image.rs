@@ -2,42 +2,13 @@
 //! float EXR with every channel, written atomically (temp file in the same folder, then rename).
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use glam::Vec3;
 
 use super::{Aov, Frame};
 use crate::error::{Error, Result};
 use crate::march::TraceKind;
-
-/// Writes `bytes` to `path` atomically: into a temporary file next to it, flushed to disk, then
-/// renamed over `path`, so a reader never sees a half-written file and a failed write leaves any
-/// old file intact. (Shared helper for render outputs; the grid writers may use it too.)
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let name = path
-        .file_name()
-        .ok_or_else(|| Error::InvalidArgument(format!("{}: not a file name", path.display())))?;
-    let tmp = dir.join(format!(
-        ".{}.tmp{}",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(Error::io(path, e));
-    }
-    Ok(())
-}
 
 /// Image file formats, chosen by extension.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -233,7 +204,9 @@ pub fn write_frame(path: &Path, frame: &Frame, aov: Aov) -> Result<()> {
         ImageFormat::Png => encode_png(path, frame.width, frame.height, &to_rgb8(frame, aov))?,
         ImageFormat::Exr => encode_exr(path, frame)?,
     };
-    write_atomic(path, &bytes)
+    crate::grid::io::write_atomic(path, |w| {
+        w.write_all(&bytes).map_err(|e| Error::io(path, e))
+    })
 }
 
 #[cfg(test)]
@@ -249,19 +222,5 @@ mod tests {
             assert!(y >= prev - 1e-6, "luma drops at {i}");
             prev = y;
         }
-    }
-
-    #[test]
-    fn atomic_write_replaces_and_leaves_no_temp_file() {
-        let dir = std::env::temp_dir().join(format!("sdfbake-atomic-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let p = dir.join("a.bin");
-        write_atomic(&p, b"one").unwrap();
-        write_atomic(&p, b"two").unwrap();
-        assert_eq!(std::fs::read(&p).unwrap(), b"two");
-        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
-        let missing = dir.join("no/such/dir/x.png");
-        assert!(write_atomic(&missing, b"x").is_err());
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -14,7 +14,7 @@ use crate::march::{MarchConfig, Marcher, Trace, TraceKind, normal_tetrahedron};
 
 pub use camera::{Camera, Projection};
 pub use field::Field;
-pub use image::{ImageFormat, write_atomic, write_frame};
+pub use image::{ImageFormat, write_frame};
 pub use shade::{ShadeConfig, Shadows};
 
 /// The views of a frame that can be written as a PNG.
@@ -198,4 +198,37 @@ pub fn render(marcher: &Marcher<'_>, camera: &Camera, cfg: &RenderConfig) -> Fra
         shaded,
         stats,
     }
+}
+
+/// Renders `field` through a pinhole camera at `view` with the field's own march settings
+/// ([`Field::march_config`]) and, when `shade` is set, the headlight shading with soft shadows
+/// and occlusion (normals are computed either way). The one-call form the report commands use;
+/// `sdfbake render` exposes every knob.
+pub fn render_view(
+    field: &Field,
+    view: crate::sdf::scenes::SceneView,
+    width: u32,
+    height: u32,
+    method: crate::march::Method,
+    shade: bool,
+) -> crate::Result<(Frame, Camera)> {
+    let camera = Camera::pinhole(view.eye, view.target, view.up, view.fov_degrees)?;
+    let marcher = field.marcher(method)?;
+    let shading = shade.then(|| {
+        ShadeConfig::headlight(
+            camera.right,
+            camera.up,
+            camera.forward,
+            field.scale(),
+            field.normal_h(),
+        )
+    });
+    let cfg = RenderConfig {
+        width,
+        height,
+        march: field.march_config(view.eye),
+        shading,
+        normals: Some(field.normal_h()),
+    };
+    Ok((render(&marcher, &camera, &cfg), camera))
 }
