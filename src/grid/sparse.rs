@@ -64,7 +64,7 @@ pub struct SparseParts {
     pub spec: GridSpec,
     /// Band half-width in voxels the grid was built with.
     pub band: f32,
-    /// Brick table (see [`SparseGrid::table`]).
+    /// Brick table, x fastest: a dense brick's slot in `values`, or `2^31 + slot` in `empty`.
     pub table: Vec<u32>,
     /// Dense brick samples.
     pub values: Vec<f32>,
