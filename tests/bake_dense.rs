@@ -19,8 +19,11 @@ fn spec_for(m: &TriMesh, res: u32) -> GridSpec {
 
 /// Checks every sample of `grid` baked from `sdf`: magnitude against the scalar BVH query
 /// (brute force on every 97th sample), sign against crossings (closed meshes) or the fast
-/// winding number (open meshes), and the exact winding number on every 211th sample.
-fn check_grid(name: &str, sdf: &MeshSdf, grid: &DenseGrid) {
+/// winding number (open meshes), and the exact winding number on every 211th sample. With
+/// `full`, brute force checks every 5th sample and the exact winding number every 29th (small
+/// meshes; the BVH check of every sample is tied to brute force by query_closest, and on closed
+/// meshes the crossing count, exact there, checks every sign).
+fn check_grid(name: &str, sdf: &MeshSdf, grid: &DenseGrid, full: bool) {
     let spec = grid.spec();
     let diag = sdf.mesh().bounds().diagonal();
     let tol = 1e-6 * diag;
@@ -41,7 +44,7 @@ fn check_grid(name: &str, sdf: &MeshSdf, grid: &DenseGrid) {
                         v.abs()
                     ));
                 }
-                if s % 97 == 0 {
+                if s % (if full { 5 } else { 97 }) == 0 {
                     let b = closest_point_mesh_brute(sdf.mesh(), p).distance();
                     if (b - v.abs()).abs() > tol {
                         return Some(format!(
@@ -63,7 +66,9 @@ fn check_grid(name: &str, sdf: &MeshSdf, grid: &DenseGrid) {
                         "{name} sample {c}: value {v} but inside = {inside}"
                     ));
                 }
-                if s % 211 == 0 && (sdf.winding_number_exact(p) > 0.5) != inside {
+                if s % (if full { 29 } else { 211 }) == 0
+                    && (sdf.winding_number_exact(p) > 0.5) != inside
+                {
                     return Some(format!("{name} sample {c}: exact winding disagrees"));
                 }
                 None
@@ -85,7 +90,7 @@ fn bundled_bunny_bakes_exactly_at_64() {
     let sdf = MeshSdf::new(&m, SignMethod::FastWinding);
     let (grid, stats) = bake_mesh(&sdf, &spec_for(&m, 64), None);
     assert!(stats.inside_samples > 0);
-    check_grid("bunny.obj", &sdf, &grid);
+    check_grid("bunny.obj", &sdf, &grid, true);
 }
 
 #[test]
@@ -93,7 +98,9 @@ fn corpus_meshes_bake_exactly_at_64() {
     let Some(dir) = common::corpus_dir() else {
         return;
     };
-    // Closed (regions path), inside out (repaired), and open (lattice path).
+    // Closed (regions path), inside out (repaired), and open (lattice path): every sample
+    // against the BVH (itself equal to brute force, see query_closest) and crossings or the
+    // fast winding number; brute force and the exact winding number on subsets.
     for name in [
         "spot.obj",
         "armadillo.obj",
@@ -104,7 +111,7 @@ fn corpus_meshes_bake_exactly_at_64() {
         let (m, _) = sdfbake::mesh::load(dir.join(name)).unwrap();
         let sdf = MeshSdf::new(&m, SignMethod::FastWinding);
         let (grid, _) = bake_mesh(&sdf, &spec_for(&m, 64), None);
-        check_grid(name, &sdf, &grid);
+        check_grid(name, &sdf, &grid, false);
     }
 }
 
