@@ -10,7 +10,8 @@ use serde_json::json;
 
 use super::Outcome;
 use sdfbake::Aabb;
-use sdfbake::grid::DenseGrid;
+use sdfbake::grid::io::native::AnyGrid;
+use sdfbake::march::MarchGrid;
 use sdfbake::measure::reference::{self, Reference};
 use sdfbake::measure::{CompareOptions, ErrorStats, SampleSet, compare};
 use sdfbake::query::{MeshSdf, SignMethod};
@@ -81,7 +82,7 @@ struct Evaluation {
     band: f32,
 }
 
-fn evaluate(grid: &DenseGrid, r: &Reference, args: &Args) -> Result<Evaluation> {
+fn evaluate(grid: &dyn MarchGrid, r: &Reference, args: &Args) -> Result<Evaluation> {
     let sb = grid.spec().sample_bounds();
     let b = Aabb::new(r.bounds.min.max(sb.min), r.bounds.max.min(sb.max));
     if b.is_empty() {
@@ -138,9 +139,15 @@ pub fn run(args: Args) -> Result<Outcome> {
     {
         bail!("--max-error {e} must be a non-negative number");
     }
-    let (grid, meta) = sdfbake::grid::io::load(&args.grid)?;
+    // A narrow-band grid is measured as itself (exact in the band, its bounds elsewhere), not
+    // expanded to a dense one.
+    let (grid, meta) = sdfbake::grid::io::load_any(&args.grid)?;
+    let grid: Box<dyn MarchGrid> = match grid {
+        AnyGrid::Dense(g) => Box::new(g),
+        AnyGrid::Sparse(g) => Box::new(g),
+    };
     let r = resolve_reference(&args.reference)?;
-    let ev = evaluate(&grid, &r, &args)?;
+    let ev = evaluate(grid.as_ref(), &r, &args)?;
     let exceeded = args.max_error.is_some_and(|e| ev.near.max > e);
     let spec = grid.spec();
     if args.json {
