@@ -1,18 +1,21 @@
 //! Render benchmark: primary rays per second and mean steps for each marching method on baked
 //! grids, at 1024x1024. Run with `cargo bench --bench render`.
 //!
-//! Cases are `render/<case>/<method>/<width>x<height>`. Each case is a grid plus a view; today
-//! they are analytic scenes baked with `bake_field` at 256^3 (the issue's target case, a baked
-//! 256^3 armadillo, plugs in through [`mesh_cases`] once mesh baking lands). Environment:
+//! Cases are `render/<case>/<method>/<width>x<height>`. Each case is a grid plus a view:
+//! analytic scenes baked with `bake_field` at 256 samples on the longest axis, and the issue's
+//! target case, armadillo.obj baked with `bake_mesh` at 256 samples on its longest axis
+//! ([`mesh_cases`]; skipped when `../shared/meshes` is absent). Environment:
 //! `SDFBAKE_BENCH_RES` (grid samples on the longest axis, default 256), `SDFBAKE_BENCH_SIZE`
 //! (image side, default 1024), `SDFBAKE_BENCH_RUNS` (timed runs per case, best kept, default 3).
 //! Only primary rays are timed (no shading), with rayon's default thread count.
 
 use std::time::Instant;
 
-use sdfbake::bake::bake_field;
+use sdfbake::bake::{bake_field, bake_mesh};
 use sdfbake::grid::GridSpec;
 use sdfbake::march::Method;
+use sdfbake::mesh;
+use sdfbake::query::{MeshSdf, SignOptions};
 use sdfbake::render::{Camera, Field, RenderConfig, render};
 use sdfbake::sdf::scenes::{self, SceneView};
 
@@ -57,11 +60,35 @@ fn analytic_cases(res: u32) -> Vec<Case> {
         .collect()
 }
 
-/// Mesh cases (the baked 256^3 armadillo of the issue). Mesh baking is not on this branch yet:
-/// to plug it in, bake the mesh into a `DenseGrid` at `res` and push a `Case` with
-/// `Field::Grid(Box::new(grid))` and a view from `Field::default_view()`.
-fn mesh_cases(_res: u32) -> Vec<Case> {
-    Vec::new()
+/// Mesh cases: the issue's baked armadillo (`../shared/meshes/armadillo.obj`, skipped with a
+/// message when absent), `bake_mesh` with the default sign method at `res` samples on the
+/// longest axis and 2 voxels of padding, viewed from `Field::default_view()`.
+fn mesh_cases(res: u32) -> Vec<Case> {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/meshes/armadillo.obj");
+    if !path.is_file() {
+        println!("SKIP: ../shared/meshes/armadillo.obj not found; no armadillo case");
+        return Vec::new();
+    }
+    let (mesh, _) = mesh::load(&path).expect("armadillo loads");
+    let sdf = MeshSdf::with_options(&mesh, SignOptions::default());
+    let spec = GridSpec::from_bounds_res(mesh.bounds(), res, 2.0).expect("valid spec");
+    let t0 = Instant::now();
+    let (grid, _) = bake_mesh(&sdf, &spec, None);
+    eprintln!(
+        "bake/armadillo.obj/{}x{}x{}: {:.2} s",
+        spec.dims.x,
+        spec.dims.y,
+        spec.dims.z,
+        t0.elapsed().as_secs_f64()
+    );
+    let field = Field::Grid(Box::new(grid));
+    let view = field.default_view().expect("a grid is bounded");
+    vec![Case {
+        name: format!("armadillo-grid{res}"),
+        field,
+        view,
+    }]
 }
 
 fn main() {
