@@ -26,25 +26,56 @@ use crate::mesh::topology::{weld_exact, welded_triangles};
 use crate::mesh::{Topology, TriMesh};
 use crate::sdf::Sdf;
 
-/// How the inside/outside decision is made. Costs are per query point on one core of the
-/// 2-core benchmark machine (see BENCHMARKS.md), on top of the closest-point query itself.
+/// How the inside/outside decision is made; the magnitude is always the exact unsigned distance.
+///
+/// Figures are measured, not estimated: `cargo bench --bench sign` and `--bench query` on the
+/// 2-core benchmark machine (see BENCHMARKS.md, sign section, and its *Queries* section).
+/// "Wrong" is the share of points whose sign differs from the exact winding number, on points
+/// uniform in the bounding box grown by 10% per side; costs are wall time of
+/// [`MeshSdf::query_batch`] (closest point and sign) with two threads, and were measured on a
+/// shared machine, so they are provisional.
+///
+/// | method | armadillo, 1M points | open and messy meshes, wrong | fails on |
+/// | --- | ---: | ---: | --- |
+/// | `Winding` | 0.0004 M/s | reference | (nothing: the definition) |
+/// | `FastWinding` | 0.52 M/s | 0.013% (0 to 0.067% per mesh) | only where `w` itself is fractional |
+/// | `PseudoNormal` | 1.03 M/s | 0 to 17.5% | holes, folds, overlaps, double-sided sheets |
+/// | `RayParity` | 0.67 M/s | 0 to 10.2% | holes, overlapping parts |
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum SignMethod {
-    /// Exact generalized winding number, `w > 0.5`: the reference. Right for open, overlapping
-    /// and non-manifold meshes; cost O(triangles) per point (milliseconds at 100k triangles),
-    /// so only for small meshes or as an oracle.
+    /// Exact generalized winding number (Jacobson, Kavan and Sorkine-Hornung 2013), `w > 0.5`:
+    /// the reference the others are measured against, right by definition for open,
+    /// overlapping, non-manifold and double-sided meshes. Cost O(triangles) per point: 22 to 36
+    /// ns per triangle and point with two threads (2.3 ms per point on armadillo's 86k
+    /// triangles, 6.7 ms on igea's 269k), so for small meshes and oracles. Bakes of closed
+    /// meshes evaluate it once per free-space region (4,640 times for armadillo at 128^3), which
+    /// makes an exact-winding bake affordable there but still 6 to 10 times slower than
+    /// [`SignMethod::FastWinding`].
     Winding,
-    /// Hierarchical winding number (Barill et al. 2018, order 2, beta 2), `w > 0.5`. The default:
-    /// robust like [`SignMethod::Winding`] (max deviation from it ~6e-3 on the corpus scans, and
-    /// exact near the surface), about a microsecond per point.
+    /// Hierarchical winding number (Barill et al. 2018, order 2, beta 2), `w > 0.5`. The default.
+    /// On the open and messy corpus meshes (stanford-bunny, teapot, suzanne, beetle,
+    /// featuretype, 2CylinderEngine, CesiumMilkTruck) its sign differs from
+    /// [`SignMethod::Winding`] on 68 of 522,628 uniform points (0.013%; at most 0.067%, on
+    /// beetle), every one where the exact `w` is between 0.25 and 0.75, i.e. where the mesh
+    /// leaves the inside undecided; none on the closed, inverted, overlapping and double-sided
+    /// meshes. Largest `|w - w_exact|` 4e-3 to 1.7e-2. Cost: 0.52 M points/s on armadillo and
+    /// 0.41 M/s on igea (0.7 to 1.8 us per point more than [`SignMethod::PseudoNormal`]), and
+    /// 10 to 20 times the closest-point cost on CAD meshes with long thin triangles and big
+    /// assemblies (featuretype 10.3 us per point against 0.6).
     FastWinding,
     /// Angle-weighted pseudo-normal at the closest feature (Baerentzen and Aanaes 2005): free once
-    /// the closest point is known. Exact for closed, consistently oriented meshes without
-    /// self-intersections; wrong near holes, inside overlapping parts and on double-sided sheets.
+    /// the closest point is known, the cheapest (1.03 M points/s on armadillo, 1.57 M/s on igea).
+    /// Exact for closed, consistently oriented meshes without self-intersections or folds (0
+    /// wrong on spot and armadillo). Wrong on 0.6% of points around horse.obj, a closed scan
+    /// with one folded spike whose angle-weighted vertex normal nearly cancels; near holes and
+    /// on open shells (0.04% to 1.5%, 17.5% on beetle); inside overlapping parts (5.9% of
+    /// cycloidal's 100 touching parts); and on double-sided sheets (24% of chair_model).
     PseudoNormal,
-    /// Parity of crossings along three fixed rays, majority vote. Right for closed meshes
-    /// including overlaps of an odd count; wrong where rays escape through holes. A few BVH ray
-    /// traversals per point.
+    /// Parity of crossings along three fixed, skewed rays, majority vote: 0.67 M points/s on
+    /// armadillo, 0.51 M/s on igea. Right on closed meshes, inverted ones, and doubled sheets
+    /// (crossings pair up): 0 wrong on spot, armadillo, horse and chair_model. Wrong where rays
+    /// escape through holes (0.07% to 0.6% on open meshes, 10.2% on beetle) and where parts
+    /// overlap, since a point inside two parts sees an even count (0.43% of cycloidal).
     RayParity,
 }
 
