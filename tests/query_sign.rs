@@ -162,3 +162,35 @@ fn double_sided_chair_is_a_thin_shell_with_positive_exact_distances() {
         assert!((brute - d[i]).abs() <= 1e-6 * mesh.bounds().diagonal());
     }
 }
+
+/// Regression: horse.obj has a folded spike whose angle-weighted vertex normal nearly cancels,
+/// and pseudo-normal signs were wrong on 0.6% of the points around it. Degenerate pseudo-normals
+/// now fall back to the winding number, so pseudo-normal signs on clean closed meshes agree with
+/// the crossing count everywhere.
+#[test]
+fn pseudo_normal_signs_survive_folded_spikes_on_closed_meshes() {
+    let Some(dir) = common::corpus_dir() else {
+        return;
+    };
+    for name in ["horse.obj", "spot.obj", "fandisk.obj"] {
+        let (mesh, _) = sdfbake::mesh::load(dir.join(name)).unwrap();
+        let sdf = MeshSdf::new(&mesh, SignMethod::PseudoNormal);
+        let pts = random_points(&mesh, 30_000, 31);
+        let mut d = vec![0.0f32; pts.len()];
+        sdf.query_batch(&pts, &mut d, None);
+        let diag = mesh.bounds().diagonal();
+        let dir_ray = Vec3::new(0.3141, 0.9265, 0.3589).normalize();
+        let wrong = pts
+            .par_iter()
+            .zip(&d)
+            .filter(|&(&p, &v)| {
+                v.abs() >= 1e-6 * diag
+                    && (sdf.ray_crossings(p, dir_ray, &mut Vec::new()).1 > 0) != (v < 0.0)
+            })
+            .count();
+        assert_eq!(
+            wrong, 0,
+            "{name}: {wrong} pseudo-normal signs differ from the crossing count"
+        );
+    }
+}

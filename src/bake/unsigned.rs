@@ -50,8 +50,12 @@ pub fn unsigned_box(
                 let mut coords = [UVec3::ZERO; LANES];
                 for (l, (pt, c)) in pts.iter_mut().zip(coords.iter_mut()).enumerate() {
                     let l = l as u32;
-                    let s = UVec3::new(i + l % PACKET.x, j + (l / PACKET.x) % PACKET.y, k + l / (PACKET.x * PACKET.y))
-                        .min(hi - UVec3::ONE);
+                    let s = UVec3::new(
+                        i + l % PACKET.x,
+                        j + (l / PACKET.x) % PACKET.y,
+                        k + l / (PACKET.x * PACKET.y),
+                    )
+                    .min(hi - UVec3::ONE);
                     *c = s;
                     *pt = spec.position(s.x, s.y, s.z);
                 }

@@ -58,16 +58,20 @@ pub enum SignMethod {
     /// [`SignMethod::Winding`] on 68 of 522,628 uniform points (0.013%; at most 0.067%, on
     /// beetle), every one where the exact `w` is between 0.25 and 0.75, i.e. where the mesh
     /// leaves the inside undecided; none on the closed, inverted, overlapping and double-sided
-    /// meshes. Largest `|w - w_exact|` 4e-3 to 1.7e-2. Cost: 0.52 M points/s on armadillo and
-    /// 0.41 M/s on igea (0.7 to 1.8 us per point more than [`SignMethod::PseudoNormal`]), and
-    /// 10 to 20 times the closest-point cost on CAD meshes with long thin triangles and big
-    /// assemblies (featuretype 10.3 us per point against 0.6).
+    /// meshes. Largest `|w - w_exact|` 4e-3 to 1.7e-2. On closed meshes,
+    /// [`MeshSdf::query_batch`] evaluates it only to anchor and check runs of points in Morton
+    /// order and propagates the (integer) winding number between neighbours by watertight
+    /// segment crossings, so the sign costs about as much as a pseudo-normal there (see
+    /// BENCHMARKS.md, *Queries*); on open meshes every point is evaluated, 10 to 20 times the
+    /// closest-point cost on CAD meshes with long thin triangles and big assemblies
+    /// (featuretype 10.3 us per point against 0.6).
     FastWinding,
     /// Angle-weighted pseudo-normal at the closest feature (Baerentzen and Aanaes 2005): free once
     /// the closest point is known, the cheapest (1.03 M points/s on armadillo, 1.57 M/s on igea).
     /// Exact for closed, consistently oriented meshes without self-intersections or folds (0
-    /// wrong on spot and armadillo). Wrong on 0.6% of points around horse.obj, a closed scan
-    /// with one folded spike whose angle-weighted vertex normal nearly cancels; near holes and
+    /// wrong on spot and armadillo). Where the feature's normal nearly cancels (faces folded back
+    /// onto each other, as at one spike of horse.obj, where it used to be wrong on 0.6% of the
+    /// points) the sign falls back to the fast winding number. Wrong near holes and
     /// on open shells (0.04% to 1.5%, 17.5% on beetle); inside overlapping parts (5.9% of
     /// cycloidal's 100 touching parts); and on double-sided sheets (24% of chair_model).
     PseudoNormal,
@@ -136,8 +140,10 @@ impl PseudoNormals {
         let (weld, nweld) = weld_exact(mesh);
         let tris = welded_triangles(mesh, &weld);
         let mut vn = vec![glam::DVec3::ZERO; nweld];
+        let mut vw = vec![0.0f64; nweld];
         let mut face = Vec::with_capacity(tris.len());
-        let mut edge_sum: std::collections::HashMap<(u32, u32), glam::DVec3> = Default::default();
+        let mut edge_sum: std::collections::HashMap<(u32, u32), (glam::DVec3, f64)> =
+            Default::default();
         for (t, tri) in tris.iter().enumerate() {
             let [a, b, c] = mesh.triangle(t).map(|p| p.as_dvec3());
             let n = (b - a).cross(c - a).normalize_or_zero();
@@ -149,38 +155,58 @@ impl PseudoNormals {
                 let e2 = (corners[(k + 2) % 3] - p).normalize_or_zero();
                 let angle = e1.dot(e2).clamp(-1.0, 1.0).acos();
                 vn[tri[k] as usize] += angle * n;
+                vw[tri[k] as usize] += angle;
                 let (u, v) = (tri[k], tri[(k + 1) % 3]);
-                *edge_sum.entry((u.min(v), u.max(v))).or_default() += n;
+                let e = edge_sum.entry((u.min(v), u.max(v))).or_default();
+                e.0 += n;
+                e.1 += 1.0;
             }
         }
+        // A normal that nearly cancels (faces folded back onto each other, as at the corpus
+        // horse's spikes) points anywhere: it is stored as zero, and the sign falls back to the
+        // winding number there.
+        let keep = |n: glam::DVec3, weight: f64| {
+            if n.length() > DEGENERATE_NORMAL * weight {
+                n.as_vec3()
+            } else {
+                Vec3::ZERO
+            }
+        };
         let edge = tris
             .iter()
             .map(|tri| {
                 [0, 1, 2].map(|k| {
                     let (u, v) = (tri[k], tri[(k + 1) % 3]);
-                    edge_sum[&(u.min(v), u.max(v))].as_vec3()
+                    let (n, w) = edge_sum[&(u.min(v), u.max(v))];
+                    keep(n, w)
                 })
             })
             .collect();
         let vertex = tris
             .iter()
-            .map(|tri| tri.map(|v| vn[v as usize].as_vec3()))
+            .map(|tri| tri.map(|v| keep(vn[v as usize], vw[v as usize])))
             .collect();
         PseudoNormals { face, edge, vertex }
     }
 
-    /// The pseudo-normal of a closest-point feature.
+    /// The pseudo-normal of a closest-point feature; `None` where it is degenerate (the
+    /// feature's faces nearly cancel, or a zero-area face).
     #[must_use]
     #[inline]
-    pub fn normal(&self, triangle: u32, feature: Feature) -> Vec3 {
+    pub fn normal(&self, triangle: u32, feature: Feature) -> Option<Vec3> {
         let t = triangle as usize;
-        match feature {
+        let n = match feature {
             Feature::Face => self.face[t],
             Feature::Edge(i) => self.edge[t][i as usize],
             Feature::Vertex(i) => self.vertex[t][i as usize],
-        }
+        };
+        (n != Vec3::ZERO).then_some(n)
     }
 }
+
+/// A pseudo-normal shorter than this fraction of its weight (the angle sum of a vertex, the face
+/// count of an edge) is treated as degenerate.
+const DEGENERATE_NORMAL: f64 = 0.05;
 
 /// Fixed, slightly skewed ray directions for [`SignMethod::RayParity`]: never parallel to
 /// axis-aligned faces, so grid-aligned geometry does not put rays in a triangle's plane.
@@ -401,12 +427,15 @@ impl MeshSdf {
             SignMethod::Winding => self.winding_number_exact(p) > 0.5,
             SignMethod::FastWinding => self.winding_number(p, stack) > 0.5,
             SignMethod::PseudoNormal => {
-                let n = self
+                match self
                     .pseudo
                     .as_ref()
                     .expect("pseudo-normals are built for this method")
-                    .normal(c.triangle, c.feature);
-                (p - c.point).dot(n) < 0.0
+                    .normal(c.triangle, c.feature)
+                {
+                    Some(n) => (p - c.point).dot(n) < 0.0,
+                    None => self.winding_number(p, stack) > 0.5,
+                }
             }
             SignMethod::RayParity => {
                 let odd = PARITY_DIRS
@@ -458,13 +487,20 @@ impl MeshSdf {
             points,
             self.bounds.padded(self.bounds.diagonal() * 0.5 + 1e-30),
         );
+        // On a closed mesh the winding number is an integer that changes only where the surface
+        // is crossed: along the Morton order each point's value is its predecessor's plus the
+        // signed crossings of the short segment between them (watertight, so exact), with a
+        // full evaluation to anchor every run and to check it.
+        let propagate = self.is_closed()
+            && matches!(self.method, SignMethod::Winding | SignMethod::FastWinding);
         const BLOCK: usize = 1024;
         let results: Vec<Vec<(u32, f32, f32)>> = order
             .par_chunks(BLOCK)
             .map(|block| {
                 let mut ps = PacketScratch::default();
                 let mut stack = Vec::new();
-                let mut out = Vec::with_capacity(block.len());
+                let mut out: Vec<(u32, f32, f32)> = Vec::with_capacity(block.len());
+                let mut closest: Vec<Option<MeshClosest>> = Vec::with_capacity(block.len());
                 for chunk in block.chunks(LANES) {
                     let mut lanes = [Vec3::ZERO; LANES];
                     for (l, &i) in chunk.iter().enumerate() {
@@ -484,18 +520,27 @@ impl MeshSdf {
                         let p = points[i as usize];
                         if !p.is_finite() {
                             out.push((i, f32::NAN, f32::NAN));
+                            closest.push(None);
                             continue;
                         }
                         let t = pk.tree_triangle[l] as usize;
                         let [a, b, c] = self.bvh.tris[t];
                         let tc = closest_point_triangle(p, a, b, c);
-                        let mc = MeshClosest {
+                        closest.push(Some(MeshClosest {
                             point: tc.point,
                             distance_squared: tc.distance_squared,
                             triangle: self.bvh.tri_ids[t],
                             feature: tc.feature,
-                        };
-                        let d = pk.distance_squared[l].sqrt();
+                        }));
+                        out.push((i, pk.distance_squared[l].sqrt(), 0.0));
+                    }
+                }
+                if propagate {
+                    self.sign_by_propagation(points, &mut out, &mut stack);
+                } else {
+                    for (o, c) in out.iter_mut().zip(&closest) {
+                        let Some(mc) = c else { continue };
+                        let p = points[o.0 as usize];
                         let (inside, w) = match self.method {
                             SignMethod::Winding => {
                                 let w = self.winding_number_exact(p);
@@ -506,7 +551,7 @@ impl MeshSdf {
                                 (w > 0.5, w as f32)
                             }
                             _ => {
-                                let inside = self.is_inside(p, &mc, &mut stack);
+                                let inside = self.is_inside(p, mc, &mut stack);
                                 let w = if want_w {
                                     self.winding_number(p, &mut stack) as f32
                                 } else {
@@ -515,7 +560,10 @@ impl MeshSdf {
                                 (inside, w)
                             }
                         };
-                        out.push((i, if inside { -d } else { d }, w));
+                        o.2 = w;
+                        if inside {
+                            o.1 = -o.1;
+                        }
                     }
                 }
                 out
@@ -527,6 +575,81 @@ impl MeshSdf {
                 if let Some(ws) = winding.as_deref_mut() {
                     ws[i as usize] = w;
                 }
+            }
+        }
+    }
+}
+
+/// Points between two full winding-number evaluations when propagating along a run.
+const ANCHOR_EVERY: usize = 32;
+
+impl MeshSdf {
+    /// The winding number by the configured evaluator, rounded (closed meshes: an integer).
+    fn anchor_winding(&self, p: Vec3, stack: &mut Vec<u32>) -> f64 {
+        match self.method {
+            SignMethod::Winding => self.winding_number_exact(p),
+            _ => self.winding_number(p, stack),
+        }
+        .round()
+    }
+
+    /// Signs (and integer winding numbers) of a run of `(index, unsigned distance, _)` entries
+    /// on a closed mesh by propagation along the run: each value is the previous one plus the
+    /// signed crossings between the two points. Every `ANCHOR_EVERY` points the propagated value
+    /// is checked against a full evaluation; if they disagree (a segment through a triangle's
+    /// plane, or an end on the surface, can miscount) the points since the last agreeing anchor
+    /// are evaluated one by one. Points on the surface (distance 0) restart the run.
+    fn sign_by_propagation(
+        &self,
+        points: &[Vec3],
+        run: &mut [(u32, f32, f32)],
+        stack: &mut Vec<u32>,
+    ) {
+        let mut w = vec![0.0f64; run.len()];
+        let mut last_anchor: Option<usize> = None;
+        let mut since = 0usize;
+        for k in 0..run.len() {
+            let (i, u, _) = run[k];
+            if u.is_nan() {
+                continue;
+            }
+            let p = points[i as usize];
+            let prev = last_anchor.and_then(|_| (0..k).rev().find(|&j| !run[j].1.is_nan()));
+            match prev {
+                Some(j) if since < ANCHOR_EVERY && run[j].1 > 0.0 && u > 0.0 => {
+                    let q = points[run[j].0 as usize];
+                    w[k] = w[j] + self.segment_winding_change(p, q, stack) as f64;
+                    since += 1;
+                }
+                _ => {
+                    let a = self.anchor_winding(p, stack);
+                    if let (Some(start), true) = (last_anchor, since >= ANCHOR_EVERY) {
+                        // Check the propagated value at this anchor.
+                        let propagated = prev.map(|j| {
+                            w[j] + self.segment_winding_change(p, points[run[j].0 as usize], stack)
+                                as f64
+                        });
+                        if propagated != Some(a) {
+                            for m in start + 1..k {
+                                if !run[m].1.is_nan() {
+                                    w[m] = self.anchor_winding(points[run[m].0 as usize], stack);
+                                }
+                            }
+                        }
+                    }
+                    w[k] = a;
+                    last_anchor = Some(k);
+                    since = 0;
+                }
+            }
+        }
+        for (o, &wk) in run.iter_mut().zip(&w) {
+            if o.1.is_nan() {
+                continue;
+            }
+            o.2 = wk as f32;
+            if wk > 0.5 && o.1 > 0.0 {
+                o.1 = -o.1;
             }
         }
     }
