@@ -36,7 +36,7 @@ use crate::aabb::Aabb;
 use crate::error::{Error, Result};
 use crate::grid::GridSpec;
 use crate::grid::sparse::{
-    BRICK, BRICK_SAMPLES, BrickData, MIN_BAND, SparseGrid, brick_dims, brick_region,
+    BRICK, BRICK_SAMPLES, EMPTY_FLAG, MIN_BAND, SparseGrid, SparseParts, brick_dims, brick_region,
 };
 use crate::query::bvh::BOUND_SLACK;
 use crate::query::closest_point_triangle::closest_point_triangle;
@@ -94,11 +94,11 @@ fn union(parent: &mut [u32], a: u32, b: u32) {
 /// and a neighbour sample in known space with that neighbour's root, if one was found).
 type Pocket = (u32, UVec3, Option<(u32, UVec3)>);
 
-/// A dense brick during the bake: its coordinates, samples (`BRICK`³ slots) and, for closed
-/// meshes, the local free-space label of each real sample.
+/// A dense brick during the bake: its coordinates and, for closed meshes, the local free-space
+/// label of each real sample. Its samples (`BRICK`³ slots) live in the bake's one band buffer,
+/// at the brick's slot, so the finished grid takes them without a copy.
 struct DenseBrick {
     coords: UVec3,
-    values: Box<[f32; BRICK_SAMPLES]>,
     labels: Vec<u16>,
     /// Per label: (slot of its sample farthest from the surface, that distance).
     label_best: Vec<(u16, f32)>,
@@ -260,29 +260,29 @@ pub fn bake_mesh_sparse(
     // 2. Distances of the dense bricks, and their local free-space labels.
     let t1 = Instant::now();
     let free = |a: f32, b: f32| a + b > h * (1.0 + FREE_MARGIN);
-    let mut dense: Vec<DenseBrick> = dense_ids
-        .par_iter()
-        .map_init(UnsignedScratch::default, |scratch, &b| {
+    let mut band_values = vec![0.0f32; dense_ids.len() * BRICK_SAMPLES];
+    let mut dense: Vec<DenseBrick> = band_values
+        .par_chunks_mut(BRICK_SAMPLES)
+        .zip(dense_ids.par_iter())
+        .map_init(UnsignedScratch::default, |scratch, (values, &b)| {
             let c = bcoords(b);
             let lo = c * BRICK;
             let hi = ((c + UVec3::ONE) * BRICK).min(dims);
             let size = hi - lo;
             let mut boxv = vec![0.0f32; (size.x * size.y * size.z) as usize];
             unsigned_box(sdf, spec, lo, hi, &mut boxv, None, scratch);
-            let mut values = Box::new([0.0f32; BRICK_SAMPLES]);
             for l in 0..BRICK_SAMPLES as u32 {
                 let o = UVec3::new(l % BRICK, (l / BRICK) % BRICK, l / (BRICK * BRICK))
                     .min(size - UVec3::ONE);
                 values[l as usize] = boxv[(o.x + size.x * (o.y + size.y * o.z)) as usize];
             }
             let (labels, label_best) = if closed {
-                local_labels(&values, size, &free)
+                local_labels(values, size, &free)
             } else {
                 (Vec::new(), Vec::new())
             };
             DenseBrick {
                 coords: c,
-                values,
                 labels,
                 label_best,
             }
@@ -406,12 +406,12 @@ pub fn bake_mesh_sparse(
                                     if sa == u32::MAX {
                                         f32::INFINITY
                                     } else {
-                                        dense[sa as usize].values[local_slot(oa)]
+                                        band_values[sa as usize * BRICK_SAMPLES + local_slot(oa)]
                                     },
                                     if sb == u32::MAX {
                                         f32::INFINITY
                                     } else {
-                                        dense[sb as usize].values[local_slot(ob)]
+                                        band_values[sb as usize * BRICK_SAMPLES + local_slot(ob)]
                                     },
                                 );
                                 if free(va, vb)
@@ -488,7 +488,12 @@ pub fn bake_mesh_sparse(
                 s => {
                     let d = &dense[s as usize];
                     let lab = d.labels[slot];
-                    (lab != u16::MAX).then(|| (label_base[s as usize] + lab as u32, d.values[slot]))
+                    (lab != u16::MAX).then(|| {
+                        (
+                            label_base[s as usize] + lab as u32,
+                            band_values[s as usize * BRICK_SAMPLES + slot],
+                        )
+                    })
                 }
             }
         };
@@ -541,8 +546,8 @@ pub fn bake_mesh_sparse(
             root_inside[r as usize] = w > 0.5;
         }
         for (&(r, s, _), &w) in pockets.iter().zip(&w_pocket) {
-            let u = dense[slot_of[bidx(s / BRICK)] as usize].values
-                [((s % BRICK).x + BRICK * ((s % BRICK).y + BRICK * (s % BRICK).z)) as usize];
+            let u = band_values[slot_of[bidx(s / BRICK)] as usize * BRICK_SAMPLES
+                + ((s % BRICK).x + BRICK * ((s % BRICK).y + BRICK * (s % BRICK).z)) as usize];
             root_inside[r as usize] = u > 0.0 && w > 0.5;
         }
         for b in 0..nb {
@@ -559,24 +564,28 @@ pub fn bake_mesh_sparse(
                     .collect()
             })
             .collect();
-        dense
-            .par_iter_mut()
+        band_values
+            .par_chunks_mut(BRICK_SAMPLES)
+            .zip(dense.par_iter_mut())
             .zip(label_inside.par_iter())
-            .for_each(|(d, ins)| {
-                for (v, &l) in d.values.iter_mut().zip(&d.labels) {
+            .for_each(|((values, d), ins)| {
+                for (v, &l) in values.iter_mut().zip(&d.labels) {
                     if l != u16::MAX && ins[l as usize] {
                         *v = -*v;
                     }
                 }
+                // Labels are done with: free them before the grid is assembled.
+                d.labels = Vec::new();
             });
     } else {
         empty_inside = corner_inside;
-        let counts: Vec<u64> = dense
-            .par_iter_mut()
-            .map_init(Vec::new, |stack, d| {
+        let counts: Vec<u64> = band_values
+            .par_chunks_mut(BRICK_SAMPLES)
+            .zip(dense.par_iter())
+            .map_init(Vec::new, |stack, (values, d)| {
                 let lo = d.coords * BRICK;
                 let mut n = 0;
-                for (l, v) in d.values.iter_mut().enumerate() {
+                for (l, v) in values.iter_mut().enumerate() {
                     let o = UVec3::new(
                         l as u32 % BRICK,
                         (l as u32 / BRICK) % BRICK,
@@ -596,47 +605,57 @@ pub fn bake_mesh_sparse(
             .collect();
         evaluations += counts.iter().sum::<u64>();
         // Padding slots past the grid's end copy their clamped neighbour, sign included.
-        dense.par_iter_mut().for_each(|d| {
-            let lo = d.coords * BRICK;
-            let size = (((d.coords + UVec3::ONE) * BRICK).min(dims)) - lo;
-            for l in 0..BRICK_SAMPLES as u32 {
-                let o = UVec3::new(l % BRICK, (l / BRICK) % BRICK, l / (BRICK * BRICK));
-                let c = o.min(size - UVec3::ONE);
-                if c != o {
-                    d.values[l as usize] = d.values[(c.x + BRICK * (c.y + BRICK * c.z)) as usize];
+        band_values
+            .par_chunks_mut(BRICK_SAMPLES)
+            .zip(dense.par_iter())
+            .for_each(|(values, d)| {
+                let lo = d.coords * BRICK;
+                let size = (((d.coords + UVec3::ONE) * BRICK).min(dims)) - lo;
+                for l in 0..BRICK_SAMPLES as u32 {
+                    let o = UVec3::new(l % BRICK, (l / BRICK) % BRICK, l / (BRICK * BRICK));
+                    let c = o.min(size - UVec3::ONE);
+                    if c != o {
+                        values[l as usize] = values[(c.x + BRICK * (c.y + BRICK * c.z)) as usize];
+                    }
                 }
-            }
-        });
+            });
     }
     let sign_seconds = t2.elapsed().as_secs_f64();
     report(3);
 
     let mut band_cells = 0u64;
     let mut inside_band_cells = 0u64;
-    for d in &dense {
+    for (d, values) in dense.iter().zip(band_values.chunks(BRICK_SAMPLES)) {
         let lo = d.coords * BRICK;
         let size = (((d.coords + UVec3::ONE) * BRICK).min(dims)) - lo;
         band_cells += (size.x * size.y * size.z) as u64;
         for l in 0..BRICK_SAMPLES as u32 {
             let o = UVec3::new(l % BRICK, (l / BRICK) % BRICK, l / (BRICK * BRICK));
-            if o.cmplt(size).all() && d.values[l as usize] < 0.0 {
+            if o.cmplt(size).all() && values[l as usize] < 0.0 {
                 inside_band_cells += 1;
             }
         }
     }
     let ndense = dense.len() as u64;
-    let mut dense_iter = dense.into_iter();
-    let bricks: Vec<BrickData> = (0..nb)
-        .map(|b| {
-            if slot_of[b] == u32::MAX {
+    drop(dense);
+    let mut empty = Vec::with_capacity(nb - ndense as usize);
+    let table: Vec<u32> = (0..nb)
+        .map(|b| match slot_of[b] {
+            u32::MAX => {
                 let e = empty_bound[b];
-                BrickData::Empty(if empty_inside[b] { -e } else { e })
-            } else {
-                BrickData::Dense(dense_iter.next().expect("one dense brick per slot").values)
+                empty.push(if empty_inside[b] { -e } else { e });
+                EMPTY_FLAG | (empty.len() as u32 - 1)
             }
+            s => s,
         })
         .collect();
-    let grid = SparseGrid::assemble(*spec, band, bricks)?;
+    let grid = SparseGrid::from_parts(SparseParts {
+        spec: *spec,
+        band,
+        table,
+        values: band_values,
+        empty,
+    })?;
     report(4);
     Ok((
         grid,
@@ -663,7 +682,7 @@ fn winding(sdf: &MeshSdf, method: SignMethod, p: Vec3, stack: &mut Vec<u32>) -> 
 /// Free-space labels of one brick's real samples (`size` per axis; padding slots get
 /// `u16::MAX`), and each label's sample farthest from the surface.
 fn local_labels(
-    values: &[f32; BRICK_SAMPLES],
+    values: &[f32],
     size: UVec3,
     free: &dyn Fn(f32, f32) -> bool,
 ) -> (Vec<u16>, Vec<(u16, f32)>) {

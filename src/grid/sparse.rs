@@ -38,7 +38,8 @@ pub const BRICK_SAMPLES: usize = (BRICK * BRICK * BRICK) as usize;
 pub const MIN_BAND: f32 = 2.0;
 
 /// Flag bit of an empty brick in the brick table.
-const EMPTY: u32 = 1 << 31;
+pub const EMPTY_FLAG: u32 = 1 << 31;
+const EMPTY: u32 = EMPTY_FLAG;
 
 /// A narrow-band grid (see the module docs).
 #[derive(Clone, Debug)]
@@ -458,46 +459,6 @@ impl SparseGrid {
             empty,
         })
     }
-
-    /// Builds a grid from per-brick contents (samples, or the signed centre bound). Used by the
-    /// bake.
-    pub(crate) fn assemble(
-        spec: GridSpec,
-        band: f32,
-        bricks: Vec<BrickData>,
-    ) -> Result<SparseGrid> {
-        let mut table = Vec::with_capacity(bricks.len());
-        let mut values = Vec::new();
-        let mut empty = Vec::new();
-        for b in bricks {
-            match b {
-                BrickData::Dense(v) => {
-                    table.push((values.len() / BRICK_SAMPLES) as u32);
-                    values.extend_from_slice(&v[..]);
-                }
-                BrickData::Empty(bound) => {
-                    table.push(EMPTY | empty.len() as u32);
-                    empty.push(bound);
-                }
-            }
-        }
-        SparseGrid::from_parts(SparseParts {
-            spec,
-            band,
-            table,
-            values,
-            empty,
-        })
-    }
-}
-
-/// One brick's contents while a grid is assembled.
-#[derive(Clone, Debug)]
-pub(crate) enum BrickData {
-    /// All samples, x fastest within the brick.
-    Dense(Box<[f32; BRICK_SAMPLES]>),
-    /// Signed lower bound of the distance at the region's centre.
-    Empty(f32),
 }
 
 impl Sdf for SparseGrid {
