@@ -6,6 +6,12 @@
 //! lines (`l`) carry no area: they are counted in the [`LoadReport`] and dropped. Materials are
 //! never read (geometry only), so a missing `.mtl` is not an error. Bytes that are not UTF-8
 //! (Latin-1 comments and names are common) are replaced rather than refused.
+//!
+//! tobj only ever sees the geometry ([`geometry_only`]): texture coordinates, normals and vertex
+//! colours are removed before parsing. sdfbake never uses them, and tobj's handling of them is
+//! where hostile files hurt: a face index such as `1/99999999999999999` overflows its `vt * 2`
+//! (a panic with overflow checks, a wrong index without), and a file where only some vertices
+//! carry colours is refused as "colour index out of bounds" although its geometry is fine.
 
 use std::io::Cursor;
 use std::path::Path;
@@ -43,8 +49,9 @@ pub fn parse_obj(bytes: &[u8]) -> Result<(TriMesh, LoadReport)> {
         ignore_lines: true,
     };
     // Geometry only: every material library is reported as empty, so none is opened.
+    let geometry = geometry_only(&text);
     let (models, _materials) =
-        tobj::load_obj_buf(&mut Cursor::new(text.as_bytes()), &options, |_| {
+        tobj::load_obj_buf(&mut Cursor::new(geometry.as_bytes()), &options, |_| {
             Ok((Vec::new(), Default::default()))
         })
         .map_err(|e| describe_tobj_error(e, &text))?;
@@ -95,6 +102,46 @@ pub fn parse_obj(bytes: &[u8]) -> Result<(TriMesh, LoadReport)> {
     Ok((mesh, report))
 }
 
+/// The OBJ text with only what a mesh needs, line for line (so line numbers still match the
+/// file): `vt`, `vn` and `vp` lines become empty, `v` lines lose their vertex colours (three
+/// values after x y z; a single weight `w` is kept), and every face, line and point element
+/// keeps only the position index of each corner (`7/3/2` becomes `7`).
+#[must_use]
+pub fn geometry_only(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for line in text.lines() {
+        let mut words = line.split_whitespace();
+        match words.next() {
+            Some("vt" | "vn" | "vp") => {}
+            Some("v") => {
+                let rest: Vec<&str> = words.collect();
+                out.push('v');
+                // x y z, or x y z w; x y z r g b loses its colour; anything else is left for
+                // tobj to refuse.
+                let keep = if rest.len() == 6 { 3 } else { rest.len() };
+                for w in &rest[..keep] {
+                    out.push(' ');
+                    out.push_str(w);
+                }
+            }
+            Some(head @ ("f" | "l" | "p")) => {
+                out.push_str(head);
+                for w in words {
+                    out.push(' ');
+                    // A corner without a position (`/2/3`) is passed on whole for tobj to refuse.
+                    match w.split('/').next() {
+                        Some(v) if !v.is_empty() => out.push_str(v),
+                        _ => out.push_str(w),
+                    }
+                }
+            }
+            _ => out.push_str(line),
+        }
+        out.push('\n');
+    }
+    out
+}
+
 /// Counts `p` and `l` element lines, which tobj drops silently when told to ignore them.
 fn count_point_and_line_elements(text: &str) -> (usize, usize) {
     let mut points = 0;
@@ -139,7 +186,7 @@ fn describe_tobj_error(e: tobj::LoadError, text: &str) -> Error {
                         let v = tok.split('/').next().unwrap_or("");
                         match v.parse::<i64>() {
                             Ok(i) if i > 0 => i as usize > nv,
-                            Ok(i) if i < 0 => (-i) as usize > nv,
+                            Ok(i) if i < 0 => i.unsigned_abs() > nv as u64,
                             _ => true,
                         }
                     })
@@ -162,6 +209,27 @@ fn describe_tobj_error(e: tobj::LoadError, text: &str) -> Error {
             Error::parse(
                 "<memory>",
                 format!("a vertex position is not three numbers{}", at(hit)),
+            )
+        }
+        L::FaceParseError => {
+            // tobj's rule: every corner is up to three '/'-separated integers, the first
+            // present, each fitting an isize.
+            let hit = find(&|t, _| {
+                (t.starts_with("f ") || t.starts_with("l ") || t.starts_with("f\t"))
+                    && t.split_whitespace().skip(1).any(|tok| {
+                        let parts: Vec<&str> = tok.split('/').collect();
+                        parts.len() > 3
+                            || parts
+                                .iter()
+                                .any(|p| !p.is_empty() && p.parse::<isize>().is_err())
+                    })
+            });
+            Error::parse(
+                "<memory>",
+                format!(
+                    "a face corner is not a vertex index (up to three '/'-separated integers){}",
+                    at(hit)
+                ),
             )
         }
         other => Error::parse("<memory>", format!("OBJ parser: {other}")),
@@ -298,6 +366,44 @@ mod tests {
     fn empty_file_has_no_triangles() {
         let e = parse_obj(b"").unwrap_err();
         assert!(matches!(e, Error::InvalidMesh { .. }));
+    }
+
+    #[test]
+    fn huge_texcoord_and_normal_indices_do_not_overflow_the_parser() {
+        // Found by tests/fuzz_loaders.rs: tobj computed `vt * 2` and `vn * 3` unchecked.
+        for f in [
+            "f 1/99999999999999999 2/1 3/1",
+            "f 1//4611686018427387904 2//1 3//1",
+            "f 1/-9223372036854775807/1 2 3",
+        ] {
+            let src = format!("v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvn 0 0 1\n{f}\n");
+            let (m, _) = parse_obj(src.as_bytes()).unwrap();
+            assert_eq!(m.num_triangles(), 1, "{f}");
+        }
+        let e = parse_obj(b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 99999999999999999\n").unwrap_err();
+        assert!(matches!(e, Error::InvalidMesh { .. }), "{e}");
+        let e = parse_obj(b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 /2/3 2\n").unwrap_err();
+        assert!(e.to_string().contains("line 4"), "{e}");
+    }
+
+    #[test]
+    fn unparsable_and_extreme_face_indices_name_the_line() {
+        let e = parse_obj(b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 99999999999999999999\n").unwrap_err();
+        assert!(e.to_string().contains("line 4"), "{e}");
+        // The error path's own scan once negated i64::MIN (an overflow panic in debug builds).
+        let e = parse_obj(b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 -9223372036854775808\n").unwrap_err();
+        assert!(matches!(e, Error::InvalidMesh { .. }), "{e}");
+        assert!(e.to_string().contains("line 4"), "{e}");
+    }
+
+    #[test]
+    fn vertex_colours_on_some_vertices_do_not_refuse_the_file() {
+        // tobj refused this as "colour index out of bounds": only vertex 1 has a colour.
+        let src = b"v 0 0 0 1 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1 2\nf 1 2 3\nf 1 2 4\n";
+        let (m, _) = parse_obj(src).unwrap();
+        assert_eq!(m.num_triangles(), 2);
+        // The weight w of `v x y z w` still divides.
+        assert_eq!(m.triangle(1)[2], Vec3::new(0.0, 0.0, 0.5));
     }
 
     #[test]
