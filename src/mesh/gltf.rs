@@ -47,10 +47,14 @@ use crate::error::{Error, Result};
 /// refused as malformed rather than walked.
 pub const MAX_NODE_DEPTH: usize = 1024;
 
-/// Most elements an accessor without a `bufferView` may declare. Such an accessor is all zeros
-/// (plus sparse substitutions), so its size is not backed by any data in the file and a hostile
-/// count would otherwise allocate without bound.
-pub const MAX_UNBACKED_ELEMENTS: u64 = 1 << 24;
+/// Most elements that the accessors without a `bufferView` that one file decodes may declare
+/// together. Such an accessor is all zeros (plus sparse substitutions), so its size is not
+/// backed by any data in the file: a hostile count would otherwise allocate without bound, and
+/// one accessor read by many primitives would multiply it (each element costs about 70 bytes
+/// through decoding and assembly; a 400-byte file naming a 2^24-element accessor from four
+/// primitives took 2.9 GB). The budget is for the whole file, so a tiny file costs at most
+/// about 70 MB this way.
+pub const MAX_UNBACKED_ELEMENTS: u64 = 1 << 20;
 
 /// Required extensions that are read here.
 const SUPPORTED_REQUIRED: &[&str] = &["KHR_mesh_quantization"];
@@ -400,21 +404,13 @@ fn load_buffer<'a>(
         }
         Some(uri) => {
             let rel = percent_decode(uri);
+            if rel.is_empty() {
+                return Err(Error::parse(path, format!("buffer {bi} has an empty uri")));
+            }
             let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
             let file: PathBuf = base.join(&rel);
-            match std::fs::read(&file) {
-                Ok(d) => (Cow::Owned(d), format!("'{}'", file.display())),
-                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-                    return Err(Error::missing(
-                        path,
-                        format!(
-                            "buffer {bi} file '{uri}' not found (looked for {})",
-                            file.display()
-                        ),
-                    ));
-                }
-                Err(e) => return Err(Error::io(&file, e)),
-            }
+            let d = read_external_buffer(path, bi, uri, &file, declared)?;
+            (Cow::Owned(d), format!("'{}'", file.display()))
         }
     };
     if (data.len() as u64) < declared {
@@ -433,6 +429,77 @@ fn load_buffer<'a>(
             Cow::Owned(v)
         }
     })
+}
+
+/// Reads the first `declared` bytes of the external buffer file `file` (buffer `bi` of the
+/// glTF at `path`, named `uri` there). Only a regular file is read, and never more than
+/// `declared` bytes of it: a URI naming a directory, a device (`/dev/zero`) or a FIFO would
+/// otherwise fail oddly, block, or be read without end. Errors name the glTF and the buffer.
+fn read_external_buffer(
+    path: &Path,
+    bi: usize,
+    uri: &str,
+    file: &Path,
+    declared: u64,
+) -> Result<Vec<u8>> {
+    use std::io::Read as _;
+    let io_err = |e: std::io::Error| {
+        Error::io(
+            path,
+            std::io::Error::new(
+                e.kind(),
+                format!("buffer {bi} file '{uri}' ({}): {e}", file.display()),
+            ),
+        )
+    };
+    let f = match std::fs::File::open(file) {
+        Ok(f) => f,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return Err(Error::missing(
+                path,
+                format!(
+                    "buffer {bi} file '{uri}' not found (looked for {})",
+                    file.display()
+                ),
+            ));
+        }
+        Err(e) => return Err(io_err(e)),
+    };
+    let meta = f.metadata().map_err(io_err)?;
+    if !meta.is_file() {
+        return Err(Error::parse(
+            path,
+            format!(
+                "buffer {bi} file '{uri}' ({}) is not a regular file",
+                file.display()
+            ),
+        ));
+    }
+    if meta.len() < declared {
+        return Err(Error::parse(
+            path,
+            format!(
+                "buffer {bi}: '{}' holds {} bytes, but byteLength is {declared}",
+                file.display(),
+                meta.len()
+            ),
+        ));
+    }
+    let mut data = Vec::new();
+    let want = usize::try_from(declared).map_err(|_| {
+        Error::TooLarge(format!(
+            "{}: buffer {bi} declares {declared} bytes",
+            path.display()
+        ))
+    })?;
+    data.try_reserve_exact(want).map_err(|_| {
+        Error::TooLarge(format!(
+            "{}: buffer {bi} declares {declared} bytes, more than memory allows",
+            path.display()
+        ))
+    })?;
+    f.take(declared).read_to_end(&mut data).map_err(io_err)?;
+    Ok(data)
 }
 
 /// Decodes `data:[<mediatype>][;base64],<data>`.
@@ -471,6 +538,8 @@ struct Reader<'r, 'a> {
     path: &'r Path,
     root: &'r Root,
     buffers: &'r [Option<Cow<'a, [u8]>>],
+    /// Elements of bufferless accessors decoded so far (see [`MAX_UNBACKED_ELEMENTS`]).
+    unbacked: std::cell::Cell<u64>,
 }
 
 /// What an accessor is read for: decides the types it may have.
@@ -610,15 +679,18 @@ impl Reader<'_, '_> {
                 );
             }
             None => {
-                if count > MAX_UNBACKED_ELEMENTS {
+                let total = self.unbacked.get().saturating_add(count);
+                if total > MAX_UNBACKED_ELEMENTS {
                     return Err(Error::unsupported(
                         self.path,
                         format!(
                             "{who} declares {count} elements without a bufferView; more than \
-                             {MAX_UNBACKED_ELEMENTS} elements not backed by data are refused"
+                             {MAX_UNBACKED_ELEMENTS} elements not backed by data (in all such \
+                             accessors the file's primitives read, together: {total}) are refused"
                         ),
                     ));
                 }
+                self.unbacked.set(total);
                 vals = vec![0.0; count as usize * n];
             }
         }
@@ -918,6 +990,7 @@ impl Scene {
             path,
             root: &root,
             buffers: &buffers,
+            unbacked: std::cell::Cell::new(0),
         };
         let mut meshes = Vec::with_capacity(root.meshes.len());
         for (mi, used) in used_mesh.iter().enumerate() {
