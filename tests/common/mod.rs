@@ -528,6 +528,102 @@ pub fn hostile_inputs() -> Vec<Hostile> {
         Kind::Unsupported,
         "local",
     ));
+    // OBJ files tobj or sdfbake's own scans once mishandled, and other refusals.
+    out.push(h(
+        "huge_face_index.obj",
+        b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 99999999999999999999\n".to_vec(),
+        Kind::Parse,
+        "line 4",
+    ));
+    out.push(h(
+        "min_face_index.obj",
+        b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 -9223372036854775808\n".to_vec(),
+        Kind::InvalidMesh,
+        "line 4",
+    ));
+    out.push(h(
+        "zero_face_index.obj",
+        b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n".to_vec(),
+        Kind::InvalidMesh,
+        "does not exist",
+    ));
+    out.push(h(
+        "non_utf8_number.obj",
+        b"v 0 0 0\nv 1 0 0\nv 0 1 \xff\nf 1 2 3\n".to_vec(),
+        Kind::Parse,
+        "line 3",
+    ));
+    out.push(h(
+        "overflow_coordinate.obj",
+        b"v 0 0 0\nv 1 0 0\nv 0 1 1e39\nf 1 2 3\n".to_vec(),
+        Kind::InvalidMesh,
+        "infinite",
+    ));
+    out.push(h(
+        "only_points.obj",
+        b"v 0 0 0\nv 1 0 0\np 1 2\nl 1 2\n".to_vec(),
+        Kind::InvalidMesh,
+        "no triangles",
+    ));
+    // Buffer URIs that name no regular file: once an IO error about the folder, or (a device)
+    // a read without end.
+    let empty_uri = tetrahedron_doc();
+    out.push(h(
+        "empty_uri.gltf",
+        empty_uri.gltf_external("").into_bytes(),
+        Kind::Parse,
+        "empty uri",
+    ));
+    let dir_uri = tetrahedron_doc();
+    out.push(h(
+        "dir_uri.gltf",
+        dir_uri.gltf_external(".").into_bytes(),
+        Kind::Parse,
+        "not a regular file",
+    ));
+    #[cfg(unix)]
+    {
+        let dev = tetrahedron_doc();
+        out.push(h(
+            "dev_zero_uri.gltf",
+            dev.gltf_external("/dev/zero").into_bytes(),
+            Kind::Parse,
+            "not a regular file",
+        ));
+    }
+    // Bufferless accessors each under the limit, together over it: four primitives reading
+    // one accessor of 2^19 elements once took 4 x 2^19 x ~70 bytes.
+    let mut shared = tetrahedron_doc();
+    shared.json["accessors"][0]
+        .as_object_mut()
+        .unwrap()
+        .remove("bufferView");
+    shared.json["accessors"][0]["count"] = json!(1u64 << 19);
+    let prim = json!({"attributes": {"POSITION": 0}, "mode": 4});
+    shared.json["meshes"][0]["primitives"] = json!([prim, prim, prim, prim]);
+    out.push(h(
+        "unbacked_shared.gltf",
+        shared.gltf_embedded().into_bytes(),
+        Kind::Unsupported,
+        "together",
+    ));
+    // JSON nested 100,000 deep in a member that is read: refused by the parser's recursion
+    // limit, without a stack overflow. (In members that are skipped unread, such as root
+    // `extras`, the nesting is passed over just as safely and the file fails for what it
+    // lacks.)
+    let mut nested = tetrahedron_doc();
+    nested.json["nodes"][0]["extensions"] = json!({"X_deep": "@"});
+    let text = nested.gltf_embedded().replace(
+        "\"@\"",
+        &format!("{}{}", "[".repeat(100_000), "]".repeat(100_000)),
+    );
+    out.push(h(
+        "nested_json.gltf",
+        text.into_bytes(),
+        Kind::Parse,
+        "recursion limit",
+    ));
+
     let mut no_tris = tetrahedron_doc();
     no_tris.json["meshes"][0]["primitives"][0]["mode"] = json!(1);
     out.push(h(
