@@ -64,6 +64,30 @@ pub fn check_memory(needed: u64, max_mib: Option<u64>, what: &str, hint: &str) -
     Ok(())
 }
 
+/// Refuses a dense grid of `spec` that would not fit in memory (see [`check_memory`]), before
+/// anything is allocated: the grid's values plus, for a mesh bake, about 600 bytes per
+/// triangle for the BVH and winding-number data. `what` names the grid ("a dense 64x64x64
+/// grid of bunny.obj"), `hint` says what to change.
+pub fn check_grid_memory(
+    spec: &sdfbake::grid::GridSpec,
+    triangles: usize,
+    what: &str,
+    hint: &str,
+) -> Result<()> {
+    let needed = spec
+        .dense_bytes()
+        .saturating_add((triangles as u64).saturating_mul(600));
+    check_memory(
+        needed,
+        None,
+        &format!(
+            "{what} ({}x{}x{} samples)",
+            spec.dims.x, spec.dims.y, spec.dims.z
+        ),
+        hint,
+    )
+}
+
 /// A progress bar on stderr when it is a terminal (and JSON output is off), else nothing.
 pub fn progress_bar(show: bool, label: &str) -> Option<indicatif::ProgressBar> {
     use std::io::IsTerminal;

@@ -73,6 +73,17 @@ pub(super) fn resolve_reference_with_mesh(
     Ok((Reference::mesh_sdf(input, sdf.clone()), Some(sdf)))
 }
 
+/// Refuses a `--samples` count whose three sample sets (points, values, gradients and the
+/// on-surface projection, about 128 bytes per point and set) would not fit in memory.
+pub(super) fn check_sample_memory(samples: usize) -> Result<()> {
+    super::common::check_memory(
+        (samples as u64).saturating_mul(3 * 128),
+        None,
+        &format!("--samples {samples} (three sample sets)"),
+        "use fewer --samples",
+    )
+}
+
 /// The three sets of one evaluation.
 struct Evaluation {
     near: ErrorStats,
@@ -138,6 +149,7 @@ pub fn run(args: Args) -> Result<Outcome> {
     {
         bail!("--max-error {e} must be a non-negative number");
     }
+    check_sample_memory(args.samples)?;
     let (grid, meta) = sdfbake::grid::io::load(&args.grid)?;
     let r = resolve_reference(&args.reference)?;
     let ev = evaluate(&grid, &r, &args)?;

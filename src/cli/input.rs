@@ -50,8 +50,20 @@ pub fn load_input(input: &str, opts: &InputOptions) -> Result<Field> {
     }
     if is_mesh_path(path) {
         let (mesh, _) = sdfbake::mesh::load(path)?;
-        let sdf = MeshSdf::new(&mesh, SignMethod::FastWinding);
         let spec = GridSpec::from_bounds_res(mesh.bounds(), opts.res, 2.0)?;
+        // Before the BVH and the grid are allocated: a --res of 60000 is within the per-axis
+        // limit but needs terabytes.
+        super::common::check_grid_memory(
+            &spec,
+            mesh.num_triangles(),
+            &format!("baking {input} on the fly at --res {}", opts.res),
+            "use a smaller --res, or bake it once with sdfbake bake and pass the grid",
+        )
+        .map_err(|e| match e.downcast::<Error>() {
+            Ok(e) => e,
+            Err(e) => Error::TooLarge(format!("{e:#}")),
+        })?;
+        let sdf = MeshSdf::new(&mesh, SignMethod::FastWinding);
         let (grid, _) = sdfbake::bake::bake_mesh(&sdf, &spec, None);
         return Ok(Field::Grid(Box::new(grid)));
     }

@@ -109,6 +109,17 @@ impl MarchArgs {
         let view = field.default_view();
         let method = Method::from(self.method);
         if method == Method::Dda && matches!(field, Field::Analytic { .. }) {
+            if let Some(spec) = field
+                .bake_spec(self.res)
+                .with_context(|| format!("{input}: baking for --method dda"))?
+            {
+                super::common::check_grid_memory(
+                    &spec,
+                    0,
+                    &format!("baking {input} for --method dda at --res {}", self.res),
+                    "use a smaller --res",
+                )?;
+            }
             let f = field
                 .baked(self.res)
                 .with_context(|| format!("{input}: baking for --method dda"))?;
@@ -221,18 +232,10 @@ pub fn parse_vec3(s: &str) -> Result<Vec3, String> {
 }
 
 pub fn run(args: Args) -> Result<Outcome> {
-    // Check the output before the work: a wrong extension or a missing folder fails at once.
+    // Check the output before the work: a wrong extension, a missing folder, a folder in
+    // place of the file or a folder that cannot be written fails at once, not after the render.
     let format = ImageFormat::from_path(&args.output)?;
-    if let Some(dir) = args.output.parent()
-        && !dir.as_os_str().is_empty()
-        && !dir.is_dir()
-    {
-        anyhow::bail!(
-            "{}: output folder {} does not exist",
-            args.output.display(),
-            dir.display()
-        );
-    }
+    sdfbake::grid::io::check_writable(&args.output)?;
     let (field, view, baked) = args.march.field(&args.input)?;
     let (w, h) = args.size;
     let base = view.unwrap_or(SceneView {

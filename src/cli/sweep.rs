@@ -79,6 +79,17 @@ pub fn run(args: Args) -> Result<Outcome> {
     if !(args.pad >= 0.0 && args.pad.is_finite()) {
         bail!("--pad {} must be a non-negative number of voxels", args.pad);
     }
+    // The outputs first: a folder that cannot be made or written fails before any loading.
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("{}: cannot create the output directory", args.out.display()))?;
+    let csv_path = args.out.join("sweep.csv");
+    let md_path = args.out.join("sweep.md");
+    let res_png = args.out.join("error_vs_resolution.png");
+    let time_png = args.out.join("error_vs_bake_time.png");
+    for p in [&csv_path, &md_path, &res_png, &time_png] {
+        sdfbake::grid::io::check_writable(p)?;
+    }
+    super::eval::check_sample_memory(args.samples)?;
     let (reference, mesh_sdf) = super::eval::resolve_reference_with_mesh(&args.input)?;
     let analytic = match &args.analytic {
         Some(a) if a.starts_with("scene:") => Some(super::eval::resolve_reference(a)?),
@@ -88,14 +99,17 @@ pub fn run(args: Args) -> Result<Outcome> {
     if analytic.is_some() && reference.kind != ReferenceKind::Mesh {
         bail!("--analytic only applies to a mesh INPUT (the tessellation of that shape)");
     }
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("{}: cannot create the output directory", args.out.display()))?;
-    let csv_path = args.out.join("sweep.csv");
-    let md_path = args.out.join("sweep.md");
-    let res_png = args.out.join("error_vs_resolution.png");
-    let time_png = args.out.join("error_vs_bake_time.png");
-    for p in [&csv_path, &md_path, &res_png, &time_png] {
-        sdfbake::grid::io::check_writable(p)?;
+    // Every grid of the sweep is checked before the first is baked: a sweep that would fail
+    // at its last resolution fails at once.
+    let triangles = mesh_sdf.as_ref().map_or(0, |m| m.mesh().num_triangles());
+    for &res in &args.res {
+        let spec = GridSpec::from_bounds_res(reference.bounds, res, args.pad)?;
+        super::common::check_grid_memory(
+            &spec,
+            triangles,
+            &format!("the sweep's grid at --res {res}"),
+            "leave out the largest resolutions",
+        )?;
     }
 
     // A mesh INPUT is baked by the real dense mesh bake (exact distances, region signs) on the

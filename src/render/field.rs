@@ -73,8 +73,23 @@ impl Field {
     /// two voxels of padding (the grid then encloses the surface, as [`crate::grid::DenseGrid`]
     /// needs). A grid is returned as is. Fails for an unbounded field.
     pub fn baked(self, res: u32) -> Result<Field> {
+        let Some(spec) = self.bake_spec(res)? else {
+            return Ok(self);
+        };
+        Ok(match self {
+            Field::Analytic { sdf, .. } => {
+                Field::Grid(Box::new(bake_field(sdf.as_ref(), &spec, None)))
+            }
+            grid => grid,
+        })
+    }
+
+    /// The grid [`Field::baked`] would allocate for `res` (`None` for a grid, which is not
+    /// baked again), so that callers can check its size before baking. Fails for an unbounded
+    /// field or an invalid `res`.
+    pub fn bake_spec(&self, res: u32) -> Result<Option<GridSpec>> {
         match self {
-            Field::Grid(_) => Ok(self),
+            Field::Grid(_) => Ok(None),
             Field::Analytic { sdf, .. } => {
                 let b = sdf.bounds().ok_or_else(|| {
                     Error::InvalidArgument(
@@ -82,8 +97,7 @@ impl Field {
                             .into(),
                     )
                 })?;
-                let spec = GridSpec::from_bounds_res(b, res, 2.0)?;
-                Ok(Field::Grid(Box::new(bake_field(sdf.as_ref(), &spec, None))))
+                Ok(Some(GridSpec::from_bounds_res(b, res, 2.0)?))
             }
         }
     }
