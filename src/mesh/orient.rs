@@ -22,7 +22,7 @@
 //! all-outside: an unsigned distance field of the sheets.
 
 use super::TriMesh;
-use super::topology::{is_degenerate, weld_exact, welded_triangles};
+use super::topology::{has_no_area, is_degenerate, weld_exact, welded_triangles};
 
 /// What [`orient_outward`] did.
 #[derive(Clone, Debug, Default, PartialEq, Eq, serde::Serialize)]
@@ -44,11 +44,18 @@ pub fn orient_outward(mesh: &TriMesh) -> (TriMesh, OrientReport) {
     let (weld, _) = weld_exact(mesh);
     let tris = welded_triangles(mesh, &weld);
     let nt = tris.len();
+    // Triangles without area have no orientation to repair and must not count as uses of their
+    // edges: a sliver [a, midpoint, b] lying on a real edge made that edge non-manifold (three
+    // uses), which cut the walk there, split a closed mesh into open pieces and turned some of
+    // them over. The threshold is the closest-point kernels' own test for degeneracy.
+    let flat: Vec<bool> = (0..nt)
+        .map(|t| is_degenerate(&tris[t]) || has_no_area(mesh.triangle(t)))
+        .collect();
 
     // Half-edges sorted by undirected edge: every edge's uses are one contiguous run.
     let mut half: Vec<(u64, u32)> = Vec::with_capacity(nt * 3);
     for (t, tri) in tris.iter().enumerate() {
-        if is_degenerate(tri) {
+        if flat[t] {
             continue;
         }
         for k in 0..3 {
@@ -87,10 +94,10 @@ pub fn orient_outward(mesh: &TriMesh) -> (TriMesh, OrientReport) {
         queue.clear();
         queue.push(seed as u32);
         let mut members = vec![seed as u32];
-        let mut closed = !is_degenerate(&tris[seed]);
+        let mut closed = !flat[seed];
         while let Some(t) = queue.pop() {
             let tri = tris[t as usize];
-            if is_degenerate(&tri) {
+            if flat[t as usize] {
                 continue;
             }
             for k in 0..3 {
@@ -120,6 +127,10 @@ pub fn orient_outward(mesh: &TriMesh) -> (TriMesh, OrientReport) {
                     queue.push(other);
                 }
             }
+        }
+        if flat[seed] {
+            // A triangle without area is a patch of its own with nothing to orient.
+            continue;
         }
         // Keep the majority orientation.
         let flipped = members.iter().filter(|&&t| flip[t as usize]).count();
@@ -214,6 +225,32 @@ mod tests {
         assert_eq!(fixed.triangles(), m.triangles());
         assert_eq!(r.flipped_triangles, 2);
         assert_eq!(crate::mesh::Topology::compute(&fixed).misoriented_edges, 0);
+    }
+
+    #[test]
+    fn slivers_on_edges_do_not_split_or_turn_a_closed_mesh() {
+        // A collinear triangle along every edge of vertex 4 (through the edge's midpoint):
+        // they once made those edges non-manifold, so the octahedron fell into open pieces.
+        let m = octahedron();
+        let mut p = m.positions().to_vec();
+        let mut t = m.triangles().to_vec();
+        for v in [0u32, 1, 2, 3] {
+            p.push((p[v as usize] + p[4]) * 0.5);
+            t.push([v, (p.len() - 1) as u32, 4]);
+        }
+        let (fixed, r) = orient_outward(&TriMesh::new(p, t.clone()).unwrap());
+        assert_eq!(fixed.triangles(), &t[..]);
+        assert_eq!((r.flipped_triangles, r.inverted_patches), (0, 0));
+        assert_eq!((r.patches, r.closed_patches), (5, 1));
+        // Inverted, the octahedron is still turned as one closed part; the slivers stay.
+        let inv: Vec<[u32; 3]> = t
+            .iter()
+            .enumerate()
+            .map(|(k, &[a, b, c])| if k < 8 { [a, c, b] } else { [a, b, c] })
+            .collect();
+        let (fixed, r) = orient_outward(&TriMesh::new(fixed.positions().to_vec(), inv).unwrap());
+        assert_eq!(fixed.triangles(), &t[..]);
+        assert_eq!((r.inverted_patches, r.flipped_triangles), (1, 8));
     }
 
     #[test]

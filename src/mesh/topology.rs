@@ -109,6 +109,19 @@ pub fn is_degenerate(t: &[u32; 3]) -> bool {
     t[0] == t[1] || t[1] == t[2] || t[0] == t[2]
 }
 
+/// True for a triangle whose area is negligible against its edges (`|ab x ac|^2 <= 1e-12
+/// max(|ab|^2, |ac|^2)^2`, in f64): the test `closest_point_triangle` uses to treat a triangle
+/// as its three edges. Such a triangle has no reliable normal or orientation (a collinear sliver
+/// whose middle corner was rounded off the line has a "normal" in a random direction), so
+/// orientation repair and pseudo-normals leave it out.
+#[must_use]
+pub fn has_no_area([a, b, c]: [glam::Vec3; 3]) -> bool {
+    let (a, b, c) = (a.as_dvec3(), b.as_dvec3(), c.as_dvec3());
+    let (ab, ac) = (b - a, c - a);
+    let scale = ab.length_squared().max(ac.length_squared());
+    ab.cross(ac).length_squared() <= 1e-12 * scale * scale
+}
+
 /// Welded vertex id of every `f64` position, with the same rule as [`weld_exact`]: bit-equal
 /// coordinates (with `-0.0` folded into `0.0`) share an id; ids are dense, in order of first
 /// appearance.
