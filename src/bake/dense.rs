@@ -166,13 +166,16 @@ fn sign_ray_parity(sdf: &MeshSdf, spec: &GridSpec, values: &mut [f32]) -> SignSt
                 let mut odd = Vec::new();
                 let mut h_i = 0;
                 for ia in 0..na {
-                    let t = (ia + 1) as f32 * h;
+                    // The sample's real offset along the ray: the positions are rounded to
+                    // f32 (coarsely far from the origin), so not `(ia + 1) * h`. Both
+                    // coordinates are close, so the difference is exact.
+                    let mut s = start;
+                    s[axis] = ia;
+                    let t = spec.position(s.x, s.y, s.z)[axis] - origin[axis];
                     while h_i < hits.len() && hits[h_i].0 < t {
                         h_i += 1;
                     }
                     if h_i % 2 == 1 {
-                        let mut s = start;
-                        s[axis] = ia;
                         odd.push(spec.index(s.x, s.y, s.z) as u32);
                     }
                 }

@@ -50,6 +50,29 @@ pub struct SignStats {
 /// Relative margin on the free-edge test, far above f32 rounding of the distances.
 const FREE_MARGIN: f32 = 1e-4;
 
+/// The largest distance between neighbouring sample positions along any axis, as the bake
+/// evaluates them ([`GridSpec::position`], in f32), rounded up to an f32. It is the voxel size
+/// up to rounding near the origin, but far from it the positions snap to the f32 lattice: at
+/// 1e5, where that lattice is 2^-7, samples 0.05 apart are 0.047 or 0.055 apart in fact. The
+/// free-space tests below reason about the real gaps, so they use this, not the voxel size
+/// (with the voxel size, regions leaked across the surface of a mesh placed at 1e5).
+#[must_use]
+pub fn max_sample_spacing(spec: &GridSpec) -> f32 {
+    let mut gap = 0.0f64;
+    for a in 0..3 {
+        let coord = |i: u32| {
+            let mut c = glam::UVec3::ZERO;
+            c[a] = i;
+            f64::from(spec.position(c.x, c.y, c.z)[a])
+        };
+        for i in 0..spec.dims[a] - 1 {
+            gap = gap.max(coord(i + 1) - coord(i));
+        }
+    }
+    let g = gap as f32;
+    if f64::from(g) < gap { g.next_up() } else { g }
+}
+
 /// The winding-number evaluator of a sign method (exact or fast).
 fn winding(sdf: &MeshSdf, method: SignMethod, p: glam::Vec3, stack: &mut Vec<u32>) -> f64 {
     match method {
@@ -108,7 +131,7 @@ fn sign_regions(
 ) -> SignStats {
     let d = spec.dims;
     let (nx, ny, nz) = (d.x as usize, d.y as usize, d.z as usize);
-    let h = spec.voxel_size;
+    let h = max_sample_spacing(spec);
     let free = |a: f32, b: f32| a + b > h * (1.0 + FREE_MARGIN);
     let rows: Vec<RowRuns> = values
         .par_chunks(nx)
@@ -267,7 +290,7 @@ fn sign_lattice(
             winding(sdf, method, spec.position(lx[a], ly[b], lz[c]), stack)
         })
         .collect();
-    let threshold = spec.voxel_size * 0.5 * 3f32.sqrt() * (1.0 + FREE_MARGIN);
+    let threshold = max_sample_spacing(spec) * 0.5 * 3f32.sqrt() * (1.0 + FREE_MARGIN);
     let nx = d.x as usize;
     let ny = d.y as usize;
     // One task per z-range of lattice cells: it owns samples k in [lz[c], lz[c+1]) (the last

@@ -22,7 +22,7 @@ use super::winding_number::{FastWinding, winding_number_exact};
 use crate::aabb::Aabb;
 use crate::error::{Error, Result};
 use crate::mesh::orient::{OrientReport, orient_outward};
-use crate::mesh::topology::{weld_exact, welded_triangles};
+use crate::mesh::topology::{has_no_area, weld_exact, welded_triangles};
 use crate::mesh::{Topology, TriMesh};
 use crate::sdf::Sdf;
 
@@ -41,6 +41,8 @@ pub enum SignMethod {
     /// Angle-weighted pseudo-normal at the closest feature (Baerentzen and Aanaes 2005): free once
     /// the closest point is known. Exact for closed, consistently oriented meshes without
     /// self-intersections; wrong near holes, inside overlapping parts and on double-sided sheets.
+    /// Where the closest feature has no normal (it belongs only to zero-area triangles), the
+    /// fast winding number decides instead.
     PseudoNormal,
     /// Parity of crossings along three fixed rays, majority vote. Right for closed meshes
     /// including overlaps of an odd count; wrong where rays escape through holes. A few BVH ray
@@ -108,8 +110,15 @@ impl PseudoNormals {
         let mut face = Vec::with_capacity(tris.len());
         let mut edge_sum: std::collections::HashMap<(u32, u32), glam::DVec3> = Default::default();
         for (t, tri) in tris.iter().enumerate() {
-            let [a, b, c] = mesh.triangle(t).map(|p| p.as_dvec3());
-            let n = (b - a).cross(c - a).normalize_or_zero();
+            let corners32 = mesh.triangle(t);
+            let [a, b, c] = corners32.map(|p| p.as_dvec3());
+            // A triangle without area has no normal: it adds nothing to its edges and corners
+            // (see `is_inside` for points whose closest feature is only its own).
+            let n = if has_no_area(corners32) {
+                glam::DVec3::ZERO
+            } else {
+                (b - a).cross(c - a).normalize_or_zero()
+            };
             face.push(n.as_vec3());
             let corners = [a, b, c];
             for k in 0..3 {
@@ -363,7 +372,22 @@ impl MeshSdf {
                     .as_ref()
                     .expect("pseudo-normals are built for this method")
                     .normal(c.triangle, c.feature);
-                (p - c.point).dot(n) < 0.0
+                // A zero-area triangle has no normal, and neither have the edges and vertices
+                // only it uses (the sliver [a, midpoint, b] lying on a real edge): when the
+                // closest feature is one of those, the pseudo-normal says nothing, and the
+                // winding number decides. Without this, `dot(0) < 0` called such points
+                // outside, whichever side they were on.
+                if n.length_squared() < 1e-12 {
+                    self.winding_number(p, stack) > 0.5
+                } else {
+                    // `p - c.point` would subtract an absolute closest point, which far from
+                    // the origin is rounded to the f32 lattice (0.004 at 1e5): more than the
+                    // distances it must tell apart there. Relative to the triangle's first
+                    // corner every difference is exact and the offset keeps its precision.
+                    let [a, b, cc] = self.mesh.triangle(c.triangle as usize);
+                    let rel = closest_point_triangle(p - a, Vec3::ZERO, b - a, cc - a);
+                    ((p - a) - rel.point).dot(n) < 0.0
+                }
             }
             SignMethod::RayParity => {
                 let odd = PARITY_DIRS
@@ -489,14 +513,29 @@ impl MeshSdf {
     }
 }
 
+/// Whether the ray from `o` with inverse direction `inv` meets the closed box `[min, max]` at
+/// some `t >= 0` (slab method).
+///
+/// An axis the ray runs parallel to (`inv` infinite) is decided by the origin alone, boundary
+/// included. Folding it into the slab arithmetic went wrong when the origin lay exactly on
+/// the box's plane: `(min - o) * inv` is then `0 * inf = NaN`, and `min(NaN, inf) = inf`
+/// culled the box, so rays running exactly through a vertex missed the triangles there.
+/// Common far from the origin, where sample and vertex coordinates share the coarse f32
+/// lattice (scanline parity at 1e5 got one sample in seventy wrong).
 #[inline]
 fn ray_hits_box(o: Vec3, inv: Vec3, min: Vec3, max: Vec3) -> bool {
-    let t1 = (min - o) * inv;
-    let t2 = (max - o) * inv;
-    // NaN from 0 * inf (origin on a slab plane of a flat box) is dropped by min/max, keeping
-    // the test conservative.
-    let tmin = t1.min(t2).max_element().max(0.0);
-    let tmax = t1.max(t2).min_element();
+    let (mut tmin, mut tmax) = (0.0f32, f32::INFINITY);
+    for a in 0..3 {
+        if inv[a].is_infinite() {
+            if o[a] < min[a] || o[a] > max[a] {
+                return false;
+            }
+            continue;
+        }
+        let (t1, t2) = ((min[a] - o[a]) * inv[a], (max[a] - o[a]) * inv[a]);
+        tmin = tmin.max(t1.min(t2));
+        tmax = tmax.min(t1.max(t2));
+    }
     tmin <= tmax
 }
 
@@ -544,5 +583,52 @@ impl Sdf for MeshSdf {
 
     fn bounds(&self) -> Option<Aabb> {
         Some(self.bounds)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_ray_in_a_box_face_plane_meets_the_box() {
+        let (min, max) = (Vec3::ZERO, Vec3::ONE);
+        // Along +y with x exactly on the box's min-x plane (and z inside): the ray runs in the
+        // face x = 0, which belongs to the closed box. This was culled (0 * inf = NaN).
+        let o = Vec3::new(0.0, -1.0, 0.5);
+        assert!(ray_hits_box(o, Vec3::Y.recip(), min, max));
+        assert!(ray_hits_box(
+            Vec3::new(1.0, -1.0, 1.0),
+            Vec3::Y.recip(),
+            min,
+            max
+        ));
+        // Outside the slab, or the box behind the origin: missed.
+        assert!(!ray_hits_box(
+            Vec3::new(-1e-3, -1.0, 0.5),
+            Vec3::Y.recip(),
+            min,
+            max
+        ));
+        assert!(!ray_hits_box(
+            Vec3::new(0.5, 2.0, 0.5),
+            Vec3::Y.recip(),
+            min,
+            max
+        ));
+        // A skew ray through the corner region.
+        let d = Vec3::new(1.0, 1.0, 0.0).normalize();
+        assert!(ray_hits_box(
+            Vec3::new(-0.5, -0.5, 0.0),
+            d.recip(),
+            min,
+            max
+        ));
+        assert!(!ray_hits_box(
+            Vec3::new(-0.5, -0.5, 1.5),
+            d.recip(),
+            min,
+            max
+        ));
     }
 }
