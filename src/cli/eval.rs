@@ -200,6 +200,13 @@ pub fn run(args: Args) -> Result<Outcome> {
                 name, s.count, s.max, s.mean, s.rms, s.wrong_sign
             );
         }
+        if ev.near.lost_inside > 0 {
+            println!(
+                "  note: {} of the {} near-surface points inside the reference are outside in \
+                 the grid: parts thinner than about a voxel (h = {}) are lost",
+                ev.near.lost_inside, ev.near.reference_inside, spec.voxel_size
+            );
+        }
         if let Some(g) = ev.near.gradient {
             println!(
                 "  |grad| - 1 near the surface: mean {:.3e}, RMS {:.3e}, max {:.3e}",

@@ -96,8 +96,18 @@ pub struct ErrorStats {
     pub rms: f64,
     /// Mean signed error `f(p) - ref(p)` (positive: the field overestimates).
     pub bias: f64,
-    /// Points where `f` and `ref` have strictly opposite signs (a zero agrees with both).
+    /// Points where `f` and `ref` have strictly opposite signs (a zero agrees with both):
+    /// `lost_inside + false_inside`.
     pub wrong_sign: usize,
+    /// Points inside the reference (`ref < 0`) where the field is outside (`f > 0`): volume the
+    /// field lost. Features thinner than about a voxel (a sheet between two sample planes) show
+    /// up here, since no sample lies inside them.
+    pub lost_inside: usize,
+    /// Points outside the reference (`ref > 0`) where the field is inside (`f < 0`).
+    pub false_inside: usize,
+    /// Points inside the reference (`ref < 0`), for the share that [`ErrorStats::lost_inside`]
+    /// is of them.
+    pub reference_inside: usize,
     /// `|grad f| - 1` over the same points, when asked for.
     pub gradient: Option<GradientStats>,
 }
@@ -110,7 +120,7 @@ impl ErrorStats {
     pub fn from_values(points: &[Vec3], field: &[f32], reference: &[f32]) -> ErrorStats {
         let mut a = Acc::default();
         let mut bias = 0.0f64;
-        let mut wrong_sign = 0;
+        let (mut lost_inside, mut false_inside, mut reference_inside) = (0, 0, 0);
         let mut max_at = None;
         for ((&p, &f), &r) in points.iter().zip(field).zip(reference) {
             let d = f as f64 - r as f64;
@@ -124,8 +134,13 @@ impl ErrorStats {
             }
             a.add(e);
             bias += if d.is_finite() { d } else { 0.0 };
-            if (f < 0.0 && r > 0.0) || (f > 0.0 && r < 0.0) {
-                wrong_sign += 1;
+            if r < 0.0 {
+                reference_inside += 1;
+            }
+            if f < 0.0 && r > 0.0 {
+                false_inside += 1;
+            } else if f > 0.0 && r < 0.0 {
+                lost_inside += 1;
             }
         }
         let s = a.summary();
@@ -140,7 +155,10 @@ impl ErrorStats {
             } else {
                 0.0
             },
-            wrong_sign,
+            wrong_sign: lost_inside + false_inside,
+            lost_inside,
+            false_inside,
+            reference_inside,
             gradient: None,
         }
     }
@@ -354,7 +372,18 @@ mod tests {
         assert!((s.mean - 5.25 / 4.0).abs() < 1e-12);
         assert!((s.rms - ((0.0625 + 4.0 + 9.0) / 4.0f64).sqrt()).abs() < 1e-12);
         assert!((s.bias - (0.25 - 2.0 - 3.0) / 4.0).abs() < 1e-12);
-        // -1 vs 1 is wrong; 0 vs 3 is not.
+        // -1 vs 1 is wrong (a false inside); 0 vs 3 is not.
+        assert_eq!(s.wrong_sign, 1);
+        assert_eq!(
+            (s.false_inside, s.lost_inside, s.reference_inside),
+            (1, 0, 0)
+        );
+        // Inside points the field puts outside are lost; a zero keeps its point.
+        let s = ErrorStats::from_values(&pts, &[0.1, -0.2, 0.0, 1.0], &[-0.1, -0.3, -0.2, 1.0]);
+        assert_eq!(
+            (s.lost_inside, s.false_inside, s.reference_inside),
+            (1, 0, 3)
+        );
         assert_eq!(s.wrong_sign, 1);
         let e = ErrorStats::from_values(&[], &[], &[]);
         assert_eq!((e.count, e.max, e.max_at), (0, 0.0, None));
