@@ -634,3 +634,64 @@ pub fn hostile_inputs() -> Vec<Hostile> {
     ));
     out
 }
+
+// ---------------------------------------------------------------------- f64 oracles (slow)
+
+use glam::DVec3;
+
+/// Distance from `p` to segment `[a, b]`, in f64.
+pub fn segment_distance_f64(p: DVec3, a: DVec3, b: DVec3) -> f64 {
+    let ab = b - a;
+    let l2 = ab.length_squared();
+    let t = if l2 > 0.0 {
+        ((p - a).dot(ab) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (p - (a + t * ab)).length()
+}
+
+/// Distance from `p` to triangle `(a, b, c)` in f64, the obvious way: the distance to the
+/// plane when the projection falls inside (all three edge tests agree), else the nearest of
+/// the three edges. Degenerate triangles are their edges.
+pub fn triangle_distance_f64(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> f64 {
+    let n = (b - a).cross(c - a);
+    let nn = n.length_squared();
+    if nn > 0.0 {
+        let q = p - n * ((p - a).dot(n) / nn);
+        let inside = [(a, b), (b, c), (c, a)]
+            .iter()
+            .all(|&(u, v)| (v - u).cross(q - u).dot(n) >= 0.0);
+        if inside {
+            return (p - a).dot(n).abs() / nn.sqrt();
+        }
+    }
+    segment_distance_f64(p, a, b)
+        .min(segment_distance_f64(p, b, c))
+        .min(segment_distance_f64(p, c, a))
+}
+
+/// Unsigned distance from `p` to the mesh, brute force over every triangle in f64.
+pub fn mesh_distance_f64(m: &sdfbake::mesh::TriMesh, p: DVec3) -> f64 {
+    (0..m.num_triangles())
+        .map(|t| {
+            let [a, b, c] = m.triangle(t).map(|v| v.as_dvec3());
+            triangle_distance_f64(p, a, b, c)
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Generalized winding number of the mesh at `p`: the sum of the triangles' signed solid
+/// angles (Van Oosterom and Strackee's formula), over 4 pi, in f64. Written here independently
+/// of the library's version.
+pub fn winding_f64(m: &sdfbake::mesh::TriMesh, p: DVec3) -> f64 {
+    let mut s = 0.0;
+    for t in 0..m.num_triangles() {
+        let [a, b, c] = m.triangle(t).map(|v| v.as_dvec3() - p);
+        let (la, lb, lc) = (a.length(), b.length(), c.length());
+        let num = a.dot(b.cross(c));
+        let den = la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb;
+        s += 2.0 * num.atan2(den);
+    }
+    s / (4.0 * std::f64::consts::PI)
+}
