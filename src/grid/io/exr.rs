@@ -24,8 +24,12 @@
 //! The reader needs `dims`, `origin` and `voxelSize`; it checks `voxelToWorld`, `signConvention`
 //! and the version when present, and checks the image size against `dims` and the file length
 //! before decoding any pixels.
+//!
+//! The writer sorts the header's attributes by name. The exr crate keeps custom attributes in a
+//! `HashMap` and writes them in its iteration order, which changes from run to run, so the same
+//! grid gave different bytes each time; OpenEXR puts no meaning in the order.
 
-use std::io::Cursor;
+use std::io::{Cursor, Seek, SeekFrom, Write};
 use std::path::Path;
 
 use ::exr::prelude::traits::*;
@@ -137,12 +141,99 @@ pub fn write(
     );
     let image = Image::from_layer(layer);
     super::write_atomic(path, |w| {
+        let mut cap = HeaderCapture {
+            inner: &mut *w,
+            pos: 0,
+            head: Vec::new(),
+        };
         image
             .write()
             .non_parallel()
-            .to_buffered(w)
-            .map_err(|e| exr_error(path, e, false))
+            .to_buffered(&mut cap)
+            .map_err(|e| exr_error(path, e, false))?;
+        let head = cap.head;
+        // Same attributes, same length, sorted: the offset table and pixels stay valid.
+        if let Some(sorted) = sorted_header(&head) {
+            let io = |e| Error::io(path, e);
+            w.seek(SeekFrom::Start(0)).map_err(io)?;
+            w.write_all(&sorted).map_err(io)?;
+            w.seek(SeekFrom::End(0)).map_err(io)?;
+        }
+        Ok(())
     })
+}
+
+/// Bytes of the file's start that [`HeaderCapture`] keeps: far more than any header sdfbake
+/// writes (the attributes are a few hundred bytes plus the source name).
+const HEADER_CAPTURE: u64 = 1 << 20;
+
+/// Passes writes and seeks through, keeping a copy of the bytes written in the first
+/// [`HEADER_CAPTURE`] bytes of the file.
+struct HeaderCapture<'a, W: Write + Seek> {
+    inner: &'a mut W,
+    pos: u64,
+    head: Vec<u8>,
+}
+
+impl<W: Write + Seek> Write for HeaderCapture<'_, W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        if self.pos < HEADER_CAPTURE {
+            let end = (self.pos + n as u64).min(HEADER_CAPTURE);
+            let (start, end) = (self.pos as usize, end as usize);
+            if self.head.len() < end {
+                self.head.resize(end, 0);
+            }
+            self.head[start..end].copy_from_slice(&buf[..end - start]);
+        }
+        self.pos += n as u64;
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
+}
+
+impl<W: Write + Seek> Seek for HeaderCapture<'_, W> {
+    fn seek(&mut self, to: SeekFrom) -> std::io::Result<u64> {
+        self.pos = self.inner.seek(to)?;
+        Ok(self.pos)
+    }
+}
+
+/// The magic, version and header of a single-part EXR file starting with `b`, with the
+/// attributes sorted by name; `None` when `b` does not hold a whole single-part header (then
+/// the file is left as the crate wrote it). Each attribute is `name \0 type \0 size value`,
+/// the list ends with an empty name.
+fn sorted_header(b: &[u8]) -> Option<Vec<u8>> {
+    if b.len() < 8 || b[..4] != MAGIC || b[5] & 0x10 != 0 {
+        return None; // not EXR, or multi-part (bit 12 of the version field)
+    }
+    let cstr =
+        |at: usize| -> Option<usize> { Some(at + b.get(at..)?.iter().position(|&c| c == 0)?) };
+    let mut attrs: Vec<&[u8]> = Vec::new();
+    let mut at = 8;
+    loop {
+        let name_end = cstr(at)?;
+        if name_end == at {
+            break;
+        }
+        let type_end = cstr(name_end + 1)?;
+        let size = i32::from_le_bytes(b.get(type_end + 1..type_end + 5)?.try_into().ok()?);
+        let end = type_end + 5 + usize::try_from(size).ok()?;
+        attrs.push(b.get(at..end)?);
+        at = end;
+    }
+    let name = |a: &&[u8]| a[..a.iter().position(|&c| c == 0).unwrap_or(a.len())].to_vec();
+    attrs.sort_by_key(name);
+    let mut out = b[..8].to_vec();
+    for a in attrs {
+        out.extend_from_slice(a);
+    }
+    out.push(0);
+    debug_assert_eq!(out.len(), at + 1);
+    Some(out)
 }
 
 /// Maps an exr crate error to ours. While reading, an "invalid" error means the bytes are
@@ -379,4 +470,36 @@ pub fn read(path: impl AsRef<Path>) -> Result<(DenseGrid, GridMeta)> {
             value_type,
         },
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_same_grid_gives_the_same_bytes_every_time() {
+        // The exr crate wrote custom attributes in HashMap order: a new order per map, so two
+        // writes of one grid differed (and every run of `sdfbake bake -o x.exr`).
+        let d = tempfile::tempdir().unwrap();
+        let spec = GridSpec::new(Vec3::splat(-1.0), 0.5, UVec3::new(5, 4, 3)).unwrap();
+        let vals: Vec<f32> = (0..60).map(|n| n as f32 * 0.25 - 3.0).collect();
+        let g = DenseGrid::new(spec, vals).unwrap();
+        let meta = GridMeta::new("ball")
+            .with_sign_method("analytic")
+            .with_param("r", 1);
+        let bytes: Vec<Vec<u8>> = (0..6)
+            .map(|k| {
+                let p = d.path().join(format!("g{k}.exr"));
+                write(&p, &g, &meta, ValueType::F32).unwrap();
+                std::fs::read(&p).unwrap()
+            })
+            .collect();
+        assert!(bytes.iter().all(|b| *b == bytes[0]));
+        // Sorted by name, and still read back.
+        let h = sorted_header(&bytes[0]).unwrap();
+        assert_eq!(h, bytes[0][..h.len()]);
+        let (back, m) = read(d.path().join("g0.exr")).unwrap();
+        assert_eq!(back.values(), g.values());
+        assert_eq!(m.params, meta.params);
+    }
 }
