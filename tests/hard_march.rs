@@ -401,3 +401,58 @@ fn an_epsilon_too_large_inflates_the_surface_by_up_to_epsilon() {
         hits_prev = hits;
     }
 }
+
+#[test]
+fn a_grid_with_infinite_far_samples_renders_like_the_finite_grid() {
+    // Readers accept +inf samples as "far away" (grid_io.rs). A sphere's grid with every sample
+    // farther than 3.5 voxels from the surface set to +inf must show the same sphere: same hit
+    // mask, same hits to within the sphere tracer's tolerance, exactly the same for DDA (whose
+    // hit is the cubic root of a surface cell, and surface cells keep their samples). Before,
+    // the blend of an infinite corner gave NaN or infinite steps: every sphere-traced ray was
+    // capped, and DDA jumped to infinity past the first such cell.
+    let spec = GridSpec::new(Vec3::splat(-1.5), 0.1, UVec3::splat(31)).unwrap();
+    let grid = bake_field(&sphere(1.0), &spec, None);
+    let far: Vec<f32> = grid
+        .values()
+        .iter()
+        .map(|&v| if v > 0.35 { f32::INFINITY } else { v })
+        .collect();
+    assert!(far.iter().filter(|v| v.is_infinite()).count() > 10_000);
+    let inf = DenseGrid::new(spec, far).unwrap();
+    let cam = Camera::pinhole(Vec3::new(0.3, 0.2, -4.0), Vec3::ZERO, Vec3::Y, 40.0).unwrap();
+    let rc = RenderConfig {
+        width: 40,
+        height: 40,
+        march: MarchConfig::default(),
+        shading: None,
+        normals: None,
+    };
+    for (name, a, b) in [
+        (
+            "sphere",
+            Marcher::SphereGrid(&grid),
+            Marcher::SphereGrid(&inf),
+        ),
+        (
+            "enhanced",
+            Marcher::EnhancedGrid(&grid),
+            Marcher::EnhancedGrid(&inf),
+        ),
+        ("dda", Marcher::Dda(&grid), Marcher::Dda(&inf)),
+    ] {
+        let (fa, fb) = (render(&a, &cam, &rc), render(&b, &cam, &rc));
+        assert_eq!(fb.stats.capped, 0, "{name}");
+        assert!(fa.stats.hits > 300, "{name}");
+        for (k, (x, y)) in fa.traces.iter().zip(&fb.traces).enumerate() {
+            assert_eq!(x.is_hit(), y.is_hit(), "{name} pixel {k}: {x:?} vs {y:?}");
+            if x.is_hit() {
+                let tol = if name == "dda" {
+                    1e-5
+                } else {
+                    4.0 * rc.march.eps
+                };
+                assert!((x.t - y.t).abs() <= tol, "{name} pixel {k}: {x:?} vs {y:?}");
+            }
+        }
+    }
+}

@@ -97,7 +97,12 @@ fn dda_loop<G: MarchGrid + ?Sized>(
             steps += 1;
             let t_exit = next.min_element().min(t1).max(t);
             let cu = cell.as_uvec3();
-            if let Some(c) = grid.cell_corners(cu) {
+            if let Some(mut c) = grid.cell_corners(cu) {
+                if c.iter().any(|v| !v.is_finite()) {
+                    // Infinite samples ("far away") made the jump infinite, which skipped
+                    // everything behind the cell, and the cubic NaN.
+                    c = super::grid::finite_corners(c, spec.voxel_size);
+                }
                 let lo = c.iter().copied().fold(f32::INFINITY, f32::min);
                 if lo > 0.0 {
                     let jump = lo * inv_l;

@@ -51,6 +51,59 @@ pub trait MarchGrid: Sdf {
     }
 }
 
+/// The eight corners of a cell (ordered as [`MarchGrid::cell_corners`]) with every infinite
+/// value replaced by the value a 1-Lipschitz field allows next to the finite corners: `+inf`
+/// by the smallest `v_i + h |c_i - c|` over the finite corners `i` (the most a distance can
+/// grow over that gap), `-inf` by the largest `v_i - h |c_i - c|`. A cell with no finite
+/// corner becomes `+-h sqrt 3` (plus if any corner is `+inf`): one voxel of safe step.
+///
+/// Readers accept infinite samples as "far away", but the trilinear blend of an infinite
+/// corner is infinite inside the cell and NaN (`0 * inf`) on the faces where its weight is
+/// zero, so a sphere tracer stepped by NaN or infinity and every ray through such a cell was
+/// capped or missed whatever lay behind it. `h` is the voxel size (`1` in index units).
+#[must_use]
+#[cold]
+pub fn finite_corners(c: [f32; 8], h: f32) -> [f32; 8] {
+    let finite: Vec<usize> = (0..8).filter(|&i| c[i].is_finite()).collect();
+    let mut out = c;
+    for (j, v) in out.iter_mut().enumerate() {
+        if v.is_finite() {
+            continue;
+        }
+        let gap = |i: usize| h * ((i ^ j).count_ones() as f32).sqrt();
+        *v = if finite.is_empty() {
+            let up = c.contains(&f32::INFINITY);
+            if up {
+                h * 3f32.sqrt()
+            } else {
+                -h * 3f32.sqrt()
+            }
+        } else if *v > 0.0 || v.is_nan() {
+            finite
+                .iter()
+                .map(|&i| c[i] + gap(i))
+                .fold(f32::INFINITY, f32::min)
+        } else {
+            finite
+                .iter()
+                .map(|&i| c[i] - gap(i))
+                .fold(f32::NEG_INFINITY, f32::max)
+        };
+    }
+    out
+}
+
+/// Trilinear blend of cell corners at local coordinates `f` in `[0, 1]^3`.
+#[inline]
+fn blend(c: &[f32; 8], f: Vec3) -> f32 {
+    let lerp = |a: f32, b: f32, t: f32| a + (b - a) * t;
+    let c00 = lerp(c[0], c[1], f.x);
+    let c10 = lerp(c[2], c[3], f.x);
+    let c01 = lerp(c[4], c[5], f.x);
+    let c11 = lerp(c[6], c[7], f.x);
+    lerp(lerp(c00, c10, f.y), lerp(c01, c11, f.y), f.z)
+}
+
 impl MarchGrid for DenseGrid {
     fn spec(&self) -> &GridSpec {
         DenseGrid::spec(self)
@@ -90,12 +143,23 @@ impl MarchGrid for DenseGrid {
         let sz = sy * d.y as usize;
         let i0 = base.x as usize + sy * (base.y as usize + d.y as usize * base.z as usize);
         let v = &self.values()[i0..i0 + sz + sy + 2];
-        let lerp = |a: f32, b: f32, t: f32| a + (b - a) * t;
-        let c00 = lerp(v[0], v[1], f.x);
-        let c10 = lerp(v[sy], v[sy + 1], f.x);
-        let c01 = lerp(v[sz], v[sz + 1], f.x);
-        let c11 = lerp(v[sz + sy], v[sz + sy + 1], f.x);
-        lerp(lerp(c00, c10, f.y), lerp(c01, c11, f.y), f.z)
+        let c = [
+            v[0],
+            v[1],
+            v[sy],
+            v[sy + 1],
+            v[sz],
+            v[sz + 1],
+            v[sz + sy],
+            v[sz + sy + 1],
+        ];
+        let d = blend(&c, f);
+        if d.is_finite() {
+            d
+        } else {
+            // An infinite sample in this cell (see `finite_corners`).
+            blend(&finite_corners(c, s.voxel_size), f)
+        }
     }
 
     fn as_dense(&self) -> Option<&DenseGrid> {
@@ -119,6 +183,37 @@ mod tests {
             assert_eq!(*v, g.value_at_index(1 + i, 2 + j, 3 + k));
         }
         assert!(g.cell_corners(UVec3::new(2, 0, 0)).is_none());
+    }
+
+    #[test]
+    fn infinite_corners_become_the_lipschitz_limit_of_the_finite_ones() {
+        let c = [
+            0.5,
+            f32::INFINITY,
+            0.7,
+            0.2,
+            f32::NEG_INFINITY,
+            0.4,
+            0.6,
+            0.3,
+        ];
+        let f = finite_corners(c, 0.1);
+        // Corner 1 (offset 1,0,0) is next to 0 (0.5 + 0.1), 3 (0.2 + 0.1) and 5 (0.4 + 0.1):
+        // the tightest is 0.3; corner 4 (0,0,1) gets the largest of v - h |gap|.
+        assert!((f[1] - 0.3).abs() < 1e-6, "{f:?}");
+        assert!((f[4] - (0.7 - 0.1 * 2f32.sqrt())).abs() < 1e-6, "{f:?}");
+        assert_eq!(
+            [f[0], f[2], f[3], f[5], f[6], f[7]],
+            [0.5, 0.7, 0.2, 0.4, 0.6, 0.3]
+        );
+        let all = finite_corners([f32::INFINITY; 8], 0.1);
+        assert!(all.iter().all(|&v| (v - 0.1 * 3f32.sqrt()).abs() < 1e-6));
+        // A dense grid samples such a cell finitely, and as usual elsewhere.
+        let spec = GridSpec::new(Vec3::ZERO, 0.1, UVec3::new(2, 2, 2)).unwrap();
+        let g = DenseGrid::new(spec, c.to_vec()).unwrap();
+        let v = g.sample_index(Vec3::new(0.0, 0.5, 0.0));
+        assert!(v.is_finite());
+        assert!((v - 0.6).abs() < 1e-6, "{v}");
     }
 
     #[test]
