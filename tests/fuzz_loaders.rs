@@ -530,9 +530,9 @@ fn fuzz_with(
     let loaded = Cell::new(0u32);
     let kinds = std::cell::RefCell::new(std::collections::BTreeMap::<String, u32>::new());
     let result = runner.run(&strategy.prop_map(Bytes), |Bytes(bytes)| {
-        // Past the time limit the remaining cases pass at once; shrinking a failure found
-        // before it still runs (it calls this with the clock already past, so a failure found
-        // late is reported unshrunk rather than dropped: the check runs while shrinking too).
+        // Past the time limit (once a tenth of the cases ran) every further case passes at
+        // once. A failure found before stays a failure: proptest keeps the smallest input that
+        // failed, so it is reported, shrunk as far as the clock allowed.
         if limit.is_some_and(|l| start.elapsed() > l) && ran.get() >= cases(default_cases) / 10 {
             return Ok(());
         }
@@ -700,7 +700,7 @@ fn grid_corpus(dir: &Path) -> Vec<(GridFormat, Vec<u8>, Option<Vec<u8>>)> {
 
 #[test]
 fn obj_parser_survives_mutations_and_random_bytes() {
-    fuzz("obj", 1, obj_corpus(), 3000, |b, dir| {
+    fuzz("obj", 1, obj_corpus(), 8000, |b, dir| {
         let p = put(dir, "fuzz.obj", b);
         (err_string(sdfbake::mesh::load(&p)), "fuzz.obj".into())
     });
@@ -708,7 +708,7 @@ fn obj_parser_survives_mutations_and_random_bytes() {
 
 #[test]
 fn gltf_loader_survives_mutations_and_random_bytes() {
-    fuzz("gltf", 2, gltf_corpus(), 3000, |b, dir| {
+    fuzz("gltf", 2, gltf_corpus(), 8000, |b, dir| {
         // The same bytes as .gltf and as .glb: the extension picks the container parser.
         let name = if b.starts_with(b"glTF") {
             "fuzz.glb"
@@ -742,7 +742,7 @@ fn grid_readers_survive_mutations_and_random_bytes() {
         .find_map(|(_, _, s)| s.clone())
         .expect("an npy sidecar");
     let files: Vec<Vec<u8>> = corpus.into_iter().map(|(_, b, _)| b).collect();
-    fuzz("grid", 3, files, 3000, |b, dir| {
+    fuzz("grid", 3, files, 8000, |b, dir| {
         // `load` goes by content; an NPY file gets the sidecar of the seed grid next to it.
         let p = put(dir, "fuzz.grid", b);
         std::fs::write(npy::sidecar_path(&p), &sidecar).unwrap();
@@ -758,7 +758,7 @@ fn npy_sidecar_reader_survives_mutations() {
         .iter()
         .find_map(|(f, b, s)| (*f == GridFormat::Npy).then(|| (b.clone(), s.clone().unwrap())))
         .unwrap();
-    fuzz("sidecar", 4, vec![side], 1500, move |b, dir| {
+    fuzz("sidecar", 4, vec![side], 4000, move |b, dir| {
         let p = put(dir, "fuzz.npy", &npy_f32);
         let car = npy::sidecar_path(&p);
         std::fs::write(&car, b).unwrap();
@@ -785,7 +785,7 @@ fn npy_points_reader_survives_mutations_and_random_bytes() {
         f8.extend((k as f64 * 0.5).to_le_bytes());
     }
     let corpus = vec![std::fs::read(&a).unwrap(), std::fs::read(&b16).unwrap(), f8];
-    fuzz("points", 5, corpus, 3000, |b, dir| {
+    fuzz("points", 5, corpus, 8000, |b, dir| {
         let p = put(dir, "fuzz.npy", b);
         (err_string(npy::read_npy_points(&p)), "fuzz.npy".into())
     });
@@ -822,7 +822,7 @@ fn gltf_loader_survives_structured_json_edits() {
             None => edited.to_string().into_bytes(),
         }
     });
-    fuzz_with("gltf-json", 6, strategy, 3000, |b, dir| {
+    fuzz_with("gltf-json", 6, strategy, 8000, |b, dir| {
         let name = if b.starts_with(b"glTF") {
             "fuzz.glb"
         } else {

@@ -524,19 +524,19 @@ impl MeshSdf {
 /// lattice (scanline parity at 1e5 got one sample in seventy wrong).
 #[inline]
 fn ray_hits_box(o: Vec3, inv: Vec3, min: Vec3, max: Vec3) -> bool {
-    let (mut tmin, mut tmax) = (0.0f32, f32::INFINITY);
-    for a in 0..3 {
-        if inv[a].is_infinite() {
-            if o[a] < min[a] || o[a] > max[a] {
-                return false;
-            }
-            continue;
-        }
-        let (t1, t2) = ((min[a] - o[a]) * inv[a], (max[a] - o[a]) * inv[a]);
-        tmin = tmin.max(t1.min(t2));
-        tmax = tmax.min(t1.max(t2));
-    }
-    tmin <= tmax
+    let t1 = (min - o) * inv;
+    let t2 = (max - o) * inv;
+    // Branch-free: a parallel axis contributes (-inf, inf) when the origin is in its slab and
+    // an empty interval otherwise, in place of its NaN-prone slab values.
+    let parallel = inv.abs().cmpeq(Vec3::INFINITY);
+    let in_slab = o.cmpge(min) & o.cmple(max);
+    let lo = Vec3::select(
+        parallel,
+        Vec3::select(in_slab, Vec3::NEG_INFINITY, Vec3::INFINITY),
+        t1.min(t2),
+    );
+    let hi = Vec3::select(parallel, Vec3::INFINITY, t1.max(t2));
+    lo.max_element().max(0.0) <= hi.min_element()
 }
 
 /// Indices of `points` sorted along a Morton (Z-order) curve over `bounds` (points outside are
