@@ -508,3 +508,53 @@ fn a_sheet_thinner_than_a_voxel_keeps_consistent_signs_and_eval_counts_what_is_l
         }
     }
 }
+
+#[test]
+fn points_whose_squared_distances_overflow_f32_get_answers_not_panics() {
+    // Beyond ~1.8e19 from the mesh, squared distances overflow f32 and the BVH searches found
+    // "nothing closer than infinity": query_batch and the bake indexed triangle u32::MAX (a
+    // panic), the scalar query expected a triangle. Now the distance is exact where f32 can
+    // hold it (f64 oracle), infinite where it cannot, and every method says outside.
+    let (bx, _) = sdfbake::mesh::load(common::data_dir().join("box.obj")).unwrap();
+    let pts = [
+        Vec3::new(1e20, 0.0, 0.0),
+        Vec3::new(-3e25, 2e25, 1.0),
+        Vec3::new(0.0, 0.0, -3e38),
+        Vec3::splat(3e38), // 5.2e38 away: beyond f32
+    ];
+    for method in SignMethod::ALL {
+        let sdf = MeshSdf::new(&bx, method);
+        let mut d = vec![0.0f32; pts.len()];
+        sdf.query_batch(&pts, &mut d, None);
+        for (k, &p) in pts.iter().enumerate() {
+            let truth = mesh_distance_f64(&bx, p.as_dvec3());
+            for v in [d[k], sdf.signed_distance(p)] {
+                if truth > f32::MAX as f64 {
+                    assert_eq!(v, f32::INFINITY, "{method} at {p}");
+                } else {
+                    assert!(v > 0.0, "{method} at {p}: {v}");
+                    assert!(
+                        ((v as f64) - truth).abs() <= 1e-6 * truth,
+                        "{method} at {p}: {v} vs {truth}"
+                    );
+                }
+            }
+        }
+        // A bake whose samples are 1e30 apart: the box is a speck at the centre sample.
+        let spec = GridSpec::from_bounds_voxel(bx.bounds(), 1e30, 2.0).unwrap();
+        let (g, stats) = bake_mesh(&sdf, &spec, None);
+        assert_eq!(stats.inside_samples, 1, "{method}");
+        for (n, p) in positions(&spec).into_iter().enumerate() {
+            let truth = mesh_distance_f64(&bx, p.as_dvec3());
+            let v = g.values()[n];
+            if p == Vec3::ZERO {
+                assert_eq!(v, -0.25, "{method}");
+            } else {
+                assert!(
+                    v > 0.0 && ((v as f64) - truth).abs() <= 1e-6 * truth,
+                    "{method} at {p}: {v}"
+                );
+            }
+        }
+    }
+}

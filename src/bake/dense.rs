@@ -147,7 +147,13 @@ fn sign_ray_parity(sdf: &MeshSdf, spec: &GridSpec, values: &mut [f32]) -> SignSt
     let d = spec.dims;
     let h = spec.voxel_size;
     let mut votes = vec![0u8; values.len()];
+    let mb = sdf.mesh().bounds();
     for axis in 0..3 {
+        // Rays start a voxel before the row, or, when that is farther, just outside the mesh's
+        // box: ray parameters then keep the precision of the mesh's own size (a 1e30 grid
+        // around a unit box put every hit at t = 3e30 +- 1, which f32 cannot tell apart).
+        // Samples before the start have no crossing before them, as they should.
+        let start_at = mb.min[axis] - (0.5 * mb.size()[axis]).max(1e-3 * mb.diagonal());
         let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
         let (nu, nv, na) = (d[u], d[v], d[axis]);
         let row_votes: Vec<Vec<u32>> = (0..nu * nv)
@@ -158,7 +164,7 @@ fn sign_ray_parity(sdf: &MeshSdf, spec: &GridSpec, values: &mut [f32]) -> SignSt
                 start[u] = iu;
                 start[v] = iv;
                 let mut origin = spec.position(start.x, start.y, start.z);
-                origin[axis] -= h;
+                origin[axis] = (origin[axis] - h).max(start_at);
                 let mut dir = Vec3::ZERO;
                 dir[axis] = 1.0;
                 sdf.ray_hits(origin, dir, hits);

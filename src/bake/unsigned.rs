@@ -78,11 +78,23 @@ pub fn unsigned_box(
                         } else {
                             (seed_d2[l], seed_t[l])
                         };
+                    let c = coords[l] - lo;
+                    let idx = (c.x + size.x * (c.y + size.y * c.z)) as usize;
+                    if t == u32::MAX {
+                        // No triangle closer than infinity: the squared distances overflow f32
+                        // (samples ~1e19 from the mesh); the closest triangle is found on
+                        // scaled coordinates. This once seeded the next packet with triangle
+                        // u32::MAX and panicked (`sdfbake bake --voxel 1e30`).
+                        let far = bvh.closest_point_far(pts[l]);
+                        out[idx] = far.distance_from(pts[l]);
+                        if let Some(tr) = tris.as_deref_mut() {
+                            tr[idx] = far.triangle;
+                        }
+                        continue;
+                    }
                     if !scratch.seeds.contains(&t) {
                         scratch.seeds.push(t);
                     }
-                    let c = coords[l] - lo;
-                    let idx = (c.x + size.x * (c.y + size.y * c.z)) as usize;
                     out[idx] = d2.sqrt();
                     if let Some(tr) = tris.as_deref_mut() {
                         tr[idx] = bvh.tri_ids[t as usize];

@@ -22,10 +22,18 @@ pub struct MeshClosest {
 }
 
 impl MeshClosest {
-    /// Distance from the query point to `point`.
+    /// Distance from the query point to `point` (infinite when `distance_squared` overflowed,
+    /// beyond about 1.8e19; [`MeshClosest::distance_from`] has the finite value there).
     #[must_use]
     pub fn distance(&self) -> f32 {
         self.distance_squared.sqrt()
+    }
+
+    /// Distance from `p` (the query point) to `point`, computed in f64: finite wherever the
+    /// distance itself is, also where its square overflows f32.
+    #[must_use]
+    pub fn distance_from(&self, p: Vec3) -> f32 {
+        (p.as_dvec3() - self.point.as_dvec3()).length() as f32
     }
 }
 
@@ -47,10 +55,50 @@ pub struct QueryStats {
 
 impl MeshBvh {
     /// Closest point of the mesh to `p`.
+    ///
+    /// Squared distances are f32, so beyond about 1.8e19 (`sqrt(f32::MAX)`) from the mesh they
+    /// overflow and no triangle is "closer than infinity": the closest triangle is then found
+    /// on coordinates scaled by a power of two ([`MeshBvh::closest_point_far`]), with an
+    /// infinite `distance_squared` (use [`MeshClosest::distance_from`]). This once panicked:
+    /// `sdfbake query` with a point at 1e20.
     #[must_use]
     pub fn closest_point(&self, p: Vec3, scratch: &mut QueryScratch) -> MeshClosest {
         self.closest_point_within(p, f32::INFINITY, scratch, &mut QueryStats::default())
-            .expect("an unbounded query always finds a triangle")
+            .unwrap_or_else(|| self.closest_point_far(p))
+    }
+
+    /// Closest point for a `p` whose squared distances to the mesh overflow f32: every
+    /// triangle is tested (this path is only taken that far out) on coordinates scaled by a
+    /// power of two, which is exact, so the nearest triangle and its feature are right. The
+    /// point is scaled back; `distance_squared` is the true value rounded to f32, i.e.
+    /// infinite when it is beyond the f32 range ([`MeshClosest::distance_from`] gives the
+    /// distance).
+    #[cold]
+    #[must_use]
+    pub fn closest_point_far(&self, p: Vec3) -> MeshClosest {
+        let m = self
+            .tris
+            .iter()
+            .flatten()
+            .fold(p.abs().max_element(), |m, v| m.max(v.abs().max_element()));
+        // m * s is at most 2: coordinates scaled into a range where squares cannot overflow.
+        let e = (m.log2().ceil() as i32).clamp(0, 126);
+        let s = 2f32.powi(-e);
+        let mut best: Option<(usize, super::closest_point_triangle::TriangleClosest)> = None;
+        for (t, &[a, b, c]) in self.tris.iter().enumerate() {
+            let r = closest_point_triangle(p * s, a * s, b * s, c * s);
+            if best.is_none_or(|(_, b)| r.distance_squared < b.distance_squared) {
+                best = Some((t, r));
+            }
+        }
+        let (t, r) = best.expect("a mesh has at least one triangle");
+        let d = f64::from(r.distance_squared).sqrt() / f64::from(s);
+        MeshClosest {
+            point: r.point / s,
+            distance_squared: (d * d) as f32,
+            triangle: self.tri_ids[t],
+            feature: r.feature,
+        }
     }
 
     /// Closest point of the mesh to `p` if one is strictly closer than `sqrt(max_d2)`, else

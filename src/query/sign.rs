@@ -361,8 +361,18 @@ impl MeshSdf {
     }
 
     /// Inside test for `p` whose closest point is `c`, by the configured method.
+    ///
+    /// A point outside the mesh's bounding box is outside for every method: a face of the box
+    /// separates it from every triangle, so their solid angles sum to less than a hemisphere
+    /// (winding number below 0.5) and a ray away from the box crosses nothing. Saying so first
+    /// is also what keeps the pseudo-normal right far away: at 1e7 times the mesh's size, f32
+    /// distances no longer tell its triangles apart, and a tie could pick a face on the far
+    /// side whose normal points the wrong way.
     #[must_use]
     pub fn is_inside(&self, p: Vec3, c: &MeshClosest, stack: &mut Vec<u32>) -> bool {
+        if !self.bounds.contains(p) {
+            return false;
+        }
         match self.method {
             SignMethod::Winding => self.winding_number_exact(p) > 0.5,
             SignMethod::FastWinding => self.winding_number(p, stack) > 0.5,
@@ -385,8 +395,17 @@ impl MeshSdf {
                     // distances it must tell apart there. Relative to the triangle's first
                     // corner every difference is exact and the offset keeps its precision.
                     let [a, b, cc] = self.mesh.triangle(c.triangle as usize);
-                    let rel = closest_point_triangle(p - a, Vec3::ZERO, b - a, cc - a);
-                    ((p - a) - rel.point).dot(n) < 0.0
+                    // Beyond ~1e19 the kernel's squares overflow: scale by a power of two
+                    // (exact, and the sign of the dot product does not change).
+                    let s = if c.distance_squared.is_finite() {
+                        1.0
+                    } else {
+                        let m = (p - a).abs().max_element().max(1.0);
+                        2f32.powi(-(m.log2().ceil() as i32).clamp(0, 126))
+                    };
+                    let q = (p - a) * s;
+                    let rel = closest_point_triangle(q, Vec3::ZERO, (b - a) * s, (cc - a) * s);
+                    (q - rel.point).dot(n) < 0.0
                 }
             }
             SignMethod::RayParity => {
@@ -405,7 +424,11 @@ impl MeshSdf {
         let mut scratch = QueryScratch::default();
         let mut stack = Vec::new();
         let c = self.closest_point(p, &mut scratch);
-        let d = c.distance();
+        let d = if c.distance_squared.is_finite() {
+            c.distance()
+        } else {
+            c.distance_from(p)
+        };
         if self.is_inside(p, &c, &mut stack) {
             -d
         } else {
@@ -467,16 +490,24 @@ impl MeshSdf {
                             out.push((i, f32::NAN, f32::NAN));
                             continue;
                         }
-                        let t = pk.tree_triangle[l] as usize;
-                        let [a, b, c] = self.bvh.tris[t];
-                        let tc = closest_point_triangle(p, a, b, c);
-                        let mc = MeshClosest {
-                            point: tc.point,
-                            distance_squared: tc.distance_squared,
-                            triangle: self.bvh.tri_ids[t],
-                            feature: tc.feature,
+                        let (mc, d) = match pk.tree_triangle[l] {
+                            // Squared distances overflowed: nothing was closer than infinity.
+                            u32::MAX => {
+                                let mc = self.bvh.closest_point_far(p);
+                                (mc, mc.distance_from(p))
+                            }
+                            t => {
+                                let [a, b, c] = self.bvh.tris[t as usize];
+                                let tc = closest_point_triangle(p, a, b, c);
+                                let mc = MeshClosest {
+                                    point: tc.point,
+                                    distance_squared: tc.distance_squared,
+                                    triangle: self.bvh.tri_ids[t as usize],
+                                    feature: tc.feature,
+                                };
+                                (mc, pk.distance_squared[l].sqrt())
+                            }
                         };
-                        let d = pk.distance_squared[l].sqrt();
                         let (inside, w) = match self.method {
                             SignMethod::Winding => {
                                 let w = self.winding_number_exact(p);
