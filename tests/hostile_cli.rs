@@ -413,6 +413,11 @@ fn absurd_sizes_are_refused_at_once_with_a_hint() {
             ],
             vec!["too large", "smaller --res"],
         ),
+        // Thousands of OS threads: refused, not created.
+        (
+            vec!["bake", m, "-o", s, "--threads", "100000"],
+            vec!["--threads 100000", "at most"],
+        ),
         // A sweep whose last grid is absurd fails before its first bake.
         (
             vec![

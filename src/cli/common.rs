@@ -104,6 +104,9 @@ pub fn progress_bar(show: bool, label: &str) -> Option<indicatif::ProgressBar> {
     Some(bar)
 }
 
+/// Most worker threads `--threads` accepts.
+pub const MAX_THREADS: usize = 1024;
+
 /// Runs `f` on a rayon pool of `threads` threads (the global pool when `None`).
 pub fn with_threads<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) -> Result<T> {
     match threads {
@@ -111,6 +114,12 @@ pub fn with_threads<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Sen
         Some(0) => bail!(sdfbake::Error::InvalidArgument(
             "--threads must be at least 1".into()
         )),
+        // Each worker is an OS thread with its own stack: --threads 100000 spent minutes
+        // creating them.
+        Some(n) if n > MAX_THREADS => bail!(sdfbake::Error::InvalidArgument(format!(
+            "--threads {n}: at most {MAX_THREADS} (this machine has {})",
+            std::thread::available_parallelism().map_or(1, |c| c.get())
+        ))),
         Some(n) => {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(n).build()?;
             Ok(pool.install(f))

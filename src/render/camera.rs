@@ -44,9 +44,14 @@ fn frame(eye: Vec3, target: Vec3, up: Vec3) -> Result<(Vec3, Vec3, Vec3)> {
             "camera eye {eye}, target {target} and up {up} must be finite"
         )));
     }
-    let forward = (target - eye).try_normalize().ok_or_else(|| {
-        Error::InvalidArgument(format!("camera eye and target are the same point {eye}"))
-    })?;
+    // In f64: the f32 length of target - eye overflows beyond ~1e19, which said "the same
+    // point" about an eye at 1e38 and a target at the origin.
+    let forward = (target.as_dvec3() - eye.as_dvec3())
+        .try_normalize()
+        .map(|f| f.as_vec3())
+        .ok_or_else(|| {
+            Error::InvalidArgument(format!("camera eye and target are the same point {eye}"))
+        })?;
     let right = forward.cross(up).try_normalize().ok_or_else(|| {
         Error::InvalidArgument(format!(
             "camera up {up} is zero or parallel to the view direction {forward}"
