@@ -64,6 +64,30 @@ pub fn check_memory(needed: u64, max_mib: Option<u64>, what: &str, hint: &str) -
     Ok(())
 }
 
+/// Refuses a dense grid of `spec` that would not fit in memory (see [`check_memory`]), before
+/// anything is allocated: the grid's values plus, for a mesh bake, about 600 bytes per
+/// triangle for the BVH and winding-number data. `what` names the grid ("a dense 64x64x64
+/// grid of bunny.obj"), `hint` says what to change.
+pub fn check_grid_memory(
+    spec: &sdfbake::grid::GridSpec,
+    triangles: usize,
+    what: &str,
+    hint: &str,
+) -> Result<()> {
+    let needed = spec
+        .dense_bytes()
+        .saturating_add((triangles as u64).saturating_mul(600));
+    check_memory(
+        needed,
+        None,
+        &format!(
+            "{what} ({}x{}x{} samples)",
+            spec.dims.x, spec.dims.y, spec.dims.z
+        ),
+        hint,
+    )
+}
+
 /// A progress bar on stderr when it is a terminal (and JSON output is off), else nothing.
 pub fn progress_bar(show: bool, label: &str) -> Option<indicatif::ProgressBar> {
     use std::io::IsTerminal;
@@ -80,6 +104,9 @@ pub fn progress_bar(show: bool, label: &str) -> Option<indicatif::ProgressBar> {
     Some(bar)
 }
 
+/// Most worker threads `--threads` accepts.
+pub const MAX_THREADS: usize = 1024;
+
 /// Runs `f` on a rayon pool of `threads` threads (the global pool when `None`).
 pub fn with_threads<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) -> Result<T> {
     match threads {
@@ -87,6 +114,12 @@ pub fn with_threads<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Sen
         Some(0) => bail!(sdfbake::Error::InvalidArgument(
             "--threads must be at least 1".into()
         )),
+        // Each worker is an OS thread with its own stack: --threads 100000 spent minutes
+        // creating them.
+        Some(n) if n > MAX_THREADS => bail!(sdfbake::Error::InvalidArgument(format!(
+            "--threads {n}: at most {MAX_THREADS} (this machine has {})",
+            std::thread::available_parallelism().map_or(1, |c| c.get())
+        ))),
         Some(n) => {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(n).build()?;
             Ok(pool.install(f))

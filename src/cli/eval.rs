@@ -74,6 +74,17 @@ pub(super) fn resolve_reference_with_mesh(
     Ok((Reference::mesh_sdf(input, sdf.clone()), Some(sdf)))
 }
 
+/// Refuses a `--samples` count whose three sample sets (points, values, gradients and the
+/// on-surface projection, about 128 bytes per point and set) would not fit in memory.
+pub(super) fn check_sample_memory(samples: usize) -> Result<()> {
+    super::common::check_memory(
+        (samples as u64).saturating_mul(3 * 128),
+        None,
+        &format!("--samples {samples} (three sample sets)"),
+        "use fewer --samples",
+    )
+}
+
 /// The three sets of one evaluation.
 struct Evaluation {
     near: ErrorStats,
@@ -139,6 +150,7 @@ pub fn run(args: Args) -> Result<Outcome> {
     {
         bail!("--max-error {e} must be a non-negative number");
     }
+    check_sample_memory(args.samples)?;
     // A narrow-band grid is measured as itself (exact in the band, its bounds elsewhere), not
     // expanded to a dense one.
     let (grid, meta) = sdfbake::grid::io::load_any(&args.grid)?;
@@ -193,6 +205,13 @@ pub fn run(args: Args) -> Result<Outcome> {
             println!(
                 "  {:<34} {:>7} {:>10.3e} {:>10.3e} {:>10.3e} {:>11}",
                 name, s.count, s.max, s.mean, s.rms, s.wrong_sign
+            );
+        }
+        if ev.near.lost_inside > 0 {
+            println!(
+                "  note: {} of the {} near-surface points inside the reference are outside in \
+                 the grid: parts thinner than about a voxel (h = {}) are lost",
+                ev.near.lost_inside, ev.near.reference_inside, spec.voxel_size
             );
         }
         if let Some(g) = ev.near.gradient {

@@ -22,7 +22,7 @@ use super::winding_number::{FastWinding, winding_number_exact};
 use crate::aabb::Aabb;
 use crate::error::{Error, Result};
 use crate::mesh::orient::{OrientReport, orient_outward};
-use crate::mesh::topology::{weld_exact, welded_triangles};
+use crate::mesh::topology::{has_no_area, weld_exact, welded_triangles};
 use crate::mesh::{Topology, TriMesh};
 use crate::sdf::Sdf;
 
@@ -69,11 +69,12 @@ pub enum SignMethod {
     /// Angle-weighted pseudo-normal at the closest feature (Baerentzen and Aanaes 2005): free once
     /// the closest point is known, the cheapest (1.03 M points/s on armadillo, 1.57 M/s on igea).
     /// Exact for closed, consistently oriented meshes without self-intersections or folds (0
-    /// wrong on spot and armadillo). Where the feature's normal nearly cancels (faces folded back
-    /// onto each other, as at one spike of horse.obj, where it used to be wrong on 0.6% of the
-    /// points) the sign falls back to the fast winding number. Wrong near holes and
-    /// on open shells (0.04% to 1.5%, 17.5% on beetle); inside overlapping parts (5.9% of
-    /// cycloidal's 100 touching parts); and on double-sided sheets (24% of chair_model).
+    /// wrong on spot and armadillo). Where the feature has no usable normal the fast winding
+    /// number decides instead: where the normal nearly cancels (faces folded back onto each
+    /// other, as at one spike of horse.obj, where it used to be wrong on 0.6% of the points) and
+    /// where the feature belongs only to zero-area triangles. Wrong near holes and on open
+    /// shells (0.04% to 1.5%, 17.5% on beetle); inside overlapping parts (5.9% of cycloidal's
+    /// 100 touching parts); and on double-sided sheets (24% of chair_model).
     PseudoNormal,
     /// Parity of crossings along three fixed, skewed rays, majority vote: 0.67 M points/s on
     /// armadillo, 0.51 M/s on igea. Right on closed meshes, inverted ones, and doubled sheets
@@ -145,8 +146,15 @@ impl PseudoNormals {
         let mut edge_sum: std::collections::HashMap<(u32, u32), (glam::DVec3, f64)> =
             Default::default();
         for (t, tri) in tris.iter().enumerate() {
-            let [a, b, c] = mesh.triangle(t).map(|p| p.as_dvec3());
-            let n = (b - a).cross(c - a).normalize_or_zero();
+            let corners32 = mesh.triangle(t);
+            let [a, b, c] = corners32.map(|p| p.as_dvec3());
+            // A triangle without area has no normal: it adds nothing to its edges and corners
+            // (see `is_inside` for points whose closest feature is only its own).
+            let n = if has_no_area(corners32) {
+                glam::DVec3::ZERO
+            } else {
+                (b - a).cross(c - a).normalize_or_zero()
+            };
             face.push(n.as_vec3());
             let corners = [a, b, c];
             for k in 0..3 {
@@ -421,8 +429,18 @@ impl MeshSdf {
     }
 
     /// Inside test for `p` whose closest point is `c`, by the configured method.
+    ///
+    /// A point outside the mesh's bounding box is outside for every method: a face of the box
+    /// separates it from every triangle, so their solid angles sum to less than a hemisphere
+    /// (winding number below 0.5) and a ray away from the box crosses nothing. Saying so first
+    /// is also what keeps the pseudo-normal right far away: at 1e7 times the mesh's size, f32
+    /// distances no longer tell its triangles apart, and a tie could pick a face on the far
+    /// side whose normal points the wrong way.
     #[must_use]
     pub fn is_inside(&self, p: Vec3, c: &MeshClosest, stack: &mut Vec<u32>) -> bool {
+        if !self.bounds.contains(p) {
+            return false;
+        }
         match self.method {
             SignMethod::Winding => self.winding_number_exact(p) > 0.5,
             SignMethod::FastWinding => self.winding_number(p, stack) > 0.5,
@@ -433,8 +451,27 @@ impl MeshSdf {
                     .expect("pseudo-normals are built for this method")
                     .normal(c.triangle, c.feature)
                 {
-                    Some(n) => (p - c.point).dot(n) < 0.0,
+                    // No usable normal (folded faces, or a feature only zero-area triangles use):
+                    // the winding number decides.
                     None => self.winding_number(p, stack) > 0.5,
+                    Some(n) => {
+                        // `p - c.point` would subtract an absolute closest point, which far from
+                        // the origin is rounded to the f32 lattice (0.004 at 1e5): more than the
+                        // distances it must tell apart there. Relative to the triangle's first
+                        // corner every difference is exact and the offset keeps its precision.
+                        let [a, b, cc] = self.mesh.triangle(c.triangle as usize);
+                        // Beyond ~1e19 the kernel's squares overflow: scale by a power of two
+                        // (exact, and the sign of the dot product does not change).
+                        let s = if c.distance_squared.is_finite() {
+                            1.0
+                        } else {
+                            let m = (p - a).abs().max_element().max(1.0);
+                            2f32.powi(-(m.log2().ceil() as i32).clamp(0, 126))
+                        };
+                        let q = (p - a) * s;
+                        let rel = closest_point_triangle(q, Vec3::ZERO, (b - a) * s, (cc - a) * s);
+                        (q - rel.point).dot(n) < 0.0
+                    }
                 }
             }
             SignMethod::RayParity => {
@@ -453,7 +490,11 @@ impl MeshSdf {
         let mut scratch = QueryScratch::default();
         let mut stack = Vec::new();
         let c = self.closest_point(p, &mut scratch);
-        let d = c.distance();
+        let d = if c.distance_squared.is_finite() {
+            c.distance()
+        } else {
+            c.distance_from(p)
+        };
         if self.is_inside(p, &c, &mut stack) {
             -d
         } else {
@@ -523,16 +564,26 @@ impl MeshSdf {
                             closest.push(None);
                             continue;
                         }
-                        let t = pk.tree_triangle[l] as usize;
-                        let [a, b, c] = self.bvh.tris[t];
-                        let tc = closest_point_triangle(p, a, b, c);
-                        closest.push(Some(MeshClosest {
-                            point: tc.point,
-                            distance_squared: tc.distance_squared,
-                            triangle: self.bvh.tri_ids[t],
-                            feature: tc.feature,
-                        }));
-                        out.push((i, pk.distance_squared[l].sqrt(), 0.0));
+                        let (mc, d) = match pk.tree_triangle[l] {
+                            // Squared distances overflowed: nothing was closer than infinity.
+                            u32::MAX => {
+                                let mc = self.bvh.closest_point_far(p);
+                                (mc, mc.distance_from(p))
+                            }
+                            t => {
+                                let [a, b, c] = self.bvh.tris[t as usize];
+                                let tc = closest_point_triangle(p, a, b, c);
+                                let mc = MeshClosest {
+                                    point: tc.point,
+                                    distance_squared: tc.distance_squared,
+                                    triangle: self.bvh.tri_ids[t as usize],
+                                    feature: tc.feature,
+                                };
+                                (mc, pk.distance_squared[l].sqrt())
+                            }
+                        };
+                        closest.push(Some(mc));
+                        out.push((i, d, 0.0));
                     }
                 }
                 if propagate {
@@ -655,15 +706,30 @@ impl MeshSdf {
     }
 }
 
+/// Whether the ray from `o` with inverse direction `inv` meets the closed box `[min, max]` at
+/// some `t >= 0` (slab method).
+///
+/// An axis the ray runs parallel to (`inv` infinite) is decided by the origin alone, boundary
+/// included. Folding it into the slab arithmetic went wrong when the origin lay exactly on
+/// the box's plane: `(min - o) * inv` is then `0 * inf = NaN`, and `min(NaN, inf) = inf`
+/// culled the box, so rays running exactly through a vertex missed the triangles there.
+/// Common far from the origin, where sample and vertex coordinates share the coarse f32
+/// lattice (scanline parity at 1e5 got one sample in seventy wrong).
 #[inline]
 fn ray_hits_box(o: Vec3, inv: Vec3, min: Vec3, max: Vec3, t_max: f32) -> bool {
     let t1 = (min - o) * inv;
     let t2 = (max - o) * inv;
-    // NaN from 0 * inf (origin on a slab plane of a flat box) is dropped by min/max, keeping
-    // the test conservative.
-    let tmin = t1.min(t2).max_element().max(0.0);
-    let tmax = t1.max(t2).min_element().min(t_max);
-    tmin <= tmax
+    // Branch-free: a parallel axis contributes (-inf, inf) when the origin is in its slab and
+    // an empty interval otherwise, in place of its NaN-prone slab values.
+    let parallel = inv.abs().cmpeq(Vec3::INFINITY);
+    let in_slab = o.cmpge(min) & o.cmple(max);
+    let lo = Vec3::select(
+        parallel,
+        Vec3::select(in_slab, Vec3::NEG_INFINITY, Vec3::INFINITY),
+        t1.min(t2),
+    );
+    let hi = Vec3::select(parallel, Vec3::INFINITY, t1.max(t2));
+    lo.max_element().max(0.0) <= hi.min_element().min(t_max)
 }
 
 /// Indices of `points` sorted along a Morton (Z-order) curve over `bounds` (points outside are
@@ -710,5 +776,46 @@ impl Sdf for MeshSdf {
 
     fn bounds(&self) -> Option<Aabb> {
         Some(self.bounds)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn hits_box(o: Vec3, inv: Vec3, min: Vec3, max: Vec3) -> bool {
+        ray_hits_box(o, inv, min, max, f32::INFINITY)
+    }
+
+    #[test]
+    fn a_ray_in_a_box_face_plane_meets_the_box() {
+        let (min, max) = (Vec3::ZERO, Vec3::ONE);
+        // Along +y with x exactly on the box's min-x plane (and z inside): the ray runs in the
+        // face x = 0, which belongs to the closed box. This was culled (0 * inf = NaN).
+        let o = Vec3::new(0.0, -1.0, 0.5);
+        assert!(hits_box(o, Vec3::Y.recip(), min, max));
+        assert!(hits_box(
+            Vec3::new(1.0, -1.0, 1.0),
+            Vec3::Y.recip(),
+            min,
+            max
+        ));
+        // Outside the slab, or the box behind the origin: missed.
+        assert!(!hits_box(
+            Vec3::new(-1e-3, -1.0, 0.5),
+            Vec3::Y.recip(),
+            min,
+            max
+        ));
+        assert!(!hits_box(
+            Vec3::new(0.5, 2.0, 0.5),
+            Vec3::Y.recip(),
+            min,
+            max
+        ));
+        // A skew ray through the corner region.
+        let d = Vec3::new(1.0, 1.0, 0.0).normalize();
+        assert!(hits_box(Vec3::new(-0.5, -0.5, 0.0), d.recip(), min, max));
+        assert!(!hits_box(Vec3::new(-0.5, -0.5, 1.5), d.recip(), min, max));
     }
 }
