@@ -120,8 +120,13 @@ pub fn run(args: Args) -> Result<Outcome> {
         SignMethod::RayParity => 1,
         _ => 0,
     };
-    // The grid, plus per-sample extras of the sign method, plus the mesh's own structures.
-    let needed = spec.num_samples() * (4 + extra) + m.num_triangles() as u64 * 600;
+    // The grid, plus per-sample extras of the sign method, plus the EXR writer's copy of the
+    // values, plus the mesh's own structures; the sign pass's region labels are per row of
+    // samples (a few bytes each), not per sample.
+    let writer = if format == GridFormat::Exr { 4 } else { 0 };
+    let rows = spec.dims.y as u64 * spec.dims.z as u64;
+    let needed =
+        spec.num_samples() * (4 + extra + writer) + rows * 64 + m.num_triangles() as u64 * 600;
     check_memory(
         needed,
         args.max_memory,
@@ -157,6 +162,12 @@ pub fn run(args: Args) -> Result<Outcome> {
     })?;
     let seconds = t0.elapsed().as_secs_f64();
 
+    let (min, max) = grid.min_max();
+    // Distances beyond the f32 range are legitimately infinite (meshes ~1e19 away); NaN would
+    // be a bug, and is caught before anything is written.
+    if min.is_nan() || max.is_nan() || grid.values().iter().any(|v| v.is_nan()) {
+        bail!("the bake produced NaN values (a bug, please report it)");
+    }
     let meta = grid_meta(&args, &m);
     io::save(&args.output, &grid, &meta, format, value_type)?;
     let bytes = std::fs::metadata(&args.output)
@@ -169,12 +180,8 @@ pub fn run(args: Args) -> Result<Outcome> {
         } else {
             0
         };
-    let (min, max) = grid.min_max();
     let cells = spec.num_samples();
     let cps = cells as f64 / seconds.max(1e-12);
-    if !min.is_finite() || !max.is_finite() {
-        bail!("the bake produced non-finite values (a bug)");
-    }
     if args.json {
         super::print_json(&json!({
             "dims": spec.dims.to_array(),

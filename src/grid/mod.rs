@@ -80,7 +80,22 @@ impl GridSpec {
         } else {
             1.0 / free
         };
-        Self::from_bounds_voxel(bounds, h, pad)
+        let mut spec = Self::from_bounds_voxel(bounds, h, pad)?;
+        // `ceil(size / h)` can round up past the exact quotient; the longest axis has exactly
+        // `res` samples by definition (its padding is then `pad` voxels up to rounding).
+        let axis = (0..3).fold(0, |a, i| {
+            if bounds.size()[i] > bounds.size()[a] {
+                i
+            } else {
+                a
+            }
+        });
+        if spec.dims[axis] != res {
+            spec.dims[axis] = res;
+            let extent = (res - 1) as f32 * h;
+            spec.origin[axis] = bounds.center()[axis] - 0.5 * extent;
+        }
+        Ok(spec)
     }
 
     /// A grid with exactly `dims` samples whose voxel size is the smallest that fits `bounds`
@@ -300,7 +315,11 @@ impl DenseGrid {
             v[i0 + sz + sy],
             v[i0 + sz + sy + 1],
         ];
-        trilinear_corners(&corners, t)
+        if corners.iter().all(|v| v.is_finite()) {
+            trilinear_corners(&corners, t)
+        } else {
+            trilinear_corners(&finite_corners(corners, self.spec.voxel_size), t)
+        }
     }
 
     /// World-space sample: trilinear inside the sample box, the documented lower bound outside.
@@ -328,6 +347,48 @@ pub fn trilinear_corners(c: &[f32; 8], t: Vec3) -> f32 {
     let c01 = lerp(c[4], c[5], t.x);
     let c11 = lerp(c[6], c[7], t.x);
     lerp(lerp(c00, c10, t.y), lerp(c01, c11, t.y), t.z)
+}
+
+/// The eight corners of a cell (ordered `[i + 2 j + 4 k]`, as [`trilinear_corners`] takes them) with every infinite
+/// value replaced by the value a 1-Lipschitz field allows next to the finite corners: `+inf`
+/// by the smallest `v_i + h |c_i - c|` over the finite corners `i` (the most a distance can
+/// grow over that gap), `-inf` by the largest `v_i - h |c_i - c|`. A cell with no finite
+/// corner becomes `+-h sqrt 3` (plus if any corner is `+inf`): one voxel of safe step.
+///
+/// Readers accept infinite samples as "far away", but the trilinear blend of an infinite
+/// corner is infinite inside the cell and NaN (`0 * inf`) on the faces where its weight is
+/// zero, so a sphere tracer stepped by NaN or infinity and every ray through such a cell was
+/// capped or missed whatever lay behind it. `h` is the voxel size (`1` in index units).
+#[must_use]
+#[cold]
+pub fn finite_corners(c: [f32; 8], h: f32) -> [f32; 8] {
+    let finite: Vec<usize> = (0..8).filter(|&i| c[i].is_finite()).collect();
+    let mut out = c;
+    for (j, v) in out.iter_mut().enumerate() {
+        if v.is_finite() {
+            continue;
+        }
+        let gap = |i: usize| h * ((i ^ j).count_ones() as f32).sqrt();
+        *v = if finite.is_empty() {
+            let up = c.contains(&f32::INFINITY);
+            if up {
+                h * 3f32.sqrt()
+            } else {
+                -h * 3f32.sqrt()
+            }
+        } else if *v > 0.0 || v.is_nan() {
+            finite
+                .iter()
+                .map(|&i| c[i] + gap(i))
+                .fold(f32::INFINITY, f32::min)
+        } else {
+            finite
+                .iter()
+                .map(|&i| c[i] - gap(i))
+                .fold(f32::NEG_INFINITY, f32::max)
+        };
+    }
+    out
 }
 
 /// `max(0, min boundary sample - h / sqrt 2)`: a lower bound on the distance from any point of
@@ -398,6 +459,34 @@ mod tests {
                 .cmpge(b.max + Vec3::splat(2.0 * s.voxel_size - 1e-5))
                 .all()
         );
+    }
+
+    #[test]
+    fn res_is_exactly_the_sample_count_of_the_longest_axis() {
+        // f32 rounding in ceil(size / h) used to give res + 1 samples in ~7% of cases.
+        let mut x = 0.37f32;
+        for n in 0..3000u32 {
+            x = (x * 3.7 + 0.123).fract();
+            let size = Vec3::new(0.1 + 5.0 * x, 0.2 + x, 0.05 + 2.0 * (1.0 - x));
+            let b = Aabb::new(Vec3::splat(-0.3 * x), Vec3::splat(-0.3 * x) + size);
+            let res = 8 + n % 300;
+            let s = GridSpec::from_bounds_res(b, res, 2.0).unwrap();
+            assert_eq!(s.dims.max_element(), res, "size {size}, res {res}");
+            let sb = s.sample_bounds();
+            let tol = 1e-3 * s.voxel_size;
+            assert!(
+                sb.min
+                    .cmple(b.min - Vec3::splat(2.0 * s.voxel_size - tol))
+                    .all(),
+                "padding below at {size}"
+            );
+            assert!(
+                sb.max
+                    .cmpge(b.max + Vec3::splat(2.0 * s.voxel_size - tol))
+                    .all(),
+                "padding above at {size}"
+            );
+        }
     }
 
     #[test]

@@ -4,7 +4,7 @@
 
 use glam::{UVec3, Vec3};
 
-use crate::grid::{DenseGrid, GridSpec};
+use crate::grid::{DenseGrid, GridSpec, trilinear_corners};
 use crate::sdf::Sdf;
 
 /// A grid of signed distance samples that the DDA marcher can walk.
@@ -51,58 +51,7 @@ pub trait MarchGrid: Sdf {
     }
 }
 
-/// The eight corners of a cell (ordered as [`MarchGrid::cell_corners`]) with every infinite
-/// value replaced by the value a 1-Lipschitz field allows next to the finite corners: `+inf`
-/// by the smallest `v_i + h |c_i - c|` over the finite corners `i` (the most a distance can
-/// grow over that gap), `-inf` by the largest `v_i - h |c_i - c|`. A cell with no finite
-/// corner becomes `+-h sqrt 3` (plus if any corner is `+inf`): one voxel of safe step.
-///
-/// Readers accept infinite samples as "far away", but the trilinear blend of an infinite
-/// corner is infinite inside the cell and NaN (`0 * inf`) on the faces where its weight is
-/// zero, so a sphere tracer stepped by NaN or infinity and every ray through such a cell was
-/// capped or missed whatever lay behind it. `h` is the voxel size (`1` in index units).
-#[must_use]
-#[cold]
-pub fn finite_corners(c: [f32; 8], h: f32) -> [f32; 8] {
-    let finite: Vec<usize> = (0..8).filter(|&i| c[i].is_finite()).collect();
-    let mut out = c;
-    for (j, v) in out.iter_mut().enumerate() {
-        if v.is_finite() {
-            continue;
-        }
-        let gap = |i: usize| h * ((i ^ j).count_ones() as f32).sqrt();
-        *v = if finite.is_empty() {
-            let up = c.contains(&f32::INFINITY);
-            if up {
-                h * 3f32.sqrt()
-            } else {
-                -h * 3f32.sqrt()
-            }
-        } else if *v > 0.0 || v.is_nan() {
-            finite
-                .iter()
-                .map(|&i| c[i] + gap(i))
-                .fold(f32::INFINITY, f32::min)
-        } else {
-            finite
-                .iter()
-                .map(|&i| c[i] - gap(i))
-                .fold(f32::NEG_INFINITY, f32::max)
-        };
-    }
-    out
-}
-
-/// Trilinear blend of cell corners at local coordinates `f` in `[0, 1]^3`.
-#[inline]
-fn blend(c: &[f32; 8], f: Vec3) -> f32 {
-    let lerp = |a: f32, b: f32, t: f32| a + (b - a) * t;
-    let c00 = lerp(c[0], c[1], f.x);
-    let c10 = lerp(c[2], c[3], f.x);
-    let c01 = lerp(c[4], c[5], f.x);
-    let c11 = lerp(c[6], c[7], f.x);
-    lerp(lerp(c00, c10, f.y), lerp(c01, c11, f.y), f.z)
-}
+pub use crate::grid::finite_corners;
 
 impl MarchGrid for DenseGrid {
     fn spec(&self) -> &GridSpec {
@@ -153,12 +102,12 @@ impl MarchGrid for DenseGrid {
             v[sz + sy],
             v[sz + sy + 1],
         ];
-        let d = blend(&c, f);
+        let d = trilinear_corners(&c, f);
         if d.is_finite() {
             d
         } else {
             // An infinite sample in this cell (see `finite_corners`).
-            blend(&finite_corners(c, s.voxel_size), f)
+            trilinear_corners(&finite_corners(c, s.voxel_size), f)
         }
     }
 
