@@ -29,28 +29,27 @@ use crate::sdf::Sdf;
 /// How the inside/outside decision is made; the magnitude is always the exact unsigned distance.
 ///
 /// Figures are measured, not estimated: `cargo bench --bench sign` and `--bench query` on the
-/// 2-core benchmark machine (see BENCHMARKS.md, sign section, and its *Queries* section).
-/// "Wrong" is the share of points whose sign differs from the exact winding number, on points
-/// uniform in the bounding box grown by 10% per side; costs are wall time of
-/// [`MeshSdf::query_batch`] (closest point and sign) with two threads, and were measured on a
-/// shared machine, so they are provisional.
+/// 2-core benchmark machine (see BENCHMARKS.md, *Sign methods* and *Queries*). "Wrong" is the
+/// share of points whose sign differs from the exact winding number, on points uniform in the
+/// bounding box grown by 10% per side; speeds are [`MeshSdf::query_batch`] (closest point and
+/// sign) with two threads on 1M such points.
 ///
 /// | method | armadillo, 1M points | open and messy meshes, wrong | fails on |
 /// | --- | ---: | ---: | --- |
-/// | `Winding` | 0.0004 M/s | reference | (nothing: the definition) |
-/// | `FastWinding` | 0.52 M/s | 0.013% (0 to 0.067% per mesh) | only where `w` itself is fractional |
-/// | `PseudoNormal` | 1.03 M/s | 0 to 17.5% | holes, folds, overlaps, double-sided sheets |
-/// | `RayParity` | 0.67 M/s | 0 to 10.2% | holes, overlapping parts |
+/// | `Winding` | 0.014 M/s (closed: exact anchors every 32 points) | reference | (nothing: the definition) |
+/// | `FastWinding` | 2.06 M/s | 0.013% (0 to 0.067% per mesh) | only where `w` itself is fractional |
+/// | `PseudoNormal` | 2.35 M/s | 0 to 11.4% | holes, overlaps, double-sided sheets |
+/// | `RayParity` | 1.27 M/s | 0 to 8.7% | holes, overlapping parts |
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum SignMethod {
     /// Exact generalized winding number (Jacobson, Kavan and Sorkine-Hornung 2013), `w > 0.5`:
     /// the reference the others are measured against, right by definition for open,
-    /// overlapping, non-manifold and double-sided meshes. Cost O(triangles) per point: 22 to 36
-    /// ns per triangle and point with two threads (2.3 ms per point on armadillo's 86k
-    /// triangles, 6.7 ms on igea's 269k), so for small meshes and oracles. Bakes of closed
-    /// meshes evaluate it once per free-space region (4,640 times for armadillo at 128^3), which
-    /// makes an exact-winding bake affordable there but still 6 to 10 times slower than
-    /// [`SignMethod::FastWinding`].
+    /// overlapping, non-manifold and double-sided meshes. Cost O(triangles) per evaluation: 10
+    /// to 20 ns per triangle with two threads (about 1 ms on armadillo's 86k triangles). On
+    /// closed meshes, batch queries evaluate it once per 32 points and propagate between them
+    /// (0.014 M points/s on armadillo) and bakes once per free-space region (4,640 times for
+    /// armadillo at 128^3, 5.2 s against 0.55 s for [`SignMethod::FastWinding`]); on open meshes
+    /// every point pays it, so it is for small meshes and oracles there.
     Winding,
     /// Hierarchical winding number (Barill et al. 2018, order 2, beta 2), `w > 0.5`. The default.
     /// On the open and messy corpus meshes (stanford-bunny, teapot, suzanne, beetle,
@@ -67,20 +66,20 @@ pub enum SignMethod {
     /// (featuretype 10.3 us per point against 0.6).
     FastWinding,
     /// Angle-weighted pseudo-normal at the closest feature (Baerentzen and Aanaes 2005): free once
-    /// the closest point is known, the cheapest (1.03 M points/s on armadillo, 1.57 M/s on igea).
+    /// the closest point is known, the cheapest (2.35 M points/s on armadillo, 1.56 M/s on igea).
     /// Exact for closed, consistently oriented meshes without self-intersections or folds (0
     /// wrong on spot and armadillo). Where the feature has no usable normal the fast winding
     /// number decides instead: where the normal nearly cancels (faces folded back onto each
     /// other, as at one spike of horse.obj, where it used to be wrong on 0.6% of the points) and
     /// where the feature belongs only to zero-area triangles. Wrong near holes and on open
-    /// shells (0.04% to 1.5%, 17.5% on beetle); inside overlapping parts (5.9% of cycloidal's
-    /// 100 touching parts); and on double-sided sheets (24% of chair_model).
+    /// shells (0.04% to 1.3%, 11.4% on beetle); inside overlapping parts (5.9% of cycloidal's
+    /// 100 touching parts); and on double-sided sheets (7.9% of chair_model).
     PseudoNormal,
-    /// Parity of crossings along three fixed, skewed rays, majority vote: 0.67 M points/s on
-    /// armadillo, 0.51 M/s on igea. Right on closed meshes, inverted ones, and doubled sheets
+    /// Parity of crossings along three fixed, skewed rays, majority vote: 1.27 M points/s on
+    /// armadillo, 0.84 M/s on igea. Right on closed meshes, inverted ones, and doubled sheets
     /// (crossings pair up): 0 wrong on spot, armadillo, horse and chair_model. Wrong where rays
-    /// escape through holes (0.07% to 0.6% on open meshes, 10.2% on beetle) and where parts
-    /// overlap, since a point inside two parts sees an even count (0.43% of cycloidal).
+    /// escape through holes (0 to 0.6% on open meshes, 8.7% on beetle) and where parts overlap,
+    /// since a point inside two parts sees an even count (0.43% of cycloidal).
     RayParity,
 }
 
