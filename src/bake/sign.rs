@@ -97,7 +97,8 @@ pub fn sign_by_winding(
     }
 }
 
-fn find(parent: &mut [u32], mut x: u32) -> u32 {
+/// Root of `x` in a union-find forest (path halving).
+pub(crate) fn find(parent: &mut [u32], mut x: u32) -> u32 {
     while parent[x as usize] != x {
         let g = parent[parent[x as usize] as usize];
         parent[x as usize] = g;
@@ -106,9 +107,10 @@ fn find(parent: &mut [u32], mut x: u32) -> u32 {
     x
 }
 
-fn union(parent: &mut [u32], a: u32, b: u32) {
+/// Joins the sets of `a` and `b`. The smaller root wins, so the labelling does not depend on the
+/// order of the unions (bakes are deterministic for any thread count).
+pub(crate) fn union(parent: &mut [u32], a: u32, b: u32) {
     let (ra, rb) = (find(parent, a), find(parent, b));
-    // Smaller id wins: the labelling is independent of the order of unions.
     if ra < rb {
         parent[rb as usize] = ra;
     } else if rb < ra {

@@ -31,6 +31,7 @@ use glam::{UVec3, Vec3};
 use rayon::prelude::*;
 
 use super::Progress;
+use super::sign::{find, union};
 use super::unsigned::{UnsignedScratch, unsigned_box};
 use crate::aabb::Aabb;
 use crate::error::{Error, Result};
@@ -71,24 +72,6 @@ const FREE_MARGIN: f32 = 1e-4;
 const GROUP: u32 = 4;
 /// Empty bricks within this many bricks of a dense one get an exact centre distance.
 const NEAR: u32 = 2;
-
-fn find(parent: &mut [u32], mut x: u32) -> u32 {
-    while parent[x as usize] != x {
-        let g = parent[parent[x as usize] as usize];
-        parent[x as usize] = g;
-        x = g;
-    }
-    x
-}
-
-fn union(parent: &mut [u32], a: u32, b: u32) {
-    let (ra, rb) = (find(parent, a), find(parent, b));
-    if ra < rb {
-        parent[rb as usize] = ra;
-    } else if rb < ra {
-        parent[ra as usize] = rb;
-    }
-}
 
 /// A region inside the band without empty space in it: (its root, its representative sample,
 /// and a neighbour sample in known space with that neighbour's root, if one was found).

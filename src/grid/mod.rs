@@ -247,7 +247,7 @@ impl DenseGrid {
                 spec.dims.z
             )));
         }
-        let outside_floor = boundary_floor(&spec, &values);
+        let outside_floor = boundary_floor(&spec, |i, j, k| values[spec.index(i, j, k)]);
         Ok(DenseGrid {
             spec,
             values,
@@ -290,36 +290,53 @@ impl DenseGrid {
             })
     }
 
+    /// The eight samples of the cell whose lowest corner is sample `base`, ordered
+    /// `[i + 2 j + 4 k]` for corner offset `(i, j, k)`. `base + 1` must be within the dims.
+    #[must_use]
+    #[inline]
+    pub fn corners(&self, base: UVec3) -> [f32; 8] {
+        let d = self.spec.dims;
+        let sy = d.x as usize;
+        let sz = sy * d.y as usize;
+        let i0 = self.spec.index(base.x, base.y, base.z);
+        let v = &self.values[i0..i0 + sz + sy + 2];
+        [
+            v[0],
+            v[1],
+            v[sy],
+            v[sy + 1],
+            v[sz],
+            v[sz + 1],
+            v[sz + sy],
+            v[sz + sy + 1],
+        ]
+    }
+
+    /// Trilinear interpolation at index-space position `x` (sample `[i, j, k]` at `(i, j, k)`),
+    /// clamped to the sample box. Infinite samples are replaced by their 1-Lipschitz limit
+    /// ([`finite_corners`]) so the value is never NaN.
+    #[must_use]
+    #[inline]
+    pub fn trilinear_index(&self, x: Vec3) -> f32 {
+        let d = self.spec.dims;
+        let x = x.clamp(Vec3::ZERO, (d - UVec3::ONE).as_vec3());
+        // x >= 0, so truncation is floor (and needs no libm call without SSE4.1).
+        let base = x.as_uvec3().min(d - UVec3::splat(2));
+        let t = x - base.as_vec3();
+        let c = self.corners(base);
+        let v = trilinear_corners(&c, t);
+        if v.is_finite() {
+            v
+        } else {
+            trilinear_corners(&finite_corners(c, self.spec.voxel_size), t)
+        }
+    }
+
     /// Trilinear interpolation at a world position inside the sample box (clamped to it).
     #[must_use]
     #[inline]
     pub fn trilinear(&self, p: Vec3) -> f32 {
-        let d = self.spec.dims;
-        let x = self
-            .spec
-            .to_index_space(p)
-            .clamp(Vec3::ZERO, (d - UVec3::ONE).as_vec3());
-        let base = x.floor().as_uvec3().min(d - UVec3::splat(2));
-        let t = x - base.as_vec3();
-        let i0 = self.spec.index(base.x, base.y, base.z);
-        let sy = d.x as usize;
-        let sz = d.x as usize * d.y as usize;
-        let v = &self.values;
-        let corners = [
-            v[i0],
-            v[i0 + 1],
-            v[i0 + sy],
-            v[i0 + sy + 1],
-            v[i0 + sz],
-            v[i0 + sz + 1],
-            v[i0 + sz + sy],
-            v[i0 + sz + sy + 1],
-        ];
-        if corners.iter().all(|v| v.is_finite()) {
-            trilinear_corners(&corners, t)
-        } else {
-            trilinear_corners(&finite_corners(corners, self.spec.voxel_size), t)
-        }
+        self.trilinear_index(self.spec.to_index_space(p))
     }
 
     /// World-space sample: trilinear inside the sample box, the documented lower bound outside.
@@ -391,21 +408,21 @@ pub fn finite_corners(c: [f32; 8], h: f32) -> [f32; 8] {
     out
 }
 
-/// `max(0, min boundary sample - h / sqrt 2)`: a lower bound on the distance from any point of
-/// the sample box's boundary to the surface, valid when the surface lies inside the box.
-fn boundary_floor(spec: &GridSpec, values: &[f32]) -> f32 {
+/// `max(0, min boundary value - h / sqrt 2)`: a lower bound on the distance from any point of
+/// the sample box's boundary to the surface, valid when the surface lies inside the box (`h /
+/// sqrt 2` is the farthest a boundary point can be from a boundary sample). `value(i, j, k)` is
+/// the grid's value at a sample; only boundary samples are visited.
+pub(crate) fn boundary_floor(spec: &GridSpec, value: impl Fn(u32, u32, u32) -> f32) -> f32 {
     let d = spec.dims;
     let mut m = f32::INFINITY;
     for k in 0..d.z {
         for j in 0..d.y {
-            let edge_row = k == 0 || k == d.z - 1 || j == 0 || j == d.y - 1;
-            if edge_row {
+            if k == 0 || k == d.z - 1 || j == 0 || j == d.y - 1 {
                 for i in 0..d.x {
-                    m = m.min(values[spec.index(i, j, k)]);
+                    m = m.min(value(i, j, k));
                 }
             } else {
-                m = m.min(values[spec.index(0, j, k)]);
-                m = m.min(values[spec.index(d.x - 1, j, k)]);
+                m = m.min(value(0, j, k)).min(value(d.x - 1, j, k));
             }
         }
     }

@@ -162,7 +162,9 @@ impl SparseGrid {
             empty,
             outside_floor: 0.0,
         };
-        g.outside_floor = g.boundary_floor();
+        // As for the dense grid (an empty brick's bound already covers its whole region, so the
+        // half-cell allowance is only conservative there).
+        g.outside_floor = super::boundary_floor(&g.spec, |i, j, k| g.value_at_index(i, j, k));
         Ok(g)
     }
 
@@ -360,28 +362,6 @@ impl SparseGrid {
             }
         }
         sign * best
-    }
-
-    fn boundary_floor(&self) -> f32 {
-        let d = self.spec.dims;
-        let mut m = f32::INFINITY;
-        let mut visit = |i: u32, j: u32, k: u32| m = m.min(self.value_at_index(i, j, k));
-        for k in 0..d.z {
-            for j in 0..d.y {
-                if k == 0 || k == d.z - 1 || j == 0 || j == d.y - 1 {
-                    for i in 0..d.x {
-                        visit(i, j, k);
-                    }
-                } else {
-                    visit(0, j, k);
-                    visit(d.x - 1, j, k);
-                }
-            }
-        }
-        // As for the dense grid: the smallest boundary value less the farthest a boundary point
-        // is from a boundary sample (an empty brick's bound already covers its whole region, so
-        // the allowance is only conservative there); 0 when the surface reaches the boundary.
-        (m - self.spec.voxel_size * std::f32::consts::FRAC_1_SQRT_2).max(0.0)
     }
 
     /// A dense grid with the same samples: exact values in the band, the empty bricks' signed

@@ -4,7 +4,7 @@
 
 use glam::{UVec3, Vec3};
 
-use crate::grid::{DenseGrid, GridSpec, trilinear_corners};
+use crate::grid::{DenseGrid, GridSpec};
 use crate::sdf::Sdf;
 
 /// A grid of signed distance samples that the DDA marcher can walk.
@@ -60,55 +60,15 @@ impl MarchGrid for DenseGrid {
 
     #[inline]
     fn cell_corners(&self, cell: UVec3) -> Option<[f32; 8]> {
-        let s = DenseGrid::spec(self);
-        if (cell + UVec3::ONE).cmpge(s.dims).any() {
+        if (cell + UVec3::ONE).cmpge(DenseGrid::spec(self).dims).any() {
             return None;
         }
-        let v = self.values();
-        let i0 = s.index(cell.x, cell.y, cell.z);
-        let sy = s.dims.x as usize;
-        let sz = sy * s.dims.y as usize;
-        Some([
-            v[i0],
-            v[i0 + 1],
-            v[i0 + sy],
-            v[i0 + sy + 1],
-            v[i0 + sz],
-            v[i0 + sz + 1],
-            v[i0 + sz + sy],
-            v[i0 + sz + sy + 1],
-        ])
+        Some(self.corners(cell))
     }
 
     #[inline]
     fn sample_index(&self, x: Vec3) -> f32 {
-        let s = DenseGrid::spec(self);
-        let d = s.dims;
-        let x = x.clamp(Vec3::ZERO, (d - UVec3::ONE).as_vec3());
-        // x >= 0, so truncation is floor (and avoids a libm call without SSE4.1).
-        let base = x.as_uvec3().min(d - UVec3::splat(2));
-        let f = x - base.as_vec3();
-        let sy = d.x as usize;
-        let sz = sy * d.y as usize;
-        let i0 = base.x as usize + sy * (base.y as usize + d.y as usize * base.z as usize);
-        let v = &self.values()[i0..i0 + sz + sy + 2];
-        let c = [
-            v[0],
-            v[1],
-            v[sy],
-            v[sy + 1],
-            v[sz],
-            v[sz + 1],
-            v[sz + sy],
-            v[sz + sy + 1],
-        ];
-        let d = trilinear_corners(&c, f);
-        if d.is_finite() {
-            d
-        } else {
-            // An infinite sample in this cell (see `finite_corners`).
-            trilinear_corners(&finite_corners(c, s.voxel_size), f)
-        }
+        self.trilinear_index(x)
     }
 
     fn as_dense(&self) -> Option<&DenseGrid> {
