@@ -2,8 +2,8 @@
 //! U. Ganse, M. Stamminger, "Enhanced Sphere Tracing", STAG 2014, Algorithm 1).
 
 use super::{
-    MarchConfig, MarchGrid, Ray, Step, StepKind, Trace, TraceKind, grid_interval, inv_lipschitz,
-    march_interval,
+    BoundLoop, MarchConfig, MarchGrid, Ray, Step, StepKind, Trace, TraceKind, trace_field,
+    trace_grid,
 };
 use crate::sdf::Sdf;
 
@@ -32,21 +32,7 @@ pub fn enhanced_sphere_trace_observed<S: Sdf + ?Sized>(
     cfg: &MarchConfig,
     observe: impl FnMut(&Step),
 ) -> Trace {
-    let Some((t0, t_end)) = march_interval(field.bounds(), ray, cfg) else {
-        return Trace {
-            kind: TraceKind::Miss,
-            t: cfg.far,
-            steps: 0,
-        };
-    };
-    let inv_l = inv_lipschitz(field.lipschitz());
-    enhanced_loop(
-        |t| field.distance(ray.at(t)) * inv_l,
-        t0,
-        t_end,
-        cfg,
-        observe,
-    )
+    trace_field(field, ray, cfg, observe, EnhancedLoop)
 }
 
 /// Enhanced sphere tracing of a grid's interpolant, clipped to its sample box. See
@@ -69,37 +55,25 @@ pub fn enhanced_sphere_trace_grid_observed<G: MarchGrid + ?Sized>(
     cfg: &MarchConfig,
     observe: impl FnMut(&Step),
 ) -> Trace {
-    if let Some(d) = grid.as_dense() {
-        return grid_trace(d, ray, cfg, observe);
-    }
-    grid_trace(grid, ray, cfg, observe)
+    trace_grid(grid, ray, cfg, observe, EnhancedLoop)
 }
 
-#[inline]
-fn grid_trace<G: MarchGrid + ?Sized>(
-    grid: &G,
-    ray: &Ray,
-    cfg: &MarchConfig,
-    observe: impl FnMut(&Step),
-) -> Trace {
-    let Some((t0, t_end)) = grid_interval(grid.spec(), ray, cfg) else {
-        return Trace {
-            kind: TraceKind::Miss,
-            t: cfg.far,
-            steps: 0,
-        };
-    };
-    let inv_l = inv_lipschitz(grid.lipschitz());
-    let spec = grid.spec();
-    let oi = spec.to_index_space(ray.origin);
-    let di = ray.dir / spec.voxel_size;
-    enhanced_loop(
-        |t| grid.sample_index(oi + di * t) * inv_l,
-        t0,
-        t_end,
-        cfg,
-        observe,
-    )
+/// The loop as a [`BoundLoop`], for [`trace_field`] and [`trace_grid`].
+#[derive(Clone, Copy)]
+struct EnhancedLoop;
+
+impl BoundLoop for EnhancedLoop {
+    #[inline(always)]
+    fn run(
+        self,
+        bound: impl Fn(f32) -> f32,
+        t0: f32,
+        t_end: f32,
+        cfg: &MarchConfig,
+        observe: impl FnMut(&Step),
+    ) -> Trace {
+        enhanced_loop(bound, t0, t_end, cfg, observe)
+    }
 }
 
 /// Keinert et al.'s loop over a distance bound `bound(t)` on `[t0, t_end]`.

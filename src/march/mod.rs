@@ -355,6 +355,92 @@ pub fn ray_box(ray: &Ray, b: &Aabb) -> Option<(f32, f32)> {
     (t0 <= t1).then_some((t0, t1))
 }
 
+/// A marching loop over a distance bound `bound(t)` on `[t0, t_end]` (plain or enhanced sphere
+/// tracing), so that the field and grid set-up around it is written once.
+pub(crate) trait BoundLoop: Copy {
+    fn run(
+        self,
+        bound: impl Fn(f32) -> f32,
+        t0: f32,
+        t_end: f32,
+        cfg: &MarchConfig,
+        observe: impl FnMut(&Step),
+    ) -> Trace;
+}
+
+/// Runs `lp` along `ray` through `field` (its distance divided by its Lipschitz constant),
+/// clipped to the field's bounds.
+#[inline(always)]
+pub(crate) fn trace_field<S: Sdf + ?Sized, L: BoundLoop>(
+    field: &S,
+    ray: &Ray,
+    cfg: &MarchConfig,
+    observe: impl FnMut(&Step),
+    lp: L,
+) -> Trace {
+    let Some((t0, t_end)) = march_interval(field.bounds(), ray, cfg) else {
+        return Trace {
+            kind: TraceKind::Miss,
+            t: cfg.far,
+            steps: 0,
+        };
+    };
+    let inv_l = inv_lipschitz(field.lipschitz());
+    lp.run(
+        |t| field.distance(ray.at(t)) * inv_l,
+        t0,
+        t_end,
+        cfg,
+        observe,
+    )
+}
+
+/// Runs `lp` along `ray` through a grid's trilinear interpolant, clipped to its sample box once,
+/// each step sampling in index space ([`MarchGrid::sample_index`], no world-space box test).
+/// Outside the box a grid's field is only its lower bound, and the surface is inside, so nothing
+/// is lost. Dense grids get a monomorphised loop (sampling inlines).
+#[inline(always)]
+pub(crate) fn trace_grid<G: MarchGrid + ?Sized, L: BoundLoop>(
+    grid: &G,
+    ray: &Ray,
+    cfg: &MarchConfig,
+    observe: impl FnMut(&Step),
+    lp: L,
+) -> Trace {
+    if let Some(d) = grid.as_dense() {
+        return trace_grid_impl(d, ray, cfg, observe, lp);
+    }
+    trace_grid_impl(grid, ray, cfg, observe, lp)
+}
+
+#[inline(always)]
+fn trace_grid_impl<G: MarchGrid + ?Sized, L: BoundLoop>(
+    grid: &G,
+    ray: &Ray,
+    cfg: &MarchConfig,
+    observe: impl FnMut(&Step),
+    lp: L,
+) -> Trace {
+    let Some((t0, t_end)) = grid_interval(grid.spec(), ray, cfg) else {
+        return Trace {
+            kind: TraceKind::Miss,
+            t: cfg.far,
+            steps: 0,
+        };
+    };
+    let inv_l = inv_lipschitz(grid.lipschitz());
+    let spec = grid.spec();
+    let oi = spec.to_index_space(ray.origin);
+    let di = ray.dir / spec.voxel_size;
+    lp.run(
+        |t| grid.sample_index(oi + di * t) * inv_l,
+        t0,
+        t_end,
+        cfg,
+        observe,
+    )
+}
+
 /// Where a sphere tracer runs along `ray`: `[t_start, t_end]` within `[0, far]`, clipped to the
 /// field's bounds (padded by the largest epsilon) when `cfg.clip_to_bounds`; `None` when the
 /// bounds rule the ray out.
