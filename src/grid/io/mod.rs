@@ -324,21 +324,28 @@ pub fn save_sparse(
     }
 }
 
+/// Reads as many bytes as the reader has, up to `buf.len()` (retrying interrupted reads);
+/// returns how many. Every reader uses it for headers that may be cut short.
+pub(crate) fn read_up_to(r: &mut impl Read, buf: &mut [u8]) -> std::io::Result<usize> {
+    let mut n = 0;
+    while n < buf.len() {
+        match r.read(&mut buf[n..]) {
+            Ok(0) => break,
+            Ok(k) => n += k,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(n)
+}
+
 /// The format of an existing file, from its first bytes: `SDFBGRID` native, `\x93NUMPY` NPY,
 /// `76 2f 31 01` EXR.
 pub fn detect_format(path: impl AsRef<Path>) -> Result<GridFormat> {
     let path = path.as_ref();
     let mut head = [0u8; 8];
     let mut f = File::open(path).map_err(|e| Error::io(path, e))?;
-    let mut n = 0;
-    while n < head.len() {
-        match f.read(&mut head[n..]) {
-            Ok(0) => break,
-            Ok(k) => n += k,
-            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-            Err(e) => return Err(Error::io(path, e)),
-        }
-    }
+    let n = read_up_to(&mut f, &mut head).map_err(|e| Error::io(path, e))?;
     let head = &head[..n];
     if head.starts_with(&native::MAGIC) {
         Ok(GridFormat::Native)

@@ -46,7 +46,9 @@ use std::path::Path;
 
 use glam::{UVec3, Vec3};
 
-use super::{GridMeta, MetaJson, ValueType, check_no_nan, check_values, file_len, spec_from_file};
+use super::{
+    GridMeta, MetaJson, ValueType, check_no_nan, check_values, file_len, read_up_to, spec_from_file,
+};
 use crate::error::{Error, Result};
 use crate::grid::sparse::{BRICK, BRICK_SAMPLES, SparseGrid, SparseParts, brick_dims};
 use crate::grid::{DenseGrid, GridSpec};
@@ -276,20 +278,6 @@ impl<R: Read> Read for CrcReader<R> {
         self.crc.update(&buf[..n]);
         Ok(n)
     }
-}
-
-/// Reads as many bytes as the file has, up to `buf.len()`; returns how many.
-fn read_up_to(r: &mut impl Read, buf: &mut [u8]) -> std::io::Result<usize> {
-    let mut n = 0;
-    while n < buf.len() {
-        match r.read(&mut buf[n..]) {
-            Ok(0) => break,
-            Ok(k) => n += k,
-            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-            Err(e) => return Err(e),
-        }
-    }
-    Ok(n)
 }
 
 fn u32_at(b: &[u8], off: usize) -> u32 {

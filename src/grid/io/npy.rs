@@ -35,7 +35,8 @@ use std::path::{Path, PathBuf};
 use glam::{UVec3, Vec3};
 
 use super::{
-    GridMeta, SIGN_CONVENTION, ValueType, check_no_nan, check_values, file_len, spec_from_file,
+    GridMeta, SIGN_CONVENTION, ValueType, check_no_nan, check_values, file_len, read_up_to,
+    spec_from_file,
 };
 use crate::error::{Error, Result};
 use crate::grid::DenseGrid;
@@ -347,19 +348,6 @@ fn read_header(path: &Path, r: &mut impl Read, len: u64) -> Result<(Header, usiz
         std::str::from_utf8(&hb).map_err(|_| Error::parse(path, "NPY header is not text"))?;
     let header = parse_dict(text).map_err(|d| Error::parse(path, format!("NPY header: {d}")))?;
     Ok((header, start + hlen))
-}
-
-fn read_up_to(r: &mut impl Read, buf: &mut [u8]) -> std::io::Result<usize> {
-    let mut n = 0;
-    while n < buf.len() {
-        match r.read(&mut buf[n..]) {
-            Ok(0) => break,
-            Ok(k) => n += k,
-            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-            Err(e) => return Err(e),
-        }
-    }
-    Ok(n)
 }
 
 /// A value of the Python literal subset NPY headers use.
