@@ -70,12 +70,7 @@ fn check_mesh(name: &str, m: &TriMesh, n: usize, seed: u64) {
     for chunk in pts.chunks(LANES) {
         let mut lanes = [chunk[0]; LANES];
         lanes[..chunk.len()].copy_from_slice(chunk);
-        let pk = bvh.closest_packet(
-            &packed,
-            &PointPacket::from_points(&lanes),
-            [f32::INFINITY; LANES],
-            &mut ps,
-        );
+        let pk = bvh.closest_packet(&packed, &PointPacket::from_points(&lanes), &[], &mut ps);
         for (l, &p) in chunk.iter().enumerate() {
             let brute = closest_point_mesh_brute(m, p);
             let fast = bvh.closest_point(p, &mut scratch);

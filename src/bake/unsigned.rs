@@ -60,28 +60,10 @@ pub fn unsigned_box(
                     *pt = spec.position(s.x, s.y, s.z);
                 }
                 let pk = PointPacket::from_points(&pts);
-                // Exact distances to the seed triangles bound the search: only strictly closer
-                // triangles are looked for.
-                let mut seed_d2 = [f32::INFINITY; LANES];
-                let mut seed_t = [u32::MAX; LANES];
-                for &t in &scratch.seeds {
-                    let d = packed[t as usize].distance_squared(&pk);
-                    for l in 0..LANES {
-                        if d[l] < seed_d2[l] {
-                            seed_d2[l] = d[l];
-                            seed_t[l] = t;
-                        }
-                    }
-                }
-                let r = bvh.closest_packet(packed, &pk, seed_d2, &mut scratch.packet);
+                let r = bvh.closest_packet(packed, &pk, &scratch.seeds, &mut scratch.packet);
                 scratch.seeds.clear();
                 for l in 0..LANES {
-                    let (d2, t) =
-                        if r.tree_triangle[l] != u32::MAX && r.distance_squared[l] < seed_d2[l] {
-                            (r.distance_squared[l], r.tree_triangle[l])
-                        } else {
-                            (seed_d2[l], seed_t[l])
-                        };
+                    let (d2, t) = (r.distance_squared[l], r.tree_triangle[l]);
                     let c = coords[l] - lo;
                     let idx = (c.x + size.x * (c.y + size.y * c.z)) as usize;
                     if t == u32::MAX {

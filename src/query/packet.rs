@@ -22,6 +22,27 @@ use super::bvh::{BOUND_SLACK, MeshBvh};
 /// Lanes per packet.
 pub const LANES: usize = 16;
 
+/// `a.max(b)` as one `maxps`, where `f32::max` adds a NaN check and a masked move per lane
+/// (measured: a quarter of the traversal's time at 128^3). With a NaN operand it returns `b`,
+/// deterministically; the kernels' lane points are finite, so only overflowing products
+/// (points ~1e19 away, which the callers redo on scaled coordinates) can make one.
+#[inline(always)]
+fn max(a: f32, b: f32) -> f32 {
+    if a > b { a } else { b }
+}
+
+/// `a.min(b)` as one `minps` (see [`max`]).
+#[inline(always)]
+fn min(a: f32, b: f32) -> f32 {
+    if a < b { a } else { b }
+}
+
+/// `x.clamp(0, 1)` without the NaN check (see [`max`]).
+#[inline(always)]
+fn unit(x: f32) -> f32 {
+    min(max(x, 0.0), 1.0)
+}
+
 /// Which instruction set the packet kernels run with on this machine.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SimdLevel {
@@ -148,20 +169,20 @@ impl PackedTri {
             let apy = p.y[l] - a.y;
             let apz = p.z[l] - a.z;
             // Edge a-b.
-            let t = ((apx * ab.x + apy * ab.y + apz * ab.z) * self.inv_ab).clamp(0.0, 1.0);
+            let t = unit((apx * ab.x + apy * ab.y + apz * ab.z) * self.inv_ab);
             let (ex, ey, ez) = (apx - t * ab.x, apy - t * ab.y, apz - t * ab.z);
             let d_ab = ex * ex + ey * ey + ez * ez;
             // Edge c-a (from c): cp = ap - ac.
             let (cpx, cpy, cpz) = (apx - ac.x, apy - ac.y, apz - ac.z);
-            let t = (-(cpx * ac.x + cpy * ac.y + cpz * ac.z) * self.inv_ca).clamp(0.0, 1.0);
+            let t = unit(-(cpx * ac.x + cpy * ac.y + cpz * ac.z) * self.inv_ca);
             let (ex, ey, ez) = (cpx + t * ac.x, cpy + t * ac.y, cpz + t * ac.z);
             let d_ca = ex * ex + ey * ey + ez * ez;
             // Edge b-c (from b): bp = ap - ab.
             let (bpx, bpy, bpz) = (apx - ab.x, apy - ab.y, apz - ab.z);
-            let t = ((bpx * bc.x + bpy * bc.y + bpz * bc.z) * self.inv_bc).clamp(0.0, 1.0);
+            let t = unit((bpx * bc.x + bpy * bc.y + bpz * bc.z) * self.inv_bc);
             let (ex, ey, ez) = (bpx - t * bc.x, bpy - t * bc.y, bpz - t * bc.z);
             let d_bc = ex * ex + ey * ey + ez * ez;
-            let edges = d_ab.min(d_bc).min(d_ca);
+            let edges = min(min(d_ab, d_bc), d_ca);
             // Face: inside all three edge half-planes.
             let s_ab = apx * self.m_ab.x + apy * self.m_ab.y + apz * self.m_ab.z;
             let s_bc = bpx * self.m_bc.x + bpy * self.m_bc.y + bpz * self.m_bc.z;
@@ -198,9 +219,9 @@ impl MeshBvh {
         let obb = &self.obbs[n];
         let mut out = [0.0f32; LANES];
         for l in 0..LANES {
-            let dx = (node.min.x - p.x[l]).max(p.x[l] - node.max.x).max(0.0);
-            let dy = (node.min.y - p.y[l]).max(p.y[l] - node.max.y).max(0.0);
-            let dz = (node.min.z - p.z[l]).max(p.z[l] - node.max.z).max(0.0);
+            let dx = max(max(node.min.x - p.x[l], p.x[l] - node.max.x), 0.0);
+            let dy = max(max(node.min.y - p.y[l], p.y[l] - node.max.y), 0.0);
+            let dz = max(max(node.min.z - p.z[l], p.z[l] - node.max.z), 0.0);
             let aabb = dx * dx + dy * dy + dz * dz;
             let qx = p.x[l] - obb.center.x;
             let qy = p.y[l] - obb.center.y;
@@ -208,38 +229,40 @@ impl MeshBvh {
             let mut o = 0.0;
             for a in 0..3 {
                 let ax = obb.axes[a];
-                let s = ((qx * ax.x + qy * ax.y + qz * ax.z).abs() - obb.half[a]).max(0.0);
+                let s = max((qx * ax.x + qy * ax.y + qz * ax.z).abs() - obb.half[a], 0.0);
                 o += s * s;
             }
-            out[l] = aabb.max(o) * BOUND_SLACK;
+            out[l] = max(aabb, o) * BOUND_SLACK;
         }
         out
     }
 
-    /// Closest triangles for sixteen points at once. `bound[l]` is an exclusive upper bound on
-    /// lane `l`'s squared distance (use `f32::INFINITY` for none); lanes with nothing closer keep
-    /// the bound and report `u32::MAX`. `packed` must come from [`MeshBvh::packed_triangles`].
+    /// Closest triangles for sixteen points at once. `seeds` are tree-order triangles tested
+    /// first (e.g. the previous packet's answers): they only tighten the search's initial bound,
+    /// so the result is the minimum over all triangles whatever they are. Lanes farther than
+    /// f32 can square (about 1.8e19) report infinity and `u32::MAX`. `packed` must come from
+    /// [`MeshBvh::packed_triangles`].
     #[must_use]
     pub fn closest_packet(
         &self,
         packed: &[PackedTri],
         p: &PointPacket,
-        bound: [f32; LANES],
+        seeds: &[u32],
         scratch: &mut PacketScratch,
     ) -> PacketClosest {
         #[cfg(target_arch = "x86_64")]
         match simd_level() {
             // SAFETY: `simd_level` checked that the CPU supports the enabled features.
             SimdLevel::Avx512 => {
-                return unsafe { self.closest_packet_avx512(packed, p, bound, scratch) };
+                return unsafe { self.closest_packet_avx512(packed, p, seeds, scratch) };
             }
             // SAFETY: as above.
             SimdLevel::Avx2 => {
-                return unsafe { self.closest_packet_avx2(packed, p, bound, scratch) };
+                return unsafe { self.closest_packet_avx2(packed, p, seeds, scratch) };
             }
             SimdLevel::Baseline => {}
         }
-        self.closest_packet_impl(packed, p, bound, scratch)
+        self.closest_packet_impl(packed, p, seeds, scratch)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -248,10 +271,10 @@ impl MeshBvh {
         &self,
         packed: &[PackedTri],
         p: &PointPacket,
-        bound: [f32; LANES],
+        seeds: &[u32],
         scratch: &mut PacketScratch,
     ) -> PacketClosest {
-        self.closest_packet_impl(packed, p, bound, scratch)
+        self.closest_packet_impl(packed, p, seeds, scratch)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -260,10 +283,10 @@ impl MeshBvh {
         &self,
         packed: &[PackedTri],
         p: &PointPacket,
-        bound: [f32; LANES],
+        seeds: &[u32],
         scratch: &mut PacketScratch,
     ) -> PacketClosest {
-        self.closest_packet_impl(packed, p, bound, scratch)
+        self.closest_packet_impl(packed, p, seeds, scratch)
     }
 
     #[inline(always)]
@@ -271,15 +294,32 @@ impl MeshBvh {
         &self,
         packed: &[PackedTri],
         p: &PointPacket,
-        bound: [f32; LANES],
+        seeds: &[u32],
         scratch: &mut PacketScratch,
     ) -> PacketClosest {
-        let mut best = bound;
+        let mut best = [f32::INFINITY; LANES];
         let mut tri = [u32::MAX; LANES];
+        for &t in seeds {
+            let d = packed[t as usize].distance_squared(p);
+            for l in 0..LANES {
+                if d[l] < best[l] {
+                    best[l] = d[l];
+                    tri[l] = t;
+                }
+            }
+        }
         let stack = &mut scratch.stack;
         stack.clear();
-        let any_below =
-            |lb: &[f32; LANES], best: &[f32; LANES]| (0..LANES).any(|l| lb[l] < best[l]);
+        // Both reductions are written branch-free and pairwise, so that they compile to one
+        // vector compare and a short shuffle tree; the short-circuiting `any` and an ordered
+        // fold were a sixth of the traversal's time.
+        let any_below = |lb: &[f32; LANES], best: &[f32; LANES]| {
+            let mut m = 0u32;
+            for l in 0..LANES {
+                m |= u32::from(lb[l] < best[l]) << l;
+            }
+            m != 0
+        };
         let root = self.node_lb8(0, p);
         if any_below(&root, &best) {
             stack.push((0, root));
@@ -303,7 +343,17 @@ impl MeshBvh {
                 let (l, r) = (n + 1, node.right);
                 let dl = self.node_lb8(l as usize, p);
                 let dr = self.node_lb8(r as usize, p);
-                let score = |d: &[f32; LANES]| d.iter().fold(f32::INFINITY, |m, &x| m.min(x));
+                let score = |d: &[f32; LANES]| {
+                    let mut m = *d;
+                    let mut w = LANES / 2;
+                    while w > 0 {
+                        for i in 0..w {
+                            m[i] = min(m[i], m[i + w]);
+                        }
+                        w /= 2;
+                    }
+                    m[0]
+                };
                 let (near, dn, far, df) = if score(&dl) <= score(&dr) {
                     (l, dl, r, dr)
                 } else {

@@ -553,7 +553,7 @@ impl MeshSdf {
                     let pk = self.bvh.closest_packet(
                         &self.packed,
                         &PointPacket::from_points(&lanes),
-                        [f32::INFINITY; LANES],
+                        &[],
                         &mut ps,
                     );
                     for (l, &i) in chunk.iter().enumerate() {
