@@ -36,10 +36,10 @@ use crate::sdf::Sdf;
 ///
 /// | method | armadillo, 1M points | open and messy meshes, wrong | fails on |
 /// | --- | ---: | ---: | --- |
-/// | `Winding` | 0.014 M/s (closed: exact anchors every 32 points) | reference | (nothing: the definition) |
-/// | `FastWinding` | 2.06 M/s | 0.013% (0 to 0.067% per mesh) | only where `w` itself is fractional |
-/// | `PseudoNormal` | 2.35 M/s | 0 to 11.4% | holes, overlaps, double-sided sheets |
-/// | `RayParity` | 1.27 M/s | 0 to 8.7% | holes, overlapping parts |
+/// | `Winding` | 0.012 M/s (closed: exact anchors every 32 points) | reference | (nothing: the definition) |
+/// | `FastWinding` | 2.56 M/s | 0.013% (0 to 0.067% per mesh) | only where `w` itself is fractional |
+/// | `PseudoNormal` | 3.07 M/s | 0 to 11.4% | holes, overlaps, double-sided sheets |
+/// | `RayParity` | 1.42 M/s | 0 to 8.7% | holes, overlapping parts |
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum SignMethod {
     /// Exact generalized winding number (Jacobson, Kavan and Sorkine-Hornung 2013), `w > 0.5`:
@@ -47,8 +47,8 @@ pub enum SignMethod {
     /// overlapping, non-manifold and double-sided meshes. Cost O(triangles) per evaluation: 10
     /// to 20 ns per triangle with two threads (about 1 ms on armadillo's 86k triangles). On
     /// closed meshes, batch queries evaluate it once per 32 points and propagate between them
-    /// (0.014 M points/s on armadillo) and bakes once per free-space region (4,640 times for
-    /// armadillo at 128^3, 5.2 s against 0.55 s for [`SignMethod::FastWinding`]); on open meshes
+    /// (0.012 M points/s on armadillo) and bakes once per free-space region (4,640 times for
+    /// armadillo at 128^3, 5.0 s against 0.32 s for [`SignMethod::FastWinding`]); on open meshes
     /// every point pays it, so it is for small meshes and oracles there.
     Winding,
     /// Hierarchical winding number (Barill et al. 2018, order 2, beta 2), `w > 0.5`. The default.
@@ -61,12 +61,13 @@ pub enum SignMethod {
     /// [`MeshSdf::query_batch`] evaluates it only to anchor and check runs of points in Morton
     /// order and propagates the (integer) winding number between neighbours by watertight
     /// segment crossings, so the sign costs about as much as a pseudo-normal there (see
-    /// BENCHMARKS.md, *Queries*); on open meshes every point is evaluated, 10 to 20 times the
+    /// BENCHMARKS.md, *Queries*); on open meshes every point is evaluated, 10 to 30 times the
     /// closest-point cost on CAD meshes with long thin triangles and big assemblies
-    /// (featuretype 10.3 us per point against 0.6).
+    /// (featuretype 4.6 us per point against 0.15 for pseudo-normals, 2CylinderEngine 11.5
+    /// against 1.0).
     FastWinding,
     /// Angle-weighted pseudo-normal at the closest feature (Baerentzen and Aanaes 2005): free once
-    /// the closest point is known, the cheapest (2.35 M points/s on armadillo, 1.56 M/s on igea).
+    /// the closest point is known, the cheapest (3.07 M points/s on armadillo, 2.19 M/s on igea).
     /// Exact for closed, consistently oriented meshes without self-intersections or folds (0
     /// wrong on spot and armadillo). Where the feature has no usable normal the fast winding
     /// number decides instead: where the normal nearly cancels (faces folded back onto each
@@ -75,8 +76,8 @@ pub enum SignMethod {
     /// shells (0.04% to 1.3%, 11.4% on beetle); inside overlapping parts (5.9% of cycloidal's
     /// 100 touching parts); and on double-sided sheets (7.9% of chair_model).
     PseudoNormal,
-    /// Parity of crossings along three fixed, skewed rays, majority vote: 1.27 M points/s on
-    /// armadillo, 0.84 M/s on igea. Right on closed meshes, inverted ones, and doubled sheets
+    /// Parity of crossings along three fixed, skewed rays, majority vote: 1.42 M points/s on
+    /// armadillo, 1.01 M/s on igea. Right on closed meshes, inverted ones, and doubled sheets
     /// (crossings pair up): 0 wrong on spot, armadillo, horse and chair_model. Wrong where rays
     /// escape through holes (0 to 0.6% on open meshes, 8.7% on beetle) and where parts overlap,
     /// since a point inside two parts sees an even count (0.43% of cycloidal).
