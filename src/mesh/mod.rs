@@ -204,6 +204,23 @@ pub fn load(path: impl AsRef<Path>) -> Result<(TriMesh, LoadReport)> {
     }
 }
 
+/// The octahedron |x| + |y| + |z| = 1, outward: the unit tests' small closed mesh.
+#[cfg(test)]
+pub(crate) fn test_octahedron() -> TriMesh {
+    let p = vec![Vec3::X, -Vec3::X, Vec3::Y, -Vec3::Y, Vec3::Z, -Vec3::Z];
+    let t = vec![
+        [0, 2, 4],
+        [2, 1, 4],
+        [1, 3, 4],
+        [3, 0, 4],
+        [2, 0, 5],
+        [1, 2, 5],
+        [3, 1, 5],
+        [0, 3, 5],
+    ];
+    TriMesh::new(p, t).expect("valid octahedron")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -183,20 +183,7 @@ mod tests {
     use super::*;
     use glam::Vec3;
 
-    fn octahedron() -> TriMesh {
-        let p = vec![Vec3::X, -Vec3::X, Vec3::Y, -Vec3::Y, Vec3::Z, -Vec3::Z];
-        let t = vec![
-            [0, 2, 4],
-            [2, 1, 4],
-            [1, 3, 4],
-            [3, 0, 4],
-            [2, 0, 5],
-            [1, 2, 5],
-            [3, 1, 5],
-            [0, 3, 5],
-        ];
-        TriMesh::new(p, t).unwrap()
-    }
+    use crate::mesh::test_octahedron as octahedron;
 
     #[test]
     fn inverted_closed_mesh_is_turned_outward() {
