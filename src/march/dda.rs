@@ -53,14 +53,9 @@ fn dda_loop<G: MarchGrid + ?Sized>(
     cfg: &MarchConfig,
     mut observe: impl FnMut(&Step),
 ) -> Trace {
-    let miss = |t: f32, steps: u32| Trace {
-        kind: TraceKind::Miss,
-        t,
-        steps,
-    };
     let spec = *grid.spec();
     let Some((t0, t1)) = grid_interval(&spec, ray, cfg) else {
-        return miss(cfg.far, 0);
+        return Trace::miss(cfg.far, 0);
     };
     let inv_l = inv_lipschitz(grid.lipschitz());
     let last = (spec.dims - UVec3::splat(2)).as_ivec3();
@@ -97,7 +92,9 @@ fn dda_loop<G: MarchGrid + ?Sized>(
             steps += 1;
             let t_exit = next.min_element().min(t1).max(t);
             let cu = cell.as_uvec3();
-            if let Some(mut c) = grid.cell_corners(cu) {
+            // The cell's value and, when it proves the interpolant positive up to beyond the
+            // cell, the safe jump; `None` once the cubic of the cell has been solved.
+            let bound = if let Some(mut c) = grid.cell_corners(cu) {
                 if c.iter().any(|v| !v.is_finite()) {
                     // Infinite samples ("far away") made the jump infinite, which skipped
                     // everything behind the cell, and the cubic NaN.
@@ -106,28 +103,7 @@ fn dda_loop<G: MarchGrid + ?Sized>(
                 let lo = c.iter().copied().fold(f32::INFINITY, f32::min);
                 if lo > 0.0 {
                     let jump = lo * inv_l;
-                    if t + jump > t_exit {
-                        observe(&Step {
-                            index,
-                            t,
-                            value: lo,
-                            kind: StepKind::Jump {
-                                cell: cu,
-                                length: jump,
-                            },
-                        });
-                        t += jump;
-                        if t >= t1 {
-                            return miss(t1, steps);
-                        }
-                        continue 'locate;
-                    }
-                    observe(&Step {
-                        index,
-                        t,
-                        value: lo,
-                        kind: StepKind::Cell { cell: cu },
-                    });
+                    Some((lo, (t + jump > t_exit).then_some(jump)))
                 } else {
                     let local = oi + di * t - cell.as_vec3();
                     let root = cubic_first_root(&cell_cubic(&c, local, di), t_exit - t);
@@ -147,6 +123,7 @@ fn dda_loop<G: MarchGrid + ?Sized>(
                             steps,
                         };
                     }
+                    None
                 }
             } else {
                 // No stored corners (outside a narrow band): the grid's value here is a lower
@@ -155,31 +132,31 @@ fn dda_loop<G: MarchGrid + ?Sized>(
                 // i.e. within a cell diagonal of it: a jump of `v - sqrt(3) h` is safe.
                 let v = grid.distance(ray.at(t));
                 let jump = v - 3f32.sqrt() * spec.voxel_size;
-                if jump > t_exit - t {
+                Some((v, (jump > t_exit - t).then_some(jump)))
+            };
+            if let Some((value, jump)) = bound {
+                if let Some(length) = jump {
                     observe(&Step {
                         index,
                         t,
-                        value: v,
-                        kind: StepKind::Jump {
-                            cell: cu,
-                            length: jump,
-                        },
+                        value,
+                        kind: StepKind::Jump { cell: cu, length },
                     });
-                    t += jump;
+                    t += length;
                     if t >= t1 {
-                        return miss(t1, steps);
+                        return Trace::miss(t1, steps);
                     }
                     continue 'locate;
                 }
                 observe(&Step {
                     index,
                     t,
-                    value: v,
+                    value,
                     kind: StepKind::Cell { cell: cu },
                 });
             }
             if t_exit >= t1 {
-                return miss(t1, steps);
+                return Trace::miss(t1, steps);
             }
             t = t_exit;
             let a = if next.x <= next.y && next.x <= next.z {
@@ -192,7 +169,7 @@ fn dda_loop<G: MarchGrid + ?Sized>(
             cell[a] += step_dir[a];
             next[a] += delta[a];
             if cell[a] < 0 || cell[a] > last[a] {
-                return miss(t, steps);
+                return Trace::miss(t, steps);
             }
         }
     }

@@ -134,11 +134,7 @@ fn enhanced_loop(
         });
         t += step;
         if t > t_end {
-            return Trace {
-                kind: TraceKind::Miss,
-                t,
-                steps: i + 1,
-            };
+            return Trace::miss(t, i + 1);
         }
     }
     Trace {

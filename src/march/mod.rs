@@ -172,6 +172,16 @@ pub struct Trace {
 }
 
 impl Trace {
+    /// A miss that ended at `t` after `steps` steps.
+    #[must_use]
+    pub fn miss(t: f32, steps: u32) -> Trace {
+        Trace {
+            kind: TraceKind::Miss,
+            t,
+            steps,
+        }
+    }
+
     /// `Some(t)` for a hit.
     #[must_use]
     pub fn hit_t(&self) -> Option<f32> {
@@ -379,11 +389,7 @@ pub(crate) fn trace_field<S: Sdf + ?Sized, L: BoundLoop>(
     lp: L,
 ) -> Trace {
     let Some((t0, t_end)) = march_interval(field.bounds(), ray, cfg) else {
-        return Trace {
-            kind: TraceKind::Miss,
-            t: cfg.far,
-            steps: 0,
-        };
+        return Trace::miss(cfg.far, 0);
     };
     let inv_l = inv_lipschitz(field.lipschitz());
     lp.run(
@@ -422,11 +428,7 @@ fn trace_grid_impl<G: MarchGrid + ?Sized, L: BoundLoop>(
     lp: L,
 ) -> Trace {
     let Some((t0, t_end)) = grid_interval(grid.spec(), ray, cfg) else {
-        return Trace {
-            kind: TraceKind::Miss,
-            t: cfg.far,
-            steps: 0,
-        };
+        return Trace::miss(cfg.far, 0);
     };
     let inv_l = inv_lipschitz(grid.lipschitz());
     let spec = grid.spec();

@@ -104,11 +104,7 @@ fn sphere_loop(
         });
         t += d;
         if t > t_end {
-            return Trace {
-                kind: TraceKind::Miss,
-                t,
-                steps: i + 1,
-            };
+            return Trace::miss(t, i + 1);
         }
     }
     Trace {

@@ -132,14 +132,7 @@ pub fn render(marcher: &Marcher<'_>, camera: &Camera, cfg: &RenderConfig) -> Fra
     let n = w as usize * h as usize;
     let field = marcher.field();
     let normal_h = cfg.shading.map(|s| s.normal_h).or(cfg.normals);
-    let mut traces = vec![
-        Trace {
-            kind: TraceKind::Miss,
-            t: 0.0,
-            steps: 0
-        };
-        n
-    ];
+    let mut traces = vec![Trace::miss(0.0, 0); n];
     let mut normals = vec![Vec3::ZERO; if normal_h.is_some() { n } else { 0 }];
     let mut shaded = vec![Vec3::ZERO; if cfg.shading.is_some() { n } else { 0 }];
     let row = w as usize;
