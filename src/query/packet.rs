@@ -45,6 +45,25 @@ fn unit(x: f32) -> f32 {
     min(max(x, 0.0), 1.0)
 }
 
+/// Lowers each lane's `best` to its distance to triangle `tri` (tree index `t`) where that is
+/// strictly smaller, recording `t` as the lane's closest.
+#[inline(always)]
+fn take_closer(
+    tri: &PackedTri,
+    p: &PointPacket,
+    t: u32,
+    best: &mut [f32; LANES],
+    closest: &mut [u32; LANES],
+) {
+    let d = tri.distance_squared(p);
+    for l in 0..LANES {
+        if d[l] < best[l] {
+            best[l] = d[l];
+            closest[l] = t;
+        }
+    }
+}
+
 /// Which instruction set the packet kernels run with on this machine.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SimdLevel {
@@ -302,13 +321,7 @@ impl MeshBvh {
         let mut best = [f32::INFINITY; LANES];
         let mut tri = [u32::MAX; LANES];
         for &t in seeds {
-            let d = packed[t as usize].distance_squared(p);
-            for l in 0..LANES {
-                if d[l] < best[l] {
-                    best[l] = d[l];
-                    tri[l] = t;
-                }
-            }
+            take_closer(&packed[t as usize], p, t, &mut best, &mut tri);
         }
         let stack = &mut scratch.stack;
         stack.clear();
@@ -333,13 +346,7 @@ impl MeshBvh {
             let node = self.nodes[n as usize];
             if node.is_leaf() {
                 for t in node.start..node.end {
-                    let d = packed[t as usize].distance_squared(p);
-                    for l in 0..LANES {
-                        if d[l] < best[l] {
-                            best[l] = d[l];
-                            tri[l] = t;
-                        }
-                    }
+                    take_closer(&packed[t as usize], p, t, &mut best, &mut tri);
                 }
             } else {
                 let (l, r) = (n + 1, node.right);
