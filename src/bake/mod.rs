@@ -4,6 +4,7 @@
 //! measure pure grid error). [`dense::bake_mesh`] bakes the exact signed distance of a mesh.
 
 pub mod dense;
+pub mod options;
 pub mod sign;
 pub mod sparse;
 pub mod unsigned;
@@ -11,6 +12,7 @@ pub mod unsigned;
 use rayon::prelude::*;
 
 pub use dense::{BakeStats, bake_mesh};
+pub use options::{BakeDetail, BakeOptions, Baked, GridSize, bake, bake_with_progress};
 pub use sparse::{SparseBakeStats, bake_mesh_sparse};
 
 use crate::grid::{DenseGrid, GridSpec};

@@ -5,8 +5,11 @@
 //! centre of its voxel (the cube of side `voxel_size` around it), so `origin` is the centre of
 //! voxel `[0, 0, 0]`, not its corner. Storage is x fastest: index `i + nx * (j + ny * k)`.
 
+mod any;
 pub mod io;
 pub mod sparse;
+
+pub use any::Grid;
 
 use glam::{UVec3, Vec3};
 

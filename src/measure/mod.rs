@@ -17,6 +17,7 @@
 //!   writers; [`plot`]: the PNG plots.
 
 pub mod chain;
+#[cfg(feature = "plot")]
 pub mod plot;
 pub mod reference;
 pub mod rng;

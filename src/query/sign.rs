@@ -40,7 +40,7 @@ use crate::sdf::Sdf;
 /// | `FastWinding` | 2.56 M/s | 0.013% (0 to 0.067% per mesh) | only where `w` itself is fractional |
 /// | `PseudoNormal` | 3.07 M/s | 0 to 11.4% | holes, overlaps, double-sided sheets |
 /// | `RayParity` | 1.42 M/s | 0 to 8.7% | holes, overlapping parts |
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
 pub enum SignMethod {
     /// Exact generalized winding number (Jacobson, Kavan and Sorkine-Hornung 2013), `w > 0.5`:
     /// the reference the others are measured against, right by definition for open,
@@ -65,6 +65,7 @@ pub enum SignMethod {
     /// closest-point cost on CAD meshes with long thin triangles and big assemblies
     /// (featuretype 4.6 us per point against 0.15 for pseudo-normals, 2CylinderEngine 11.5
     /// against 1.0).
+    #[default]
     FastWinding,
     /// Angle-weighted pseudo-normal at the closest feature (Baerentzen and Aanaes 2005): free once
     /// the closest point is known, the cheapest (3.07 M points/s on armadillo, 2.19 M/s on igea).

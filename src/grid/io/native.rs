@@ -452,14 +452,9 @@ pub fn read_header(path: impl AsRef<Path>) -> Result<Header> {
     })
 }
 
-/// A grid of either layout, as read from a native file.
-#[derive(Clone, Debug)]
-pub enum AnyGrid {
-    /// Every sample stored.
-    Dense(DenseGrid),
-    /// A narrow-band grid.
-    Sparse(SparseGrid),
-}
+/// A grid of either layout, as read from a native file: the crate's [`Grid`], under the name
+/// this module first gave it.
+pub type AnyGrid = crate::grid::Grid;
 
 /// Reads a native grid file of either layout, verifying every header field against the file
 /// length before allocating, and the checksum over the whole file before trusting any of it.

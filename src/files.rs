@@ -1,0 +1,145 @@
+//! File writes shared by every writer in the crate: the writability check made before long work
+//! starts, and the atomic write (temporary file in the same folder, synced, then renamed) that
+//! every grid, image, mesh and report file goes through, so a failed or killed run never leaves
+//! a half-written file where a good one was.
+
+use std::fs::{self, File, OpenOptions};
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use crate::error::{Error, Result};
+
+/// Checks, before long work starts, that a file can later be written at `path`: the path names
+/// a file (not a directory), its directory exists, and a file can be created there (tested by
+/// creating and removing a probe file, which is the only reliable test across platforms,
+/// permissions and read-only mounts). Nothing at `path` itself is touched.
+pub fn check_writable(path: impl AsRef<Path>) -> Result<()> {
+    let path = path.as_ref();
+    if path.file_name().is_none() {
+        return Err(Error::InvalidArgument(format!(
+            "{}: output path does not name a file",
+            path.display()
+        )));
+    }
+    if path.is_dir() {
+        return Err(Error::InvalidArgument(format!(
+            "{}: output path is a directory",
+            path.display()
+        )));
+    }
+    let dir = parent_dir(path);
+    if !dir.is_dir() {
+        return Err(Error::InvalidArgument(format!(
+            "{}: the output directory {} does not exist",
+            path.display(),
+            dir.display()
+        )));
+    }
+    let (probe, file) = create_temp_in(&dir, path)?;
+    drop(file);
+    fs::remove_file(&probe).map_err(|e| Error::io(&probe, e))?;
+    Ok(())
+}
+
+/// The directory a file at `path` lives in (`.` for a bare file name).
+fn parent_dir(path: &Path) -> PathBuf {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
+/// Creates a fresh temporary file next to `target` (same directory, so the final rename never
+/// crosses file systems). The name is hidden, carries the process id and a counter, and is
+/// created with `create_new` so two writers never share one.
+fn create_temp_in(dir: &Path, target: &Path) -> Result<(PathBuf, File)> {
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
+    let stem = target
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    for _ in 0..100 {
+        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+        let tmp = dir.join(format!(".{stem}.{}.{n}.tmp", std::process::id()));
+        match OpenOptions::new().write(true).create_new(true).open(&tmp) {
+            Ok(f) => return Ok((tmp, f)),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+            Err(e) => {
+                return Err(Error::io(
+                    target,
+                    std::io::Error::new(
+                        e.kind(),
+                        format!("cannot create a file in {}: {e}", dir.display()),
+                    ),
+                ));
+            }
+        }
+    }
+    Err(Error::io(
+        target,
+        std::io::Error::other(format!(
+            "could not find a free temporary file name in {}",
+            dir.display()
+        )),
+    ))
+}
+
+/// Writes a file atomically: `write` fills a buffered temporary file in the same directory as
+/// `path`; on success the file is flushed, synced to disk and renamed over `path`. On any error
+/// (from `write`, the flush, the sync or the rename) the temporary file is removed and whatever
+/// was at `path` before is left untouched.
+///
+/// The writer is a `BufWriter<File>`, so it is `Write + Seek` (EXR needs to seek); pass it on as
+/// `&mut dyn Write` where only writing is needed. Errors `write` returns should name `path`
+/// (e.g. `Error::io(path, e)`); they are passed through unchanged.
+///
+/// ```
+/// use std::io::Write;
+/// use sdfbake::{Error, write_atomic};
+///
+/// let path = std::env::temp_dir().join(format!("sdfbake-doc-{}.txt", std::process::id()));
+/// write_atomic(&path, |w| w.write_all(b"hello").map_err(|e| Error::io(&path, e)))?;
+/// assert_eq!(std::fs::read(&path).unwrap(), b"hello");
+/// # std::fs::remove_file(&path).ok();
+/// # Ok::<(), Error>(())
+/// ```
+pub fn write_atomic<F>(path: impl AsRef<Path>, write: F) -> Result<()>
+where
+    F: FnOnce(&mut BufWriter<File>) -> Result<()>,
+{
+    let path = path.as_ref();
+    if path.is_dir() {
+        return Err(Error::InvalidArgument(format!(
+            "{}: output path is a directory",
+            path.display()
+        )));
+    }
+    let dir = parent_dir(path);
+    let (tmp, file) = create_temp_in(&dir, path)?;
+    let result = (|| {
+        let mut w = BufWriter::with_capacity(1 << 16, file);
+        write(&mut w)?;
+        let file = w
+            .into_inner()
+            .map_err(|e| Error::io(path, e.into_error()))?;
+        file.sync_all().map_err(|e| Error::io(path, e))?;
+        drop(file);
+        fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+    })();
+    match result {
+        Ok(()) => {
+            // Make the rename itself durable. Best effort: not every platform can open or sync
+            // a directory, and the data is already safe in the file.
+            #[cfg(unix)]
+            if let Ok(d) = File::open(&dir) {
+                let _ = d.sync_all();
+            }
+            Ok(())
+        }
+        Err(e) => {
+            let _ = fs::remove_file(&tmp);
+            Err(e)
+        }
+    }
+}
