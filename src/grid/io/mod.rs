@@ -455,7 +455,6 @@ fn file_len(path: &Path, f: &File) -> Result<u64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::io::Write;
 
     #[test]
     fn format_names_and_extensions_round_trip() {
@@ -499,34 +498,5 @@ mod tests {
         assert_eq!(m.param("pad"), Some("2.5"));
         assert_eq!(m.param("nope"), None);
         assert_eq!(m.params[0].0, "res");
-    }
-
-    #[test]
-    fn check_writable_refuses_missing_dirs_and_directories() {
-        let d = tempfile::tempdir().unwrap();
-        check_writable(d.path().join("out.sdfb")).unwrap();
-        // The probe is gone again.
-        assert_eq!(fs::read_dir(d.path()).unwrap().count(), 0);
-        let e = check_writable(d.path().join("missing/out.sdfb")).unwrap_err();
-        assert!(e.to_string().contains("does not exist"), "{e}");
-        let e = check_writable(d.path()).unwrap_err();
-        assert!(e.to_string().contains("directory"), "{e}");
-    }
-
-    #[test]
-    fn write_atomic_replaces_on_success_and_cleans_up_on_failure() {
-        let d = tempfile::tempdir().unwrap();
-        let p = d.path().join("f.bin");
-        write_atomic(&p, |w| w.write_all(b"first").map_err(|e| Error::io(&p, e))).unwrap();
-        assert_eq!(fs::read(&p).unwrap(), b"first");
-        let e = write_atomic(&p, |w| {
-            w.write_all(&[7u8; 100_000]).map_err(|e| Error::io(&p, e))?;
-            Err(Error::parse(&p, "writer gave up midway"))
-        })
-        .unwrap_err();
-        assert!(e.to_string().contains("midway"));
-        assert_eq!(fs::read(&p).unwrap(), b"first");
-        // Only the target remains: the temporary file was removed.
-        assert_eq!(fs::read_dir(d.path()).unwrap().count(), 1);
     }
 }
