@@ -41,7 +41,7 @@
 //!
 //! [`BakeOptions`] holds every default in one place (128 samples on the longest axis, two
 //! voxels of padding, a dense grid, [`SignMethod::FastWinding`], every core); a narrow band is
-//! `BakeOptions::res(512).band(3.0)`. Signed distances at arbitrary points are [`query`], or
+//! `BakeOptions::res(512).band(3.0)`. Signed distances at arbitrary points are [`query()`], or
 //! [`MeshSdf`] for repeated queries against one mesh.
 //!
 //! ## Any field
@@ -129,3 +129,9 @@ pub fn query(mesh: &TriMesh, points: &[glam::Vec3], sign: SignMethod) -> Result<
     sdf.query_batch(points, &mut out, None);
     Ok(out)
 }
+
+/// README.md's Rust examples, compiled and run as doctests so the README cannot drift from the
+/// API.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;

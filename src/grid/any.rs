@@ -12,7 +12,7 @@ use crate::grid::{DenseGrid, GridSpec};
 use crate::sdf::Sdf;
 
 /// A grid of either layout: every sample stored ([`DenseGrid`]) or a narrow band of 8³ bricks
-/// ([`SparseGrid`]). What [`crate::bake`] returns and [`crate::load_grid`] reads.
+/// ([`SparseGrid`]). What [`crate::bake()`] returns and [`crate::load_grid`] reads.
 #[derive(Clone, Debug)]
 pub enum Grid {
     /// Every sample stored.

@@ -452,7 +452,7 @@ pub fn read_header(path: impl AsRef<Path>) -> Result<Header> {
     })
 }
 
-/// A grid of either layout, as read from a native file: the crate's [`Grid`], under the name
+/// A grid of either layout, as read from a native file: the crate's [`crate::grid::Grid`], under the name
 /// this module first gave it.
 pub type AnyGrid = crate::grid::Grid;
 

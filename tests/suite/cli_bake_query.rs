@@ -1,7 +1,7 @@
 //! `sdfbake bake` and `sdfbake query` through the real binary: output files read back equal to
 //! the library's own results, JSON fields, and exit code 2 with a message for bad input.
 
-mod common;
+use crate::common;
 
 use std::process::Command;
 

@@ -5,7 +5,7 @@
 //! refused before the work starts; failed and interrupted runs leave the previous output
 //! byte-identical. Each gives exit code 2 and a message naming the file, never a panic.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -516,8 +516,8 @@ fn unwritable_outputs_fail_before_any_loading_or_baking() {
     {
         use std::os::unix::fs::PermissionsExt;
         if permissions_ignored(dir.path()) {
-            eprintln!(
-                "SKIP: running with permission checks off (root?); read-only folder case not run"
+            common::skip(
+                "running with permission checks off (root?); read-only folder case not run",
             );
         } else {
             let ro = dir.path().join("readonly");
@@ -708,7 +708,7 @@ fn failed_and_interrupted_runs_leave_the_previous_output_byte_identical() {
         .unwrap();
     std::thread::sleep(Duration::from_millis(400));
     if child.try_wait().unwrap().is_some() {
-        eprintln!("SKIP: the bake finished before it could be interrupted");
+        common::skip("the bake finished before it could be interrupted");
     } else {
         child.kill().unwrap();
         child.wait().unwrap();

@@ -3,16 +3,39 @@
 
 use std::path::PathBuf;
 
-/// `../shared/meshes` next to the checkout, if it exists. Tests that need it print a line and
-/// return early when it does not, so a lone clone still tests itself with `data/`.
+/// The shared mesh corpus: `$SDFBAKE_CORPUS` when set, else `../shared/meshes` next to the
+/// checkout. When it is missing, a test that needs it returns early after a `SKIP` line written
+/// straight to the terminal (not the captured output, so a run without the corpus says so), or,
+/// with `SDFBAKE_REQUIRE_CORPUS=1` (CI sets it), fails naming the variable.
 pub fn corpus_dir() -> Option<PathBuf> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/meshes");
+    let dir = match std::env::var_os("SDFBAKE_CORPUS") {
+        Some(d) => PathBuf::from(d),
+        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/meshes"),
+    };
     if dir.join("facts.json").is_file() {
-        Some(dir)
-    } else {
-        eprintln!("SKIP: ../shared/meshes not found; corpus checks not run");
-        None
+        return Some(dir);
     }
+    if std::env::var("SDFBAKE_REQUIRE_CORPUS").is_ok_and(|v| v == "1") {
+        panic!(
+            "SDFBAKE_REQUIRE_CORPUS=1 but the mesh corpus is not at {} (no facts.json there); \
+             set SDFBAKE_CORPUS to its folder",
+            dir.display()
+        );
+    }
+    skip(&format!(
+        "mesh corpus not found at {} (set SDFBAKE_CORPUS to its folder)",
+        dir.display()
+    ));
+    None
+}
+
+/// Says that the calling test did not run (or not all of it), and why, on the terminal itself:
+/// libtest captures `eprintln!` of passing tests, so a skip printed that way would be invisible.
+pub fn skip(why: &str) {
+    use std::io::Write;
+    let thread = std::thread::current();
+    let test = thread.name().unwrap_or("a test");
+    let _ = writeln!(std::io::stderr().lock(), "SKIP {test}: {why}");
 }
 
 /// The corpus `facts.json`, parsed.
@@ -26,37 +49,63 @@ pub fn data_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data")
 }
 
-/// A fresh folder under the system temporary directory, removed (with its contents) on drop.
-/// The name holds the process id, a caller tag and a counter, so parallel tests never share it.
-pub struct TempDir(PathBuf);
+/// A fresh folder under the system temporary directory (a `tempfile` folder whose name starts
+/// with the caller's tag), removed with its contents on drop.
+pub struct TempDir(tempfile::TempDir);
 
 impl TempDir {
     pub fn new(tag: &str) -> TempDir {
-        use std::sync::atomic::{AtomicUsize, Ordering};
-        static NEXT: AtomicUsize = AtomicUsize::new(0);
-        let n = NEXT.fetch_add(1, Ordering::Relaxed);
-        let dir =
-            std::env::temp_dir().join(format!("sdfbake-test-{}-{tag}-{n}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).expect("create temp dir");
+        let dir = tempfile::Builder::new()
+            .prefix(&format!("sdfbake-test-{tag}-"))
+            .tempdir()
+            .expect("create temp dir");
         TempDir(dir)
     }
 
     pub fn path(&self) -> &std::path::Path {
-        &self.0
+        self.0.path()
     }
 
     /// Writes `bytes` to `name` inside the folder and returns the full path.
     pub fn write(&self, name: &str, bytes: impl AsRef<[u8]>) -> PathBuf {
-        let p = self.0.join(name);
+        let p = self.0.path().join(name);
         std::fs::write(&p, bytes).expect("write temp file");
         p
     }
 }
 
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
+/// The tests' one seeded random stream: the library's SplitMix64, so every test that draws
+/// points draws them the same way, and a seed names the same points in every version.
+pub struct Rng(sdfbake::measure::rng::SplitMix64);
+
+impl Rng {
+    pub fn new(seed: u64) -> Rng {
+        Rng(sdfbake::measure::rng::SplitMix64::new(seed))
+    }
+
+    /// Uniform in `[0, 1)`, 24 bits.
+    pub fn f(&mut self) -> f32 {
+        (self.0.next_u64() >> 40) as f32 / (1u64 << 24) as f32
+    }
+
+    /// Uniform in the cube `[-half, half]³`.
+    pub fn v(&mut self, half: f32) -> glam::Vec3 {
+        glam::Vec3::new(self.f(), self.f(), self.f()) * (2.0 * half) - glam::Vec3::splat(half)
+    }
+
+    /// Uniform in the box `b`.
+    pub fn in_box(&mut self, b: sdfbake::Aabb) -> glam::Vec3 {
+        b.min + b.size() * glam::Vec3::new(self.f(), self.f(), self.f())
+    }
+
+    /// A uniformly distributed unit vector (rejection sampling in the ball).
+    pub fn unit(&mut self) -> glam::Vec3 {
+        loop {
+            let v = self.v(1.0);
+            if v.length_squared() > 1e-3 && v.length_squared() <= 1.0 {
+                return v.normalize();
+            }
+        }
     }
 }
 

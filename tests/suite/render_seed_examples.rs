@@ -1,10 +1,10 @@
 //! The two seed programs rewritten with sdfbake (`examples/seed_js.rs`, `examples/seed_numpy.rs`)
 //! print what the seed's own programs print, and agree with analytic oracles.
 
-#[path = "../examples/seed_js.rs"]
+#[path = "../../examples/seed_js.rs"]
 #[allow(dead_code)]
 mod seed_js;
-#[path = "../examples/seed_numpy.rs"]
+#[path = "../../examples/seed_numpy.rs"]
 #[allow(dead_code)]
 mod seed_numpy;
 

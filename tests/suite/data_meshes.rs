@@ -1,9 +1,9 @@
 //! The meshes in `data/`: they regenerate byte for byte from `examples/make_data.rs`, load, and
 //! have the topology and volume their construction promises.
 
-mod common;
+use crate::common;
 
-#[path = "../examples/make_data.rs"]
+#[path = "../../examples/make_data.rs"]
 mod make_data;
 
 use std::collections::HashMap;

@@ -1,27 +1,12 @@
 //! The BVH closest-point query and the packet query equal brute force over every triangle, on
 //! generated meshes and on corpus meshes, including points exactly on vertices and edges.
 
-mod common;
+use crate::common;
 
 use glam::Vec3;
 use sdfbake::mesh::TriMesh;
 use sdfbake::query::packet::{LANES, PointPacket};
 use sdfbake::query::{MeshBvh, QueryScratch, closest_point_mesh_brute};
-
-/// Deterministic pseudo-random numbers in [0, 1).
-struct Lcg(u64);
-impl Lcg {
-    fn f(&mut self) -> f32 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 40) as f32 / (1u64 << 24) as f32
-    }
-    fn in_box(&mut self, b: sdfbake::Aabb) -> Vec3 {
-        b.min + b.size() * Vec3::new(self.f(), self.f(), self.f())
-    }
-}
 
 /// A bumpy closed surface (a sphere with a radial ripple), UV-tessellated, with welded poles.
 fn bumpy_sphere(nu: u32, nv: u32) -> TriMesh {
@@ -58,7 +43,7 @@ fn check_mesh(name: &str, m: &TriMesh, n: usize, seed: u64) {
     let b = m.bounds();
     let tol = 1e-6 * b.diagonal();
     let region = b.padded(0.2 * b.diagonal());
-    let mut r = Lcg(seed);
+    let mut r = common::Rng::new(seed);
     let mut pts: Vec<Vec3> = (0..n).map(|_| r.in_box(region)).collect();
     // Points exactly on vertices and edge midpoints.
     for t in (0..m.num_triangles()).step_by((m.num_triangles() / 50).max(1)) {

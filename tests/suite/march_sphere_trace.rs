@@ -1,29 +1,12 @@
 //! Sphere tracing and enhanced sphere tracing against analytic ray-sphere intersection, the
 //! step cap on grazing rays, and enhanced versus plain step counts on the grazing scene.
 
+use crate::common;
 use glam::Vec3;
 use sdfbake::march::{MarchConfig, Marcher, Ray, TraceKind, enhanced_sphere_trace, sphere_trace};
 use sdfbake::render::{Camera, RenderConfig, render};
 use sdfbake::sdf::scenes;
 use sdfbake::sdf::{Sdf, SdfExt, plane, sphere};
-
-struct Rng(u64);
-impl Rng {
-    fn f(&mut self) -> f32 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 40) as f32 / (1u64 << 24) as f32
-    }
-    fn unit(&mut self) -> Vec3 {
-        loop {
-            let v = Vec3::new(self.f(), self.f(), self.f()) * 2.0 - Vec3::ONE;
-            if v.length_squared() > 1e-3 && v.length_squared() <= 1.0 {
-                return v.normalize();
-            }
-        }
-    }
-}
 
 /// Analytic ray-sphere: first t >= 0 with |o + t d - c| = r, in f64, and the cosine between the
 /// ray and the normal there; also the ray's closest approach to the centre.
@@ -46,7 +29,7 @@ fn ray_sphere(o: Vec3, d: Vec3, c: Vec3, r: f32) -> (Option<(f64, f64)>, f64) {
 
 #[test]
 fn hits_on_spheres_equal_the_analytic_ray_sphere_t() {
-    let mut rng = Rng(0x9E3779B97F4A7C15);
+    let mut rng = common::Rng::new(0x9E3779B97F4A7C15);
     let cfg = MarchConfig {
         eps: 1e-4,
         far: 100.0,

@@ -2,7 +2,7 @@
 //! computes; on every bad file it exits with code 2 and a message naming the file, never a
 //! panic.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use std::process::Command;

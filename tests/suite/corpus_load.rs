@@ -17,7 +17,7 @@
 //! 3e-5) rounds together: two parts now touch at one point, which changes the component count
 //! but no edge and nothing a distance field can resolve.
 
-mod common;
+use crate::common;
 
 use std::collections::HashMap;
 

@@ -2,7 +2,7 @@
 //! file layouts checked by parsing raw bytes independently of the readers, hostile inputs, atomic
 //! writes, and the committed native-format fixtures.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -179,7 +179,7 @@ fn npy_element_k_j_i_is_sample_i_j_k() {
     assert_eq!(car["sign_convention"], "negative inside");
 
     if !numpy_available() {
-        eprintln!("SKIP: numpy not importable by python3; np.load layout check not run");
+        common::skip("numpy not importable by python3; np.load layout check not run");
         return;
     }
     let script = format!(
@@ -1013,7 +1013,7 @@ fn an_independent_python_reader_agrees_with_the_native_files() {
         .output()
         .is_err()
     {
-        eprintln!("SKIP: python3 not found; independent native-format reader not run");
+        common::skip("python3 not found; independent native-format reader not run");
         return;
     }
     let d = tempfile::tempdir().unwrap();

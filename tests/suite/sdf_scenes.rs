@@ -1,25 +1,13 @@
 //! Every built-in scene keeps the promises of the `Sdf` trait: its values change no faster than
 //! its Lipschitz constant says, and its bounds hold every point where it is negative.
 
+use crate::common;
 use glam::Vec3;
 use sdfbake::sdf::scenes::{SCENE_NAMES, scene};
 use sdfbake::sdf::{Sdf, SdfExt, cuboid, sphere, torus};
 
-struct Rng(u64);
-impl Rng {
-    fn f(&mut self) -> f32 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 40) as f32 / (1u64 << 24) as f32
-    }
-    fn v(&mut self, half: f32) -> Vec3 {
-        Vec3::new(self.f(), self.f(), self.f()) * (2.0 * half) - Vec3::splat(half)
-    }
-}
-
 fn check(name: &str, f: &dyn Sdf) {
-    let mut rng = Rng(0xDEADBEEF);
+    let mut rng = common::Rng::new(0xDEADBEEF);
     let l = f.lipschitz();
     let b = f.bounds();
     let mut negative = 0;

@@ -2,7 +2,7 @@
 //! (`eval` says how much of its inside the grid lost), grazing rays in `render` (capped at
 //! `--max-steps`, counted apart), a camera inside a solid.
 
-mod common;
+use crate::common;
 
 use std::process::Command;
 

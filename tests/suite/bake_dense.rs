@@ -4,7 +4,7 @@
 //! signed ray-crossing count (its exact equivalent on closed meshes) everywhere; bakes are
 //! bit-identical for 1 and N threads; all sign methods agree on a clean closed mesh.
 
-mod common;
+use crate::common;
 
 use glam::Vec3;
 use rayon::prelude::*;

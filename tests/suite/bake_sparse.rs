@@ -2,7 +2,7 @@
 //! every empty brick's sign equals the dense signs of all its samples and its bound never
 //! exceeds their distances, and sampling never overestimates distance outside the band.
 
-mod common;
+use crate::common;
 
 use glam::UVec3;
 use sdfbake::bake::{bake_mesh, bake_mesh_sparse};

@@ -3,27 +3,16 @@
 //! closed meshes, by a separate algorithm) on 100k points; on open and messy meshes, the
 //! disagreement rate with the exact winding number is measured and must stay below 0.1%.
 
-mod common;
+use crate::common;
 
 use glam::Vec3;
 use rayon::prelude::*;
 use sdfbake::mesh::TriMesh;
 use sdfbake::query::{MeshSdf, SignMethod, closest_point_mesh_brute};
 
-struct Lcg(u64);
-impl Lcg {
-    fn f(&mut self) -> f32 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 40) as f32 / (1u64 << 24) as f32
-    }
-}
-
 fn random_points(m: &TriMesh, n: usize, seed: u64) -> Vec<Vec3> {
     let b = m.bounds().padded(0.1 * m.bounds().diagonal());
-    let mut r = Lcg(seed);
+    let mut r = common::Rng::new(seed);
     (0..n)
         .map(|_| b.min + b.size() * Vec3::new(r.f(), r.f(), r.f()))
         .collect()

@@ -4,7 +4,7 @@
 //! binary writes (`bake` in every format, `render` PNG and EXR, `query`, `eval` output) are
 //! byte-identical whatever `--threads` or `RAYON_NUM_THREADS` says.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use std::process::Command;

@@ -12,7 +12,7 @@
 //! `SDFBAKE_FUZZ_CASES=N` runs N cases per target and lifts the time limit (for long local
 //! runs); `SDFBAKE_FUZZ_SECONDS=S` changes the per-target time limit.
 
-mod common;
+use crate::common;
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;

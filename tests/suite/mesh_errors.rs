@@ -1,7 +1,7 @@
 //! Bad input gives the right kind of error, naming the file and what is wrong; never a panic,
 //! never a huge allocation. The inputs are built in a temporary folder (`common::hostile_inputs`).
 
-mod common;
+use crate::common;
 
 use common::{Kind, TempDir, hostile_inputs, kind_of};
 use sdfbake::mesh::{self, gltf::load_gltf_f64};

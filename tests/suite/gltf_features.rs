@@ -4,7 +4,7 @@
 //! agree with glam's composition, mirrored instances are turned outward, and the three buffer
 //! kinds (GLB BIN, data URI, external file) give the same mesh.
 
-mod common;
+use crate::common;
 
 use common::{GltfDoc, TempDir, tetrahedron, tetrahedron_doc};
 use glam::{DMat4, DQuat, DVec3, Vec3};

@@ -1,6 +1,7 @@
 //! DDA with exact cell roots against the analytic sphere (hit mask, no holes, hit distance) and
 //! against a slow twin (fine uniform sampling of the trilinear interpolant plus bisection).
 
+use crate::common;
 use glam::{UVec3, Vec3};
 use sdfbake::bake::bake_field;
 use sdfbake::grid::{DenseGrid, GridSpec};
@@ -8,16 +9,6 @@ use sdfbake::march::{MarchConfig, Marcher, Ray, TraceKind, dda_march, sphere_tra
 use sdfbake::render::{Camera, RenderConfig, render};
 use sdfbake::sdf::scenes;
 use sdfbake::sdf::{Sdf, sphere};
-
-struct Rng(u64);
-impl Rng {
-    fn f(&mut self) -> f32 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 40) as f32 / (1u64 << 24) as f32
-    }
-}
 
 fn baked(f: &dyn Sdf, res: u32) -> DenseGrid {
     let spec = GridSpec::from_bounds_res(f.bounds().unwrap(), res, 2.0).unwrap();
@@ -119,7 +110,7 @@ fn dda_hits_equal_the_slow_twin_on_a_baked_scene() {
         max_steps: 10_000,
         ..MarchConfig::default()
     };
-    let mut rng = Rng(12345);
+    let mut rng = common::Rng::new(12345);
     let (mut hits, mut missed_dips) = (0, 0);
     for _ in 0..1500 {
         let origin = Vec3::new(rng.f() - 0.5, rng.f() - 0.5, rng.f() - 0.5).normalize() * 5.0;
@@ -161,7 +152,7 @@ fn dda_and_sphere_tracing_of_the_same_grid_agree() {
         max_steps: 4000,
         ..MarchConfig::default()
     };
-    let mut rng = Rng(777);
+    let mut rng = common::Rng::new(777);
     let mut both = 0;
     for _ in 0..800 {
         let origin = Vec3::new(rng.f() - 0.5, rng.f() - 0.5, rng.f() - 0.5).normalize() * 4.0;
@@ -227,7 +218,7 @@ fn grid_sphere_tracers_equal_the_generic_ones_on_the_same_grid() {
         max_steps: 2000,
         ..MarchConfig::default()
     };
-    let mut rng = Rng(4242);
+    let mut rng = common::Rng::new(4242);
     let mut hits = 0;
     for _ in 0..1000 {
         let origin = Vec3::new(rng.f() - 0.5, rng.f() - 0.5, rng.f() - 0.5).normalize() * 5.0;

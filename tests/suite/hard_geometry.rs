@@ -5,7 +5,7 @@
 //! the origin and tiny ones, queries exactly on vertices, edges and corners, and sheets thinner
 //! than a voxel.
 
-mod common;
+use crate::common;
 
 use common::{mesh_distance_f64, winding_f64};
 use glam::{DVec3, UVec3, Vec3};
