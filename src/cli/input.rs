@@ -1,10 +1,12 @@
 //! Resolving a command's INPUT argument to a field: `scene:NAME` (built-in analytic scenes), a
 //! grid file (native, NPY with sidecar, EXR; recognised by content), or a mesh (`.obj`, `.gltf`,
-//! `.glb`; baked on the fly at `--res`).
+//! `.glb`, `.stl`, `.ply`; baked on the fly at `--res`). A file that is neither a grid by
+//! content nor has a grid or mesh extension is refused as an unsupported mesh format.
 
 use std::path::Path;
 
 use sdfbake::grid::GridSpec;
+use sdfbake::grid::io::GridFormat;
 use sdfbake::grid::io::native::AnyGrid;
 use sdfbake::query::{MeshSdf, SignMethod};
 use sdfbake::render::Field;
@@ -24,7 +26,9 @@ pub struct InputOptions {
 ///   listing the known ones.
 /// - a path with a mesh extension: the mesh, baked densely at `opts.res` samples along its
 ///   longest axis (2 voxels of padding, fast-winding signs);
-/// - any other path: a grid file, its format found from its first bytes.
+/// - any other path: a grid file, its format found from its first bytes; if it is not one and
+///   its extension is not a grid extension, the error is [`sdfbake::mesh::unsupported_format`]
+///   (`render x.fbx` names the mesh formats rather than the grid magics).
 pub fn load_input(input: &str, opts: &InputOptions) -> Result<Field> {
     if let Some(name) = input.strip_prefix("scene:") {
         let s = scenes::scene(name).ok_or_else(|| {
@@ -68,6 +72,20 @@ pub fn load_input(input: &str, opts: &InputOptions) -> Result<Field> {
         let (grid, _) = sdfbake::bake::bake_mesh(&sdf, &spec, None);
         return Ok(Field::Grid(Box::new(grid)));
     }
+    let is_grid_ext = path.extension().and_then(|e| e.to_str()).is_some_and(|e| {
+        GridFormat::ALL
+            .iter()
+            .any(|f| e.eq_ignore_ascii_case(f.extension()))
+    });
+    if !is_grid_ext && sdfbake::grid::io::detect_format(path).is_err() {
+        return Err(Error::unsupported(
+            path,
+            format!(
+                "{}, and not a grid file (.sdfb .npy .exr) by its content",
+                sdfbake::mesh::unsupported_format_detail(path)
+            ),
+        ));
+    }
     let (grid, _meta) = sdfbake::grid::io::load_any(path)?;
     Ok(match grid {
         AnyGrid::Dense(g) => Field::Grid(Box::new(g)),
@@ -75,9 +93,7 @@ pub fn load_input(input: &str, opts: &InputOptions) -> Result<Field> {
     })
 }
 
-/// True for file names with a mesh extension (`.obj`, `.gltf`, `.glb`, any case).
+/// True for file names with a mesh extension ([`sdfbake::mesh::MESH_EXTENSIONS`], any case).
 pub fn is_mesh_path(path: &Path) -> bool {
-    path.extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| ["obj", "gltf", "glb"].contains(&e.to_ascii_lowercase().as_str()))
+    sdfbake::mesh::is_mesh_path(path)
 }

@@ -7,7 +7,9 @@
 pub mod gltf;
 pub mod obj;
 pub mod orient;
+pub mod ply;
 pub mod shapes;
+pub mod stl;
 pub mod topology;
 
 use std::path::Path;
@@ -172,11 +174,11 @@ impl TriMesh {
 /// What a loader read and what it skipped.
 #[derive(Clone, Debug, Default, PartialEq, Eq, serde::Serialize)]
 pub struct LoadReport {
-    /// File format: `obj`, `gltf` or `glb`.
+    /// File format: `obj`, `gltf`, `glb`, `stl` or `ply`.
     pub format: String,
-    /// Polygons (OBJ faces) or triangle primitives (glTF) that were read.
+    /// Polygons (OBJ and PLY faces, STL facets) or triangle primitives (glTF) that were read.
     pub primitives: usize,
-    /// Polygons with more than three corners that were triangulated (OBJ).
+    /// Polygons with more than three corners that were triangulated (OBJ, PLY, ASCII STL).
     pub polygons_triangulated: usize,
     /// Mesh instances placed by the scene graph (glTF; 0 for OBJ).
     pub instances: usize,
@@ -186,7 +188,41 @@ pub struct LoadReport {
     pub notes: Vec<String>,
 }
 
-/// Loads a mesh file, choosing the loader by extension (`.obj`, `.gltf`, `.glb`).
+/// The mesh file extensions [`load`] reads (lower case, without the dot).
+pub const MESH_EXTENSIONS: &[&str] = &["obj", "gltf", "glb", "stl", "ply"];
+
+/// True for a path whose extension is one of [`MESH_EXTENSIONS`] (any case).
+#[must_use]
+pub fn is_mesh_path(path: impl AsRef<Path>) -> bool {
+    path.as_ref()
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| MESH_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()))
+}
+
+/// The error for a file whose extension is not a mesh format, naming the file:
+/// "unsupported mesh format .fbx (supported: .obj .gltf .glb .stl .ply)".
+#[must_use]
+pub fn unsupported_format(path: impl AsRef<Path>) -> Error {
+    Error::unsupported(&path, unsupported_format_detail(&path))
+}
+
+/// The detail of [`unsupported_format`], for callers that add to it.
+#[must_use]
+pub fn unsupported_format_detail(path: impl AsRef<Path>) -> String {
+    let ext = match path.as_ref().extension() {
+        Some(e) => format!(".{}", e.to_string_lossy()),
+        None => "(no extension)".into(),
+    };
+    let list: Vec<String> = MESH_EXTENSIONS.iter().map(|e| format!(".{e}")).collect();
+    format!(
+        "unsupported mesh format {ext} (supported: {})",
+        list.join(" ")
+    )
+}
+
+/// Loads a mesh file, choosing the loader by extension (`.obj`, `.gltf`, `.glb`, `.stl`,
+/// `.ply`, any case). Any other extension is refused by [`unsupported_format`].
 pub fn load(path: impl AsRef<Path>) -> Result<(TriMesh, LoadReport)> {
     let path = path.as_ref();
     let ext = path
@@ -197,10 +233,9 @@ pub fn load(path: impl AsRef<Path>) -> Result<(TriMesh, LoadReport)> {
     match ext.as_str() {
         "obj" => obj::load_obj(path),
         "gltf" | "glb" => gltf::load_gltf(path),
-        _ => Err(Error::unsupported(
-            path,
-            format!("unknown mesh extension '.{ext}' (expected .obj, .gltf or .glb)"),
-        )),
+        "stl" => stl::load_stl(path),
+        "ply" => ply::load_ply(path),
+        _ => Err(unsupported_format(path)),
     }
 }
 
