@@ -19,7 +19,7 @@ use sdfbake::query::{MeshSdf, SignMethod};
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// Mesh file (.obj, .gltf, .glb).
+    /// Mesh file (.obj, .gltf, .glb, .stl, .ply).
     pub mesh: PathBuf,
     /// Output grid file (.sdfb native, .npy with a .npy.json sidecar, .exr).
     #[arg(short = 'o', long = "output")]

@@ -20,7 +20,7 @@ use sdfbake::query::{MeshSdf, SignMethod};
 pub struct Args {
     /// Grid file (.sdfb, .npy with its .npy.json sidecar, or .exr).
     grid: PathBuf,
-    /// What the grid should be: a mesh file (.obj, .gltf, .glb; exact mesh distance) or
+    /// What the grid should be: a mesh file (.obj, .gltf, .glb, .stl, .ply; exact mesh distance) or
     /// scene:NAME (sphere, torus, box; analytic).
     #[arg(long, value_name = "MESH|scene:NAME")]
     reference: String,

@@ -10,7 +10,7 @@ use sdfbake::mesh::{self, Topology};
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// Mesh file (.obj, .gltf, .glb).
+    /// Mesh file (.obj, .gltf, .glb, .stl, .ply).
     mesh: PathBuf,
     /// Print one JSON object instead of the human summary.
     #[arg(long)]

@@ -14,7 +14,7 @@ use sdfbake::query::{MeshSdf, SignMethod};
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// Mesh file (.obj, .gltf, .glb).
+    /// Mesh file (.obj, .gltf, .glb, .stl, .ply).
     mesh: PathBuf,
     /// Query points: an (n, 3) float32 or float64 NPY array.
     #[arg(long)]

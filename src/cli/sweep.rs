@@ -20,7 +20,7 @@ use sdfbake::sdf::scenes::{self, SceneView};
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// A mesh file (.obj, .gltf, .glb; reference = exact mesh distance) or scene:NAME (sphere,
+    /// A mesh file (.obj, .gltf, .glb, .stl, .ply; reference = exact mesh distance) or scene:NAME (sphere,
     /// torus, box; reference = the analytic field).
     input: String,
     /// Resolutions: samples along the longest axis of each grid, comma-separated.
