@@ -1,6 +1,7 @@
 //! Fuzz-style property tests of every file reader on stable Rust: random bytes and mutations
 //! (bit flips, interesting integers, truncations, deletions, splices, number swaps in text) of
-//! small valid files made here (OBJ, glTF, GLB, native / NPY / EXR grids, NPY point lists).
+//! small valid files made here (OBJ, glTF, GLB, STL, PLY, native / NPY / EXR grids, NPY point
+//! lists).
 //!
 //! Every input must give `Ok` or an `Err` whose message names the file: never a panic, and
 //! never a large allocation. A counting global allocator measures the peak of live bytes each
@@ -830,5 +831,117 @@ fn gltf_loader_survives_structured_json_edits() {
         };
         let p = put(dir, name, b);
         (err_string(sdfbake::mesh::load(&p)), name.into())
+    });
+}
+
+// ------------------------------------------------------------------------ STL and PLY targets
+
+/// The tetrahedron as binary STL (with a plain header and one starting with "solid", which
+/// must still be found by its size), ASCII STL, and a quad-and-triangle STL with a polygon loop.
+fn stl_corpus() -> Vec<Vec<u8>> {
+    let (p, t) = common::tetrahedron();
+    let tris: Vec<[[f32; 3]; 3]> = t
+        .chunks(3)
+        .map(|c| [p[c[0] as usize], p[c[1] as usize], p[c[2] as usize]])
+        .collect();
+    let binary = |header: &[u8]| {
+        let mut b = vec![0u8; 80];
+        b[..header.len()].copy_from_slice(header);
+        b.extend((tris.len() as u32).to_le_bytes());
+        for tri in &tris {
+            b.extend([0u8; 12]);
+            for v in tri.iter().flatten() {
+                b.extend(v.to_le_bytes());
+            }
+            b.extend([0u8; 2]);
+        }
+        b
+    };
+    let mut ascii = String::from("solid tet\n");
+    for tri in &tris {
+        ascii += "  facet normal 0 0 0\n    outer loop\n";
+        for v in tri {
+            ascii += &format!("      vertex {} {} {}\n", v[0], v[1], v[2]);
+        }
+        ascii += "    endloop\n  endfacet\n";
+    }
+    ascii += "endsolid tet\n";
+    vec![
+        binary(b"binary"),
+        binary(b"solid exported by a CAD tool"),
+        ascii.into_bytes(),
+        b"solid q\r\nfacet normal 0 0 1\r\nouter loop\r\nvertex 0 0 0\r\nvertex 1 0 0\r\n\
+          vertex 1 1 0\r\nvertex 0 1 0\r\nendloop\r\nendfacet\r\nendsolid q\r\n"
+            .to_vec(),
+    ]
+}
+
+/// The tetrahedron as ASCII PLY (with a quad face, colours and an extra element) and as
+/// binary PLY in both byte orders with other numeric types.
+fn ply_corpus() -> Vec<Vec<u8>> {
+    let (p, t) = common::tetrahedron();
+    let ascii = {
+        let mut s = String::from(
+            "ply\nformat ascii 1.0\ncomment tetrahedron\nelement vertex 4\n\
+             property float x\nproperty float y\nproperty float z\nproperty uchar red\n\
+             element face 4\nproperty list uchar int vertex_indices\n\
+             element edge 1\nproperty int vertex1\nproperty int vertex2\nend_header\n",
+        );
+        for v in &p {
+            s += &format!("{} {} {} 200\n", v[0], v[1], v[2]);
+        }
+        for c in t.chunks(3) {
+            s += &format!("3 {} {} {}\n", c[0], c[1], c[2]);
+        }
+        s += "0 1\n";
+        s.into_bytes()
+    };
+    let binary = |big: bool| {
+        let order = if big { "big" } else { "little" };
+        let mut b = format!(
+            "ply\r\nformat binary_{order}_endian 1.0\nelement vertex 4\nproperty double x\n\
+             property float y\nproperty int16 z\nelement face 3\n\
+             property list ushort uint vertex_index\nproperty float quality\nend_header\n"
+        )
+        .into_bytes();
+        let put = |b: &mut Vec<u8>, le: &[u8]| {
+            let mut v = le.to_vec();
+            if big {
+                v.reverse();
+            }
+            b.extend(v);
+        };
+        for v in &p {
+            put(&mut b, &f64::from(v[0]).to_le_bytes());
+            put(&mut b, &v[1].to_le_bytes());
+            put(&mut b, &(v[2] as i16).to_le_bytes());
+        }
+        // Two triangles and a quad (triangulated by the reader).
+        let faces: [&[u32]; 3] = [&[0, 2, 1], &[0, 1, 3], &[0, 3, 2, 1]];
+        for f in faces {
+            put(&mut b, &(f.len() as u16).to_le_bytes());
+            for &i in f {
+                put(&mut b, &i.to_le_bytes());
+            }
+            put(&mut b, &0.5f32.to_le_bytes());
+        }
+        b
+    };
+    vec![ascii, binary(false), binary(true)]
+}
+
+#[test]
+fn stl_reader_survives_mutations_and_random_bytes() {
+    fuzz("stl", 7, stl_corpus(), 8000, |b, dir| {
+        let p = put(dir, "fuzz.stl", b);
+        (err_string(sdfbake::mesh::load(&p)), "fuzz.stl".into())
+    });
+}
+
+#[test]
+fn ply_reader_survives_mutations_and_random_bytes() {
+    fuzz("ply", 8, ply_corpus(), 8000, |b, dir| {
+        let p = put(dir, "fuzz.ply", b);
+        (err_string(sdfbake::mesh::load(&p)), "fuzz.ply".into())
     });
 }
