@@ -236,13 +236,15 @@ pub(super) fn decode_data_uri<'a>(path: &Path, bi: usize, uri: &str) -> Result<C
     }
 }
 
-/// Loads the buffers that the triangle primitives of the used meshes read; the others stay
-/// unread (a missing texture buffer does not stop a geometry load).
+/// Loads the buffers that the triangle primitives of the used meshes read (POSITION, indices,
+/// and the POSITION of the morph targets in `wanted_targets`); the others stay unread (a
+/// missing texture buffer does not stop a geometry load).
 pub(super) fn load_needed_buffers<'a>(
     path: &Path,
     root: &Root,
     container: &Container<'a>,
     used_mesh: &[bool],
+    wanted_targets: &[Vec<bool>],
 ) -> Result<Vec<Option<Cow<'a, [u8]>>>> {
     let mut need = vec![false; root.buffers.len()];
     let mut mark_view = |vi: usize| {
@@ -256,12 +258,24 @@ pub(super) fn load_needed_buffers<'a>(
         .meshes
         .iter()
         .zip(used_mesh)
-        .filter(|(_, u)| **u)
-        .flat_map(|(m, _)| &m.primitives)
-        .filter(|p| is_triangles(p.mode));
-    for prim in prims {
+        .zip(wanted_targets)
+        .filter(|((_, u), _)| **u)
+        .flat_map(|((m, _), w)| m.primitives.iter().map(move |p| (p, w)))
+        .filter(|(p, _)| is_triangles(p.mode));
+    for (prim, wanted) in prims {
         let position = prim.attributes.get(&Checked::Valid(Semantic::Positions));
-        for ai in position.into_iter().chain(prim.indices.as_ref()) {
+        let targets = prim
+            .targets
+            .iter()
+            .flatten()
+            .enumerate()
+            .filter(|(ti, _)| wanted.get(*ti).copied().unwrap_or(false))
+            .filter_map(|(_, t)| t.positions.as_ref());
+        for ai in position
+            .into_iter()
+            .chain(prim.indices.as_ref())
+            .chain(targets)
+        {
             if let Some(a) = root.accessors.get(ai.value()) {
                 if let Some(v) = a.buffer_view {
                     mark_view(v.value());

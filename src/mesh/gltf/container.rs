@@ -75,6 +75,8 @@ pub(super) struct Node {
     pub(super) rotation: Option<Vec<Exact>>,
     pub(super) scale: Option<Vec<Exact>>,
     pub(super) skin: Option<u32>,
+    /// Morph target weights of this node's mesh, overriding the mesh's `weights`.
+    pub(super) weights: Option<Vec<Exact>>,
     #[serde(default)]
     pub(super) extensions: serde_json::Map<String, serde_json::Value>,
 }

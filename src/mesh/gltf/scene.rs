@@ -24,12 +24,17 @@ pub(super) struct Instance {
     pub(super) mesh: usize,
     pub(super) world: DMat4,
     pub(super) mirrored: bool,
+    /// Morph target weights in effect (the node's, else the mesh's default; empty if none).
+    pub(super) weights: Vec<f64>,
 }
 
 /// One primitive's local geometry, triangles expanded.
 pub(super) struct PrimGeom {
     pub(super) positions: Vec<DVec3>,
     pub(super) triangles: Vec<[u32; 3]>,
+    /// POSITION displacements of the morph targets some instance weights (target index, one
+    /// displacement per vertex); targets no instance uses are not decoded.
+    pub(super) targets: Vec<(usize, Vec<DVec3>)>,
 }
 
 /// A parsed, checked scene: instances and the decoded geometry of every mesh they use.
@@ -41,8 +46,9 @@ pub(super) struct Scene {
     pub(super) path: PathBuf,
 }
 
-/// The local transform of a node, in `f64`: `matrix` (column-major) or `T * R * S`.
-pub(super) fn local_transform(path: &Path, ni: usize, node: &Node) -> Result<DMat4> {
+/// The local transform of a node, in `f64`: `matrix` (column-major) or `T * R * S`, and the
+/// length of its rotation quaternion as written (1 when there is none).
+pub(super) fn local_transform(path: &Path, ni: usize, node: &Node) -> Result<(DMat4, f64)> {
     let get = |v: &Option<Vec<Exact>>, name: &str, len: usize| -> Result<Option<Vec<f64>>> {
         match v {
             None => Ok(None),
@@ -59,15 +65,25 @@ pub(super) fn local_transform(path: &Path, ni: usize, node: &Node) -> Result<DMa
     if let Some(m) = get(&node.matrix, "matrix", 16)? {
         let mut a = [0.0; 16];
         a.copy_from_slice(&m);
-        return Ok(DMat4::from_cols_array(&a));
+        return Ok((DMat4::from_cols_array(&a), 1.0));
     }
     let t = get(&node.translation, "translation", 3)?.unwrap_or_else(|| vec![0.0; 3]);
     let q = get(&node.rotation, "rotation", 4)?.unwrap_or_else(|| vec![0.0, 0.0, 0.0, 1.0]);
     let s = get(&node.scale, "scale", 3)?.unwrap_or_else(|| vec![1.0; 3]);
-    // The rotation matrix of the quaternion (x, y, z, w) as written (glTF requires unit length;
-    // it is not renormalised, like other loaders). T * R * S is then exact: the columns of R
-    // scaled, with the translation as the last column.
-    let (x, y, z, w) = (q[0], q[1], q[2], q[3]);
+    // The rotation matrix of the unit quaternion (x, y, z, w). glTF 2.0 requires unit rotation
+    // quaternions ("Transformations"); one written with another length would scale the node by
+    // its squared length, so it is normalised, as Blender's and Assimp's importers do (the
+    // caller notes lengths off by more than 1e-3). A zero quaternion has no direction: it is
+    // taken as the identity, which is also what its unnormalised matrix was. T * R * S is then
+    // exact: the columns of R scaled, with the translation as the last column.
+    let len = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
+    let (x, y, z, w) = if len == 1.0 {
+        (q[0], q[1], q[2], q[3])
+    } else if len > 0.0 && len.is_finite() {
+        (q[0] / len, q[1] / len, q[2] / len, q[3] / len)
+    } else {
+        (0.0, 0.0, 0.0, 1.0)
+    };
     let r = [
         [
             1.0 - 2.0 * (y * y + z * z),
@@ -85,12 +101,13 @@ pub(super) fn local_transform(path: &Path, ni: usize, node: &Node) -> Result<DMa
             1.0 - 2.0 * (x * x + y * y),
         ],
     ];
-    Ok(DMat4::from_cols(
+    let m = DMat4::from_cols(
         DVec4::new(r[0][0] * s[0], r[0][1] * s[0], r[0][2] * s[0], 0.0),
         DVec4::new(r[1][0] * s[1], r[1][1] * s[1], r[1][2] * s[1], 0.0),
         DVec4::new(r[2][0] * s[2], r[2][1] * s[2], r[2][2] * s[2], 0.0),
         DVec4::new(t[0], t[1], t[2], 1.0),
-    ))
+    );
+    Ok((m, len))
 }
 
 /// Checks that the node graph is a forest: children exist, no node has two parents, no cycle.
@@ -179,7 +196,46 @@ impl Scene {
         for inst in &instances {
             used_mesh[inst.mesh] = true;
         }
-        let buffers = load_needed_buffers(path, &root, &container, &used_mesh)?;
+        // Per mesh, the morph targets that some instance gives a non-zero weight: only those
+        // are decoded (and their buffers loaded).
+        let mut wanted: Vec<Vec<bool>> = vec![Vec::new(); root.meshes.len()];
+        let (mut morphed, mut weight_mismatch) = (0usize, None);
+        for inst in &instances {
+            let ntargets = root.meshes[inst.mesh]
+                .primitives
+                .iter()
+                .map(|p| p.targets.as_ref().map_or(0, Vec::len))
+                .max()
+                .unwrap_or(0);
+            if !inst.weights.is_empty() && inst.weights.len() != ntargets {
+                weight_mismatch.get_or_insert((inst.node, inst.weights.len(), ntargets));
+            }
+            let w = &mut wanted[inst.mesh];
+            let mut any = false;
+            for (i, &x) in inst.weights.iter().enumerate().take(ntargets) {
+                if x != 0.0 {
+                    if w.len() <= i {
+                        w.resize(i + 1, false);
+                    }
+                    w[i] = true;
+                    any = true;
+                }
+            }
+            morphed += usize::from(any);
+        }
+        if morphed > 0 {
+            report.notes.push(format!(
+                "morph targets: the default weights (node.weights, else mesh.weights) were applied \
+                 to POSITION of {morphed} mesh instances (animations are not played)"
+            ));
+        }
+        if let Some((ni, nw, nt)) = weight_mismatch {
+            report.notes.push(format!(
+                "node {ni}: {nw} morph weights for {nt} morph targets (extra weights ignored, \
+                 missing ones taken as 0)"
+            ));
+        }
+        let buffers = load_needed_buffers(path, &root, &container, &used_mesh, &wanted)?;
         let reader = Reader {
             path,
             root: &root,
@@ -189,7 +245,7 @@ impl Scene {
         let mut meshes = Vec::with_capacity(root.meshes.len());
         for (mi, used) in used_mesh.iter().enumerate() {
             meshes.push(if *used {
-                Some(decode_mesh(&reader, mi)?)
+                Some(decode_mesh(&reader, mi, &wanted[mi])?)
             } else {
                 None
             });
@@ -280,7 +336,18 @@ impl Scene {
             let (cx, cy, cz, t) = (m.x_axis, m.y_axis, m.z_axis, m.w_axis);
             for prim in self.meshes[inst.mesh].iter().flatten() {
                 let off = positions.len() as u32;
-                for (k, p) in prim.positions.iter().enumerate() {
+                // The weighted targets of this instance, in target order (a fixed order keeps
+                // the sum reproducible): p + sum of w_i * d_i (glTF 2.0, "Morph Targets").
+                let morph: Vec<(f64, &[DVec3])> = prim
+                    .targets
+                    .iter()
+                    .filter_map(|(i, d)| {
+                        let w = inst.weights.get(*i).copied().unwrap_or(0.0);
+                        (w != 0.0).then_some((w, d.as_slice()))
+                    })
+                    .collect();
+                for (k, &p) in prim.positions.iter().enumerate() {
+                    let p = morph.iter().fold(p, |acc, (w, d)| acc + *w * d[k]);
                     // ((x * c0 + y * c1) + z * c2) + t per component, in this order: a fixed
                     // summation order keeps the result reproducible across loaders.
                     let w = DVec3::new(
@@ -355,6 +422,8 @@ pub(super) fn walk_scene(
         stack.push((r as usize, DMat4::IDENTITY, 1));
     }
     let (mut skinned, mut gpu_instanced) = (0usize, 0usize);
+    // Nodes whose rotation quaternion was not unit length: count, and the first (node, length).
+    let (mut off_unit, mut first_off) = (0usize, None);
     while let Some((ni, parent_world, depth)) = stack.pop() {
         if placed[ni] {
             return Err(Error::parse(
@@ -376,7 +445,12 @@ pub(super) fn walk_scene(
             ));
         }
         let node = &nodes[ni];
-        let world = parent_world * local_transform(path, ni, node)?;
+        let (local, qlen) = local_transform(path, ni, node)?;
+        if (qlen - 1.0).abs() > 1e-3 {
+            off_unit += 1;
+            first_off.get_or_insert((ni, qlen));
+        }
+        let world = parent_world * local;
         if let Some(mi) = node.mesh {
             let mi = mi as usize;
             if mi >= root.meshes.len() {
@@ -390,16 +464,31 @@ pub(super) fn walk_scene(
             }
             skinned += usize::from(node.skin.is_some());
             gpu_instanced += usize::from(node.extensions.contains_key("EXT_mesh_gpu_instancing"));
+            // glTF 2.0 "Morph Targets": node.weights, when present, override mesh.weights.
+            let weights = match &node.weights {
+                Some(w) => w.iter().map(|e| e.0).collect(),
+                None => root.meshes[mi]
+                    .weights
+                    .as_ref()
+                    .map_or_else(Vec::new, |w| w.iter().map(|&x| f64::from(x)).collect()),
+            };
             instances.push(Instance {
                 node: ni,
                 mesh: mi,
                 world,
                 mirrored: DMat3::from_mat4(world).determinant() < 0.0,
+                weights,
             });
         }
         for &c in node.children.iter().rev() {
             stack.push((c as usize, world, depth + 1));
         }
+    }
+    if let Some((ni, len)) = first_off {
+        report.notes.push(format!(
+            "{off_unit} node rotation quaternions are not unit length (node {ni}: length {len}); \
+             they were normalised (zero ones taken as no rotation)"
+        ));
     }
     if skinned > 0 {
         report.notes.push(format!(
@@ -422,8 +511,9 @@ pub(super) fn is_triangles(mode: Checked<Mode>) -> bool {
     )
 }
 
-/// Decodes the triangle primitives of mesh `mi` in local coordinates.
-pub(super) fn decode_mesh(reader: &Reader, mi: usize) -> Result<DecodedMesh> {
+/// Decodes the triangle primitives of mesh `mi` in local coordinates, with the POSITION
+/// displacements of the morph targets marked in `wanted`.
+pub(super) fn decode_mesh(reader: &Reader, mi: usize, wanted: &[bool]) -> Result<DecodedMesh> {
     let path = reader.path;
     let root = reader.root;
     let mut out = DecodedMesh {
@@ -509,9 +599,39 @@ pub(super) fn decode_mesh(reader: &Reader, mi: usize) -> Result<DecodedMesh> {
         if mode == Mode::Triangles {
             out.dropped_indices += indices.len() % 3;
         }
+        let mut targets = Vec::new();
+        for (ti, t) in prim.targets.iter().flatten().enumerate() {
+            let (true, Some(ta)) = (wanted.get(ti).copied().unwrap_or(false), t.positions) else {
+                continue;
+            };
+            let what = format!("POSITION of morph target {ti} of {who}");
+            let flat = reader.read(ta.value(), Purpose::Positions, &what)?;
+            if flat.len() != positions.len() * 3 {
+                return Err(Error::parse(
+                    path,
+                    format!(
+                        "{what} has {} elements, but POSITION has {}",
+                        flat.len() / 3,
+                        positions.len()
+                    ),
+                ));
+            }
+            let d: Vec<DVec3> = flat
+                .chunks_exact(3)
+                .map(|c| DVec3::new(c[0], c[1], c[2]))
+                .collect();
+            if let Some(k) = d.iter().position(|p| !p.is_finite()) {
+                return Err(Error::invalid_mesh(
+                    path,
+                    format!("{what}: displacement {k} is not finite"),
+                ));
+            }
+            targets.push((ti, d));
+        }
         out.prims.push(PrimGeom {
             triangles: expand(mode, &indices),
             positions,
+            targets,
         });
     }
     Ok(out)
