@@ -80,7 +80,7 @@ fn ply(m: &TriMesh, format: &str) -> Vec<u8> {
     )
     .into_bytes();
     let big = format == "binary_big_endian";
-    let mut put = |b: &mut Vec<u8>, le: &[u8]| {
+    let put = |b: &mut Vec<u8>, le: &[u8]| {
         let mut v = le.to_vec();
         if big {
             v.reverse();
