@@ -100,6 +100,8 @@ fn config(res: &[u32]) -> SweepConfig {
         band_voxels: 2.0,
         seed: 3,
         gradient: true,
+        repeats: 1,
+        min_bake_seconds: 0.0,
     }
 }
 

@@ -1,5 +1,6 @@
 //! `sdfbake bake MESH -o OUT [--res N | --dims X,Y,Z | --voxel H] [--pad VOXELS]
-//! [--band VOXELS] [--sign METHOD] [--format native|npy|exr] [--f16] [--threads N] [--json]`.
+//! [--band VOXELS] [--sign METHOD] [--format native|npy|exr] [--f16] [--threads N] [--json]`:
+//! flags, help, progress and the summary; the bake itself is the library's.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -9,7 +10,8 @@ use glam::UVec3;
 use serde_json::json;
 
 use super::Outcome;
-use super::common::{check_memory, parse_uvec3, progress_bar, with_threads};
+use super::common::{DEFAULT_PAD, check_memory, parse_uvec3, with_threads};
+use super::progress::Progress;
 use sdfbake::bake::{bake_mesh, bake_mesh_sparse};
 use sdfbake::grid::GridSpec;
 use sdfbake::grid::io::{self, GridFormat, GridMeta, ValueType};
@@ -17,12 +19,20 @@ use sdfbake::grid::sparse::{MIN_BAND, brick_dims};
 use sdfbake::mesh;
 use sdfbake::query::{MeshSdf, SignMethod};
 
+/// The examples of `sdfbake bake --help`.
+const EXAMPLES: &str = "Examples:
+  sdfbake bake data/bunny.obj -o bunny.sdfb                  # 128 samples on the longest axis
+  sdfbake bake data/bunny.obj -o bunny.npy --res 256 --threads 2
+  sdfbake bake data/torus.obj -o torus.sdfb --res 512 --band 3   # narrow band
+  sdfbake bake data/box.obj -o box.exr --voxel 0.01 --pad 4 --f16";
+
 #[derive(clap::Args)]
+#[command(after_help = EXAMPLES)]
 pub struct Args {
     /// Mesh file (.obj, .gltf, .glb).
     pub mesh: PathBuf,
     /// Output grid file (.sdfb native, .npy with a .npy.json sidecar, .exr).
-    #[arg(short = 'o', long = "output")]
+    #[arg(short = 'o', long = "output", alias = "out")]
     pub output: PathBuf,
     /// Samples along the longest axis (default 128 unless --dims or --voxel is given).
     #[arg(long, conflicts_with_all = ["dims", "voxel"])]
@@ -34,7 +44,7 @@ pub struct Args {
     #[arg(long)]
     pub voxel: Option<f32>,
     /// Padding around the mesh's bounding box, in voxels.
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, default_value_t = DEFAULT_PAD, value_name = "VOXELS")]
     pub pad: f32,
     /// Narrow band: store exact values only within this many voxels of the surface (at least
     /// 2), signs and distance bounds elsewhere. Native format only.
@@ -55,7 +65,7 @@ pub struct Args {
     /// Refuse bakes whose memory estimate exceeds this many MiB (default: 80% of available).
     #[arg(long)]
     pub max_memory: Option<u64>,
-    /// Print one JSON object instead of the summary.
+    /// Print one JSON object instead of the summary (and no progress).
     #[arg(long)]
     pub json: bool,
 }
@@ -143,23 +153,16 @@ pub fn run(args: Args) -> Result<Outcome> {
     };
 
     let t0 = Instant::now();
+    let progress = Progress::new(!args.json, "building the BVH and winding data");
     let (grid, stats, prepare) = with_threads(args.threads, || {
         let tp = Instant::now();
         let sdf = MeshSdf::new(&m, args.sign);
         let prepare = tp.elapsed().as_secs_f64();
-        let bar = progress_bar(!args.json, "baking");
-        let cb = |d: u64, t: u64| {
-            if let Some(b) = &bar {
-                b.set_length(t);
-                b.set_position(d);
-            }
-        };
-        let (g, s) = bake_mesh(&sdf, &spec, Some(&cb));
-        if let Some(b) = bar {
-            b.finish_and_clear();
-        }
+        progress.phase("baking distances (slabs), then signs");
+        let (g, s) = bake_mesh(&sdf, &spec, Some(&progress.callback()));
         (g, s, prepare)
     })?;
+    progress.finish();
     let seconds = t0.elapsed().as_secs_f64();
 
     let (min, max) = grid.min_max();
@@ -268,23 +271,16 @@ fn run_sparse(
         ValueType::F32
     };
     let t0 = Instant::now();
+    let progress = Progress::new(!args.json, "building the BVH and winding data");
     let (grid, stats, prepare) = with_threads(args.threads, || -> sdfbake::Result<_> {
         let tp = Instant::now();
         let sdf = MeshSdf::new(m, args.sign);
         let prepare = tp.elapsed().as_secs_f64();
-        let bar = progress_bar(!args.json, "baking band");
-        let cb = |d: u64, t: u64| {
-            if let Some(b) = &bar {
-                b.set_length(t);
-                b.set_position(d);
-            }
-        };
-        let (g, s) = bake_mesh_sparse(&sdf, spec, band, Some(&cb))?;
-        if let Some(b) = bar {
-            b.finish_and_clear();
-        }
+        progress.phase("baking the band (steps: activate, distances, signs, bricks)");
+        let (g, s) = bake_mesh_sparse(&sdf, spec, band, Some(&progress.callback()))?;
         Ok((g, s, prepare))
     })??;
+    progress.finish();
     let seconds = t0.elapsed().as_secs_f64();
     io::save_sparse(&args.output, &grid, &grid_meta(args, m), format, value_type)?;
     let bytes = std::fs::metadata(&args.output)

@@ -88,20 +88,57 @@ pub fn check_grid_memory(
     )
 }
 
-/// A progress bar on stderr when it is a terminal (and JSON output is off), else nothing.
-pub fn progress_bar(show: bool, label: &str) -> Option<indicatif::ProgressBar> {
-    use std::io::IsTerminal;
-    if !show || !std::io::stderr().is_terminal() {
-        return None;
+/// Padding around a mesh's (or field's) box, in voxels, wherever a grid is made from a
+/// resolution: `bake`, `sweep`, `demo`, and the on-the-fly bakes of `render`, `ray` and `query`
+/// inputs. One default, so `--res 128` is the same voxel size in every command.
+pub const DEFAULT_PAD: f32 = 2.0;
+
+/// `scene:NAME` for each name, comma-separated: the lists in `--help` are made from the same
+/// lists the commands accept.
+pub fn scene_list(names: &[&str]) -> String {
+    names
+        .iter()
+        .map(|n| format!("scene:{n}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The scenes `render`, `ray` and `bake`-style inputs accept (every built-in scene).
+pub fn render_scenes() -> String {
+    scene_list(sdfbake::sdf::scenes::SCENE_NAMES)
+}
+
+/// The scenes `eval` and `sweep` can measure against (the bounded ones).
+pub fn measured_scenes() -> String {
+    scene_list(&sdfbake::measure::reference::scene_names())
+}
+
+/// Prints `value` as one JSON line when `json`, and writes it to `output` (atomically) when
+/// given: the `-o/--output` of commands whose result is a report (`info`, `eval`, `ray`).
+/// Returns whether the human summary should still be printed (not under `--json`).
+pub fn emit_report(
+    value: &serde_json::Value,
+    json: bool,
+    output: Option<&std::path::Path>,
+) -> Result<bool> {
+    if let Some(path) = output {
+        let text = format!("{value:#}\n");
+        sdfbake::grid::io::write_atomic(path, |w| {
+            std::io::Write::write_all(w, text.as_bytes()).map_err(|e| sdfbake::Error::io(path, e))
+        })?;
     }
-    let bar = indicatif::ProgressBar::new(1);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {percent}% ({elapsed})")
-            .expect("valid template")
-            .progress_chars("=> "),
-    );
-    bar.set_message(label.to_string());
-    Some(bar)
+    if json {
+        super::print_json(value);
+    }
+    Ok(!json)
+}
+
+/// Checks that a report's `-o/--output` can be written, before any work.
+pub fn check_report_output(output: Option<&std::path::Path>) -> Result<()> {
+    if let Some(p) = output {
+        sdfbake::grid::io::check_writable(p)?;
+    }
+    Ok(())
 }
 
 /// Most worker threads `--threads` accepts.

@@ -1,5 +1,6 @@
-//! `sdfbake eval GRID --reference MESH|scene:NAME [--max-error E] [--json]`: error metrics of
-//! one grid against a reference; exit 1 when the near-surface max error exceeds `E`.
+//! `sdfbake eval GRID --reference MESH|scene:NAME [--max-error E] [-o REPORT.json] [--json]`:
+//! error metrics of one grid against a reference (the computation `demo` and `sweep` share);
+//! exit 1 when the near-surface max error exceeds `E`.
 
 use std::path::PathBuf;
 
@@ -9,20 +10,33 @@ use anyhow::{Context, Result, bail};
 use serde_json::json;
 
 use super::Outcome;
-use sdfbake::Aabb;
+use super::common::{check_report_output, emit_report, measured_scenes, with_threads};
+use super::progress::Progress;
 use sdfbake::grid::io::native::AnyGrid;
 use sdfbake::march::MarchGrid;
 use sdfbake::measure::reference::{self, Reference};
-use sdfbake::measure::{CompareOptions, ErrorStats, SampleSet, compare};
+use sdfbake::measure::{ErrorConfig, GridError, SignFlips, grid_error, measure_box};
 use sdfbake::query::{MeshSdf, SignMethod};
 
+/// The examples of `sdfbake eval --help`.
+const EXAMPLES: &str = "Examples:
+  sdfbake eval out/demo/bunny.sdfb --reference data/bunny.obj
+  sdfbake eval torus.sdfb --reference scene:torus --max-error 1e-3 -o report.json
+  sdfbake eval box.sdfb --reference scene:box --near-band 1 --samples 100000 --threads 2 --json";
+
+fn reference_help() -> String {
+    format!(
+        "What the grid should be: a mesh file (.obj, .gltf, .glb; exact mesh distance) or a scene ({}; analytic)",
+        measured_scenes()
+    )
+}
+
 #[derive(clap::Args)]
+#[command(after_help = EXAMPLES)]
 pub struct Args {
     /// Grid file (.sdfb, .npy with its .npy.json sidecar, or .exr).
     grid: PathBuf,
-    /// What the grid should be: a mesh file (.obj, .gltf, .glb; exact mesh distance) or
-    /// scene:NAME (sphere, torus, box; analytic).
-    #[arg(long, value_name = "MESH|scene:NAME")]
+    #[arg(long, value_name = "MESH|scene:NAME", help = reference_help())]
     reference: String,
     /// Exit with code 1 when the near-surface max error exceeds E (world units).
     #[arg(long, value_name = "E")]
@@ -30,13 +44,30 @@ pub struct Args {
     /// Points per sample set.
     #[arg(long, default_value_t = 20_000)]
     samples: usize,
-    /// Near-surface band half-width, in voxels of the grid.
-    #[arg(long, default_value_t = 2.0, value_name = "VOXELS")]
-    band: f32,
+    /// Half-width of the band the near-surface error is measured in, in voxels of the grid
+    /// (a measuring band; not bake's storage --band).
+    #[arg(
+        long = "near-band",
+        alias = "band",
+        default_value_t = 2.0,
+        value_name = "VOXELS"
+    )]
+    near_band: f32,
     /// Seed of the sample sets.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Print one JSON object instead of the human summary.
+    /// Also write the JSON object to this file.
+    #[arg(
+        short = 'o',
+        long = "output",
+        alias = "out",
+        value_name = "REPORT.json"
+    )]
+    output: Option<PathBuf>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Print one JSON object instead of the human summary (and no progress).
     #[arg(long)]
     json: bool,
 }
@@ -85,18 +116,18 @@ pub(super) fn check_sample_memory(samples: usize) -> Result<()> {
     )
 }
 
-/// The three sets of one evaluation.
-struct Evaluation {
-    near: ErrorStats,
-    uniform: ErrorStats,
-    surface: ErrorStats,
-    band: f32,
-}
-
-fn evaluate(grid: &dyn MarchGrid, r: &Reference, args: &Args) -> Result<Evaluation> {
-    let sb = grid.spec().sample_bounds();
-    let b = Aabb::new(r.bounds.min.max(sb.min), r.bounds.max.min(sb.max));
+/// The shared error computation ([`grid_error`]) of `grid` against `r`, after the checks that
+/// make its figures meaningful (an overlapping box, a near set that is not empty).
+fn evaluate(
+    grid: &dyn MarchGrid,
+    r: &Reference,
+    args: &Args,
+    progress: &Progress,
+) -> Result<GridError> {
+    let spec = grid.spec();
+    let b = measure_box(r, spec);
     if b.is_empty() {
+        let sb = spec.sample_bounds();
         bail!(
             "{}: the grid's box does not overlap the reference {} (grid {:?}..{:?}, reference {:?}..{:?})",
             args.grid.display(),
@@ -107,40 +138,43 @@ fn evaluate(grid: &dyn MarchGrid, r: &Reference, args: &Args) -> Result<Evaluati
             r.bounds.max
         );
     }
-    if !(args.band > 0.0 && args.band.is_finite()) || args.samples == 0 {
-        bail!("--band must be a positive number of voxels and --samples at least 1");
+    if !(args.near_band > 0.0 && args.near_band.is_finite()) || args.samples == 0 {
+        bail!("--near-band must be a positive number of voxels and --samples at least 1");
     }
-    let h = grid.spec().voxel_size;
-    let band = args.band * h;
-    let rf = r.field();
-    let nb = b.padded(band);
-    let near_box = Aabb::new(nb.min.max(sb.min), nb.max.min(sb.max));
-    let near = SampleSet::near_surface(rf, near_box, band, args.samples, args.seed + 2);
-    if near.points.is_empty() {
+    let cfg = ErrorConfig {
+        samples: args.samples,
+        band_voxels: args.near_band,
+        seed: args.seed,
+        gradient: true,
+    };
+    progress.phase("measuring (sample sets, then comparisons)");
+    let ev = grid_error(grid, spec, r, &cfg, Some(&progress.callback()));
+    if ev.near.count == 0 {
         bail!(
             "{}: no point within {} voxels of the surface of {} lies in the grid; is it the grid of that shape?",
             args.grid.display(),
-            args.band,
+            args.near_band,
             r.name
         );
     }
-    let diag = b.diagonal();
-    let uniform = SampleSet::uniform(b, args.samples, args.seed);
-    let surface =
-        SampleSet::on_surface(rf, b, 0.01 * diag, args.samples, args.seed + 1, 1e-6 * diag);
-    let plain = CompareOptions::default();
-    Ok(Evaluation {
-        near: compare(
-            grid,
-            rf,
-            &near.points,
-            &CompareOptions {
-                gradient_step: Some(0.1 * h),
-            },
-        ),
-        uniform: compare(grid, rf, &uniform.points, &plain),
-        surface: compare(grid, rf, &surface.points, &plain),
-        band,
+    Ok(ev)
+}
+
+/// The one-line reading of a set's wrong signs, when it has any: flips within a voxel of the
+/// surface are what trilinear interpolation does; flips beyond are wrong sample signs.
+pub(super) fn sign_note(set: &str, wrong: usize, count: usize, flips: SignFlips) -> Option<String> {
+    if wrong == 0 {
+        return None;
+    }
+    Some(if flips.beyond_voxel == 0 {
+        format!(
+            "{set}: {wrong} wrong signs (of {count}), all within a voxel of the surface: trilinear interpolation moves the zero crossing inside a cell, so points that close flip (expected; fewer at finer resolution)"
+        )
+    } else {
+        format!(
+            "{set}: {} of {count} points farther than a voxel from the surface have the wrong sign (a wrong sample sign; {} more flip within a voxel, as trilinear interpolation does)",
+            flips.beyond_voxel, flips.within_voxel
+        )
     })
 }
 
@@ -151,6 +185,7 @@ pub fn run(args: Args) -> Result<Outcome> {
         bail!("--max-error {e} must be a non-negative number");
     }
     check_sample_memory(args.samples)?;
+    check_report_output(args.output.as_deref())?;
     // A narrow-band grid is measured as itself (exact in the band, its bounds elsewhere), not
     // expanded to a dense one.
     let (grid, meta) = sdfbake::grid::io::load_any(&args.grid)?;
@@ -158,12 +193,16 @@ pub fn run(args: Args) -> Result<Outcome> {
         AnyGrid::Dense(g) => Box::new(g),
         AnyGrid::Sparse(g) => Box::new(g),
     };
-    let r = resolve_reference(&args.reference)?;
-    let ev = evaluate(grid.as_ref(), &r, &args)?;
+    let progress = Progress::new(!args.json, "preparing the reference");
+    let (r, ev) = with_threads(args.threads, || -> Result<_> {
+        let r = resolve_reference(&args.reference)?;
+        let ev = evaluate(grid.as_ref(), &r, &args, &progress)?;
+        Ok((r, ev))
+    })??;
+    progress.finish();
     let exceeded = args.max_error.is_some_and(|e| ev.near.max > e);
     let spec = grid.spec();
-    if args.json {
-        super::print_json(&json!({
+    let report = json!({
             "grid": args.grid.display().to_string(),
             "source": meta.source,
             "reference": r.name,
@@ -171,7 +210,7 @@ pub fn run(args: Args) -> Result<Outcome> {
             "dims": spec.dims.to_array(),
             "voxel_size": spec.voxel_size,
             "band": ev.band,
-            "band_voxels": args.band,
+            "band_voxels": args.near_band,
             "seed": args.seed,
             "near": ev.near,
             "uniform": ev.uniform,
@@ -179,8 +218,10 @@ pub fn run(args: Args) -> Result<Outcome> {
             "max_error": args.max_error,
             "checked": "near.max",
             "exceeded": exceeded,
-        }));
-    } else {
+            "near_sign_flips": ev.near_flips,
+            "uniform_sign_flips": ev.uniform_flips,
+    });
+    if emit_report(&report, args.json, args.output.as_deref())? {
         println!(
             "{} ({}x{}x{}, h = {}) against {}",
             args.grid.display(),
@@ -196,21 +237,36 @@ pub fn run(args: Args) -> Result<Outcome> {
         );
         for (name, s) in [
             (
-                format!("near surface (|ref| < {} vox)", args.band),
+                format!("near surface (|ref| < {} vox)", args.near_band),
                 &ev.near,
             ),
             ("uniform in box".to_string(), &ev.uniform),
             ("on surface".to_string(), &ev.surface),
         ] {
+            // On the zero set the reference has no sign to disagree with.
+            let wrong = if s.signs {
+                s.wrong_sign.to_string()
+            } else {
+                "n/a".to_string()
+            };
             println!(
                 "  {:<34} {:>7} {:>10.3e} {:>10.3e} {:>10.3e} {:>11}",
-                name, s.count, s.max, s.mean, s.rms, s.wrong_sign
+                name, s.count, s.max, s.mean, s.rms, wrong
             );
+        }
+        for (set, s, f) in [
+            ("near surface", &ev.near, ev.near_flips),
+            ("uniform", &ev.uniform, ev.uniform_flips),
+        ] {
+            if let Some(n) = sign_note(set, s.wrong_sign, s.count, f) {
+                println!("  note: {n}");
+            }
         }
         if ev.near.lost_inside > 0 {
             println!(
                 "  note: {} of the {} near-surface points inside the reference are outside in \
-                 the grid: parts thinner than about a voxel (h = {}) are lost",
+                 the grid: trilinear flips at the surface, or parts thinner than about a voxel \
+                 (h = {}) that the grid loses (a large share means the latter)",
                 ev.near.lost_inside, ev.near.reference_inside, spec.voxel_size
             );
         }

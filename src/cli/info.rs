@@ -6,26 +6,37 @@ use anyhow::Result;
 use serde_json::json;
 
 use super::Outcome;
+use super::common::{check_report_output, emit_report};
 use sdfbake::mesh::{self, Topology};
 
+/// The examples of `sdfbake info --help`.
+const EXAMPLES: &str = "Examples:
+  sdfbake info data/bunny.obj
+  sdfbake info data/scene.gltf --json
+  sdfbake info data/torus.obj -o torus-info.json";
+
 #[derive(clap::Args)]
+#[command(after_help = EXAMPLES)]
 pub struct Args {
     /// Mesh file (.obj, .gltf, .glb).
     mesh: PathBuf,
+    /// Also write the JSON object to this file.
+    #[arg(short = 'o', long = "output", alias = "out", value_name = "INFO.json")]
+    output: Option<PathBuf>,
     /// Print one JSON object instead of the human summary.
     #[arg(long)]
     json: bool,
 }
 
 pub fn run(args: Args) -> Result<Outcome> {
+    check_report_output(args.output.as_deref())?;
     let t0 = std::time::Instant::now();
     let (m, report) = mesh::load(&args.mesh)?;
     let load_seconds = t0.elapsed().as_secs_f64();
     let topo = Topology::compute(&m);
     let b = m.bounds();
     let volume = m.signed_volume();
-    if args.json {
-        super::print_json(&json!({
+    let summary = json!({
             "file": args.mesh.display().to_string(),
             "format": report.format,
             "triangles": m.num_triangles(),
@@ -52,8 +63,8 @@ pub fn run(args: Args) -> Result<Outcome> {
             "skipped_primitives": report.skipped_primitives,
             "notes": report.notes,
             "load_seconds": load_seconds,
-        }));
-    } else {
+    });
+    if emit_report(&summary, args.json, args.output.as_deref())? {
         println!("{}", args.mesh.display());
         println!(
             "  {} triangles, {} vertices ({} after exact weld), format {}",

@@ -51,7 +51,7 @@ pub fn load_input(input: &str, opts: &InputOptions) -> Result<Field> {
     }
     if is_mesh_path(path) {
         let (mesh, _) = sdfbake::mesh::load(path)?;
-        let spec = GridSpec::from_bounds_res(mesh.bounds(), opts.res, 2.0)?;
+        let spec = GridSpec::from_bounds_res(mesh.bounds(), opts.res, super::common::DEFAULT_PAD)?;
         // Before the BVH and the grid are allocated: a --res of 60000 is within the per-axis
         // limit but needs terabytes.
         super::common::check_grid_memory(

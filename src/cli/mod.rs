@@ -9,6 +9,7 @@ mod demo;
 mod eval;
 mod info;
 mod input;
+mod progress;
 mod query;
 mod ray;
 mod render;
@@ -33,6 +34,9 @@ pub enum Outcome {
     about = "Bake triangle meshes into exact signed distance fields, render them, measure the error"
 )]
 struct Cli {
+    /// No progress output on stderr (results and errors are still printed).
+    #[arg(short = 'q', long, global = true)]
+    quiet: bool,
     #[command(subcommand)]
     command: Command,
 }
@@ -73,12 +77,13 @@ pub fn main() -> ExitCode {
         eprintln!("sdfbake: internal error (a bug, please report it): {msg}{loc}");
     }));
     let cli = Cli::parse();
+    progress::set_quiet(cli.quiet);
     let result = std::panic::catch_unwind(|| run(cli.command));
     match result {
         Ok(Ok(Outcome::Ok)) => ExitCode::SUCCESS,
         Ok(Ok(Outcome::ThresholdExceeded)) => ExitCode::from(1),
         Ok(Err(e)) => {
-            eprintln!("sdfbake: error: {e:#}");
+            eprintln!("sdfbake: error: {}", error_text(&e));
             ExitCode::from(2)
         }
         Err(_) => ExitCode::from(2),
@@ -96,6 +101,24 @@ fn run(command: Command) -> anyhow::Result<Outcome> {
         Command::Eval(a) => eval::run(a),
         Command::Sweep(a) => sweep::run(a),
     }
+}
+
+/// The error and its causes on one line, `outer: cause: cause`, each text once: a cause whose
+/// text the message before it already ends with (an [`sdfbake::Error::Io`] shows its OS error
+/// in its own message and also hands it out as its source) is not repeated.
+pub fn error_text(e: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if out.ends_with(&text) || out.contains(&format!("{text}: ")) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(&text);
+    }
+    out
 }
 
 /// Prints a value as one line of JSON on stdout.

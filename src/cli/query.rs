@@ -8,11 +8,24 @@ use anyhow::{Context, Result};
 use serde_json::json;
 
 use super::Outcome;
+use super::common::with_threads;
+use super::progress::Progress;
 use sdfbake::grid::io::{check_writable, npy};
 use sdfbake::mesh;
 use sdfbake::query::{MeshSdf, SignMethod};
 
+/// The examples of `sdfbake query --help`.
+const EXAMPLES: &str = "Examples:
+  sdfbake query data/bunny.obj --points points.npy -o distances.npy
+  sdfbake query data/torus.obj --points p.npy -o d.npy --sign winding --winding w.npy --threads 2 --json";
+
+/// Points per progress report (and per batch handed to the BVH queries): large, because a
+/// batch is sorted in Morton order and walked coherently, so smaller batches would be slower;
+/// up to this many points the query is one batch, as before progress existed.
+const CHUNK: usize = 1 << 20;
+
 #[derive(clap::Args)]
+#[command(after_help = EXAMPLES)]
 pub struct Args {
     /// Mesh file (.obj, .gltf, .glb).
     mesh: PathBuf,
@@ -20,7 +33,7 @@ pub struct Args {
     #[arg(long)]
     points: PathBuf,
     /// Output: an (n,) float32 NPY array of signed distances.
-    #[arg(short = 'o', long = "output")]
+    #[arg(short = 'o', long = "output", alias = "out")]
     output: PathBuf,
     /// Sign method: fast-winding (default), winding, pseudo-normal, ray-parity.
     #[arg(long, default_value = "fast-winding")]
@@ -28,7 +41,10 @@ pub struct Args {
     /// Also write the winding numbers (n,) float32 here.
     #[arg(long)]
     winding: Option<PathBuf>,
-    /// Print one JSON object with timings.
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Print one JSON object with timings (and no progress).
     #[arg(long)]
     json: bool,
 }
@@ -41,14 +57,27 @@ pub fn run(args: Args) -> Result<Outcome> {
     }
     let (m, _) = mesh::load(&args.mesh)?;
     let points = npy::read_npy_points(&args.points)?;
+    let progress = Progress::new(!args.json, "building the BVH and winding data");
     let t0 = Instant::now();
-    let sdf = MeshSdf::new(&m, args.sign);
-    let prepare = t0.elapsed().as_secs_f64();
-    let t1 = Instant::now();
-    let mut d = vec![0.0f32; points.len()];
-    let mut w = args.winding.as_ref().map(|_| vec![0.0f32; points.len()]);
-    sdf.query_batch(&points, &mut d, w.as_deref_mut());
-    let seconds = t1.elapsed().as_secs_f64();
+    let (sdf, prepare, d, w, seconds) = with_threads(args.threads, || {
+        let sdf = MeshSdf::new(&m, args.sign);
+        let prepare = t0.elapsed().as_secs_f64();
+        progress.phase("querying points");
+        let t1 = Instant::now();
+        let mut d = vec![0.0f32; points.len()];
+        let mut w = args.winding.as_ref().map(|_| vec![0.0f32; points.len()]);
+        // In chunks, for progress; each chunk is still a parallel batch.
+        let total = points.len() as u64;
+        for (c, (pts, out)) in points.chunks(CHUNK).zip(d.chunks_mut(CHUNK)).enumerate() {
+            let wn = w
+                .as_deref_mut()
+                .map(|w| &mut w[c * CHUNK..c * CHUNK + pts.len()]);
+            sdf.query_batch(pts, out, wn);
+            progress.update((c * CHUNK + pts.len()) as u64, total);
+        }
+        (sdf, prepare, d, w, t1.elapsed().as_secs_f64())
+    })?;
+    progress.finish();
     npy::write_npy_f32_1d(&args.output, &d)
         .with_context(|| format!("writing {}", args.output.display()))?;
     if let (Some(path), Some(w)) = (&args.winding, &w) {

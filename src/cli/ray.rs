@@ -6,12 +6,19 @@ use glam::Vec3;
 use serde_json::{Value, json};
 
 use super::Outcome;
-use super::render::{MarchArgs, parse_vec3};
+use super::common::{check_report_output, emit_report};
+use super::render::{MarchArgs, input_help, parse_vec3};
 use sdfbake::march::{Method, Ray, Step, StepKind, TraceKind, normal_tetrahedron};
 
+/// The examples of `sdfbake ray --help`.
+const EXAMPLES: &str = "Examples:
+  sdfbake ray scene:seed --origin 0,0,-5 --dir 0,0,1
+  sdfbake ray bunny.sdfb --origin 0,0.1,-1 --dir 0,0,1 --method dda -o trace.json";
+
 #[derive(clap::Args, Debug)]
+#[command(after_help = EXAMPLES)]
 pub struct Args {
-    /// `scene:NAME`, a grid file or a mesh.
+    #[arg(help = input_help())]
     input: String,
     /// Ray origin X,Y,Z.
     #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
@@ -21,6 +28,9 @@ pub struct Args {
     dir: Vec3,
     #[command(flatten)]
     march: MarchArgs,
+    /// Also write the JSON object (the steps and the outcome) to this file.
+    #[arg(short = 'o', long = "output", alias = "out", value_name = "TRACE.json")]
+    output: Option<std::path::PathBuf>,
     /// Print one JSON object (the steps and the outcome).
     #[arg(long)]
     json: bool,
@@ -73,6 +83,7 @@ fn step_text(s: &Step) -> String {
 pub fn run(args: Args) -> Result<Outcome> {
     let ray = Ray::new(args.origin, args.dir)
         .ok_or_else(|| anyhow::anyhow!("--dir {} must be a non-zero direction", args.dir))?;
+    check_report_output(args.output.as_deref())?;
     let (field, _, baked) = args.march.field(&args.input)?;
     let cfg = args.march.config(&field, ray.origin)?;
     let method = Method::from(args.march.method);
@@ -86,8 +97,7 @@ pub fn run(args: Args) -> Result<Outcome> {
         TraceKind::Miss => "miss",
         TraceKind::Capped => "capped",
     };
-    if args.json {
-        super::print_json(&json!({
+    let report = json!({
             "input": args.input,
             "method": method.name(),
             "baked_res": baked,
@@ -102,8 +112,8 @@ pub fn run(args: Args) -> Result<Outcome> {
             "point": trace.hit_t().map(|t| ray.at(t).to_array()),
             "normal": normal.map(|n| n.to_array()),
             "trace": steps.iter().map(step_json).collect::<Vec<_>>(),
-        }));
-    } else {
+    });
+    if emit_report(&report, args.json, args.output.as_deref())? {
         println!(
             "{} ray from {} along {} ({}, eps {}, far {}, max {} steps)",
             args.input,

@@ -8,7 +8,9 @@ use glam::Vec3;
 use serde_json::json;
 
 use super::Outcome;
+use super::common::{render_scenes, with_threads};
 use super::input::{InputOptions, load_input};
+use super::progress::Progress;
 use sdfbake::march::{MarchConfig, Method};
 use sdfbake::render::{self, Aov, Camera, Field, ImageFormat, RenderConfig, ShadeConfig, Shadows};
 use sdfbake::sdf::scenes::SceneView;
@@ -145,12 +147,28 @@ impl MarchArgs {
     }
 }
 
+/// The examples of `sdfbake render --help`.
+const EXAMPLES: &str = "Examples:
+  sdfbake render scene:seed -o seed.png
+  sdfbake render bunny.sdfb -o bunny.png --size 1024x768 --method enhanced --threads 2
+  sdfbake render data/torus.obj -o torus.exr --res 256 --eye 0,2,-4 --json
+  sdfbake render scene:grazing -o steps.png --aov steps --method dda";
+
+/// The INPUT help of `render` and `ray`, with the scene list the input resolver accepts.
+pub fn input_help() -> String {
+    format!(
+        "{}, a grid file or a mesh (baked at --res)",
+        render_scenes()
+    )
+}
+
 #[derive(clap::Args, Debug)]
+#[command(after_help = EXAMPLES)]
 pub struct Args {
-    /// `scene:NAME` (seed, sphere, torus, csg, grazing), a grid file or a mesh.
+    #[arg(help = input_help())]
     input: String,
     /// Output image: .png (one view, --aov) or .exr (float depth, normal, steps, colour).
-    #[arg(short, long)]
+    #[arg(short = 'o', long = "output", alias = "out")]
     output: PathBuf,
     #[command(flatten)]
     march: MarchArgs,
@@ -188,7 +206,10 @@ pub struct Args {
     /// Turn ambient occlusion off.
     #[arg(long)]
     no_ao: bool,
-    /// Print one JSON object with the counts and timing.
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Print one JSON object with the counts and timing (and no progress).
     #[arg(long)]
     json: bool,
 }
@@ -236,6 +257,11 @@ pub fn run(args: Args) -> Result<Outcome> {
     // place of the file or a folder that cannot be written fails at once, not after the render.
     let format = ImageFormat::from_path(&args.output)?;
     sdfbake::grid::io::check_writable(&args.output)?;
+    let progress = Progress::new(!args.json, "loading (a mesh is baked at --res)");
+    with_threads(args.threads, || run_in_pool(&args, format, &progress))?
+}
+
+fn run_in_pool(args: &Args, format: ImageFormat, progress: &Progress) -> Result<Outcome> {
     let (field, view, baked) = args.march.field(&args.input)?;
     let (w, h) = args.size;
     let base = view.unwrap_or(SceneView {
@@ -293,9 +319,11 @@ pub fn run(args: Args) -> Result<Outcome> {
         shading,
         normals,
     };
+    progress.phase(&format!("rendering {w}x{h}"));
     let t0 = std::time::Instant::now();
-    let frame = render::render(&marcher, &camera, &cfg);
+    let frame = render::render_observed(&marcher, &camera, &cfg, Some(&progress.callback()));
     let seconds = t0.elapsed().as_secs_f64();
+    progress.phase("writing the image");
     render::write_frame(&args.output, &frame, aov)?;
     let s = frame.stats;
     let rps = if seconds > 0.0 {

@@ -1,6 +1,6 @@
-//! `sdfbake sweep INPUT --res 16,32,64,128,256 -o DIR [--json]`: bake INPUT at each
-//! resolution, measure each grid against the reference, and write `sweep.csv`, `sweep.md` and
-//! two PNG plots into DIR.
+//! `sdfbake sweep INPUT --res 16,32,64,128,256 -o DIR [--repeats N] [--json]`: bake INPUT at
+//! each resolution (timing the median of several bakes), measure each grid against the
+//! reference, and write `sweep.csv`, `sweep.md` and two PNG plots into DIR.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -9,6 +9,8 @@ use anyhow::{Context, Result, bail};
 use serde_json::json;
 
 use super::Outcome;
+use super::common::{DEFAULT_PAD, measured_scenes, with_threads};
+use super::progress::Progress;
 use sdfbake::bake::{bake_field, bake_mesh};
 use sdfbake::grid::{DenseGrid, GridSpec};
 use sdfbake::march::Method;
@@ -18,26 +20,53 @@ use sdfbake::measure::{ReferenceKind, plot};
 use sdfbake::render::Field;
 use sdfbake::sdf::scenes::{self, SceneView};
 
+/// The examples of `sdfbake sweep --help`.
+const EXAMPLES: &str = "Examples:
+  sdfbake sweep scene:torus --res 16,32,64,128 -o sweeps/torus
+  sdfbake sweep data/icosphere.obj --analytic scene:sphere --res 16,32,64 -o sweeps/ico
+  sdfbake sweep data/bunny.obj --res 32,64 --repeats 5 --threads 2 -o sweeps/bunny --json";
+
+fn input_help() -> String {
+    format!(
+        "A mesh file (.obj, .gltf, .glb; reference = exact mesh distance) or a scene ({}; reference = the analytic field)",
+        measured_scenes()
+    )
+}
+
 #[derive(clap::Args)]
+#[command(after_help = EXAMPLES)]
 pub struct Args {
-    /// A mesh file (.obj, .gltf, .glb; reference = exact mesh distance) or scene:NAME (sphere,
-    /// torus, box; reference = the analytic field).
+    #[arg(help = input_help())]
     input: String,
-    /// Resolutions: samples along the longest axis of each grid, comma-separated.
+    /// Resolutions: samples along the longest axis of each grid, comma-separated (the same
+    /// voxel size as `bake --res` with the same --pad).
     #[arg(long, value_delimiter = ',', default_value = "16,32,64,128,256")]
     res: Vec<u32>,
     /// Output directory (created if missing).
-    #[arg(short = 'o', long = "out", value_name = "DIR")]
-    out: PathBuf,
+    #[arg(short = 'o', long = "output", alias = "out", value_name = "DIR")]
+    output: PathBuf,
     /// Points per sample set.
     #[arg(long, default_value_t = 20_000)]
     samples: usize,
-    /// Near-surface band half-width, in voxels of each grid.
-    #[arg(long, default_value_t = 2.0, value_name = "VOXELS")]
-    band: f32,
+    /// Half-width of the band the near-surface error is measured in, in voxels of each grid
+    /// (a measuring band; not bake's storage --band).
+    #[arg(
+        long = "near-band",
+        alias = "band",
+        default_value_t = 2.0,
+        value_name = "VOXELS"
+    )]
+    near_band: f32,
     /// Padding around the input's box, in voxels of each grid.
-    #[arg(long, default_value_t = 4.0, value_name = "VOXELS")]
+    #[arg(long, default_value_t = DEFAULT_PAD, value_name = "VOXELS")]
     pad: f32,
+    /// Bakes per resolution at least; the reported bake time is their median, with min and max
+    /// (bakes under a quarter second repeat more, up to 25).
+    #[arg(long, default_value_t = 3, value_name = "N")]
+    repeats: u32,
+    /// Worker threads for the bakes, measurements and renders (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
     /// Seed of the sample sets.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -45,7 +74,8 @@ pub struct Args {
     /// tessellation and grid parts.
     #[arg(long, value_name = "scene:NAME")]
     analytic: Option<String>,
-    /// Print the rows and `convergence_order` as one JSON object instead of the human summary.
+    /// Print the rows and `convergence_order` as one JSON object instead of the human summary
+    /// (and no progress).
     #[arg(long)]
     json: bool,
 }
@@ -71,21 +101,35 @@ pub fn run(args: Args) -> Result<Outcome> {
     let cfg = SweepConfig {
         resolutions: args.res.clone(),
         samples: args.samples,
-        band_voxels: args.band,
+        band_voxels: args.near_band,
         seed: args.seed,
         gradient: true,
+        repeats: args.repeats,
+        ..SweepConfig::default()
     };
-    cfg.validate()?;
     if !(args.pad >= 0.0 && args.pad.is_finite()) {
         bail!("--pad {} must be a non-negative number of voxels", args.pad);
     }
+    // The real minimum first: the library's generic range check would say "2".
+    let min_res = GridSpec::min_res(args.pad);
+    if let Some(r) = args.res.iter().find(|&&r| r < min_res) {
+        bail!(sdfbake::Error::InvalidArgument(format!(
+            "--res {r} is too small: with --pad {} the smallest resolution is {min_res}",
+            args.pad
+        )));
+    }
+    cfg.validate()?;
     // The outputs first: a folder that cannot be made or written fails before any loading.
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("{}: cannot create the output directory", args.out.display()))?;
-    let csv_path = args.out.join("sweep.csv");
-    let md_path = args.out.join("sweep.md");
-    let res_png = args.out.join("error_vs_resolution.png");
-    let time_png = args.out.join("error_vs_bake_time.png");
+    std::fs::create_dir_all(&args.output).with_context(|| {
+        format!(
+            "{}: cannot create the output directory",
+            args.output.display()
+        )
+    })?;
+    let csv_path = args.output.join("sweep.csv");
+    let md_path = args.output.join("sweep.md");
+    let res_png = args.output.join("error_vs_resolution.png");
+    let time_png = args.output.join("error_vs_bake_time.png");
     for p in [&csv_path, &md_path, &res_png, &time_png] {
         sdfbake::grid::io::check_writable(p)?;
     }
@@ -118,21 +162,29 @@ pub fn run(args: Args) -> Result<Outcome> {
     let field = reference.field();
     let mesh_sdf = mesh_sdf.clone();
     let pad = args.pad;
-    let quiet = args.json;
+    let progress = Progress::new(!args.json, "sweep");
+    let n_res = args.res.len();
+    let mut row = 0usize;
+    let mut last_res = None;
     let mut bake = |res: u32| -> sdfbake::Result<Baked> {
+        if last_res != Some(res) {
+            row += 1;
+            last_res = Some(res);
+        }
         let spec = GridSpec::from_bounds_res(bounds, res, pad)?;
+        progress.phase(&format!(
+            "res {res} ({row} of {n_res}): baking {}x{}x{}",
+            spec.dims.x, spec.dims.y, spec.dims.z
+        ));
         let t0 = Instant::now();
         let grid = match &mesh_sdf {
-            Some(m) => bake_mesh(m, &spec, None).0,
-            None => bake_field(field, &spec, None),
+            Some(m) => bake_mesh(m, &spec, Some(&progress.callback())).0,
+            None => bake_field(field, &spec, Some(&progress.callback())),
         };
         let seconds = t0.elapsed().as_secs_f64();
-        if !quiet {
-            eprintln!(
-                "  res {res}: {}x{}x{} baked in {seconds:.3} s, measuring",
-                spec.dims.x, spec.dims.y, spec.dims.z
-            );
-        }
+        progress.phase(&format!(
+            "res {res} ({row} of {n_res}): measuring and rendering"
+        ));
         Ok(Baked {
             bytes: spec.dense_bytes(),
             grid,
@@ -141,14 +193,17 @@ pub fn run(args: Args) -> Result<Outcome> {
     };
     let view = view_for(&args.input, bounds);
     let render = |g: &DenseGrid| render_grid(g, view);
-    let sweep = sw::sweep(
-        &cfg,
-        &reference,
-        analytic.as_ref(),
-        &mut bake,
-        Some(&render),
-        None,
-    )?;
+    let sweep = with_threads(args.threads, || {
+        sw::sweep(
+            &cfg,
+            &reference,
+            analytic.as_ref(),
+            &mut bake,
+            Some(&render),
+            None,
+        )
+    })??;
+    progress.finish();
 
     let bake_note = match reference.kind {
         ReferenceKind::Analytic => "the analytic field sampled at every grid sample",
@@ -156,7 +211,8 @@ pub fn run(args: Args) -> Result<Outcome> {
     };
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let note = format!(
-        "Bake: {bake_note}, padding {pad} voxels. Measured {} on {} {} with {cores} threads available (sdfbake {}). Render: {RENDER_SIZE}x{RENDER_SIZE} sphere-traced primary rays of each grid (step d/sqrt 3), hits measured against the reference.",
+        "Bake: {bake_note}, padding {pad} voxels; bake time = median of at least {} bakes per resolution. Measured {} on {} {} with {cores} threads available (sdfbake {}). Render: {RENDER_SIZE}x{RENDER_SIZE} sphere-traced primary rays of each grid (step d/sqrt 3), hits measured against the reference.",
+        cfg.repeats,
         today_utc(),
         std::env::consts::OS,
         std::env::consts::ARCH,
@@ -184,6 +240,7 @@ pub fn run(args: Args) -> Result<Outcome> {
             "analytic": sweep.analytic,
             "config": sweep.config,
             "pad_voxels": pad,
+            "repeats": cfg.repeats,
             "rows": sweep.rows,
             "convergence_order": sweep.convergence_order(),
             "orders": sweep.orders,
@@ -192,15 +249,27 @@ pub fn run(args: Args) -> Result<Outcome> {
     } else {
         println!("{} against {}", args.input, sweep.reference);
         println!(
-            "  {:>5} {:>9} {:>9} {:>10} {:>10} {:>10}",
-            "res", "h", "bake s", "near max", "near RMS", "surf RMS"
+            "  {:>5} {:>9} {:>9} {:>19} {:>10} {:>10} {:>10}",
+            "res", "h", "bake s", "(min-max, bakes)", "near max", "near RMS", "surf RMS"
         );
         for r in &sweep.rows {
             println!(
-                "  {:>5} {:>9.5} {:>9.3} {:>10.3e} {:>10.3e} {:>10.3e}",
-                r.res, r.voxel_size, r.bake_seconds, r.near.max, r.near.rms, r.surface.rms
+                "  {:>5} {:>9.5} {:>9.4} {:>19} {:>10.3e} {:>10.3e} {:>10.3e}",
+                r.res,
+                r.voxel_size,
+                r.bake_seconds,
+                format!(
+                    "({:.4}-{:.4}, {})",
+                    r.bake_seconds_min, r.bake_seconds_max, r.bake_repeats
+                ),
+                r.near.max,
+                r.near.rms,
+                r.surface.rms
             );
         }
+        println!(
+            "  bake s: median of each resolution's bakes (a grid's error does not change between repeats)"
+        );
         match sweep.convergence_order() {
             Some(o) => println!("  convergence order (near-surface RMS): {o:.2}"),
             None => println!("  convergence order: needs two resolutions with non-zero error"),

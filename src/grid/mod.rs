@@ -62,16 +62,18 @@ impl GridSpec {
     /// padded box, and the box is centred in the grid.
     pub fn from_bounds_res(bounds: Aabb, res: u32, pad: f32) -> Result<Self> {
         check_bounds_pad(bounds, pad)?;
-        if !(2..=MAX_DIM).contains(&res) {
+        let min = Self::min_res(pad);
+        if res > MAX_DIM {
             return Err(Error::InvalidArgument(format!(
-                "resolution {res} must be between 2 and {MAX_DIM}"
+                "resolution {res} must be at most {MAX_DIM}"
             )));
         }
         let longest = bounds.size().max_element();
         let free = res as f32 - 1.0 - 2.0 * pad;
-        if free <= 0.0 {
+        if res < min || free <= 0.0 {
             return Err(Error::InvalidArgument(format!(
-                "resolution {res} leaves no room inside a padding of {pad} voxels per side"
+                "resolution {res} is too small: with a padding of {pad} voxels per side the smallest resolution is {min} (the padding takes {} voxels of the longest axis, and the box needs at least one)",
+                2.0 * pad
             )));
         }
         // A flat or point-like mesh still gets a usable voxel size.
@@ -96,6 +98,20 @@ impl GridSpec {
             spec.origin[axis] = bounds.center()[axis] - 0.5 * extent;
         }
         Ok(spec)
+    }
+
+    /// The smallest `res` [`GridSpec::from_bounds_res`] accepts with `pad` voxels of padding:
+    /// the padding takes `2 pad` voxel spans of the `res - 1` along the longest axis, and at
+    /// least one span must be left for the box itself, so `res > 1 + 2 pad` (and `res >= 2`).
+    /// Saturates at `u32::MAX` for a padding too large for any resolution.
+    #[must_use]
+    pub fn min_res(pad: f32) -> u32 {
+        let need = (1.0 + 2.0 * pad.max(0.0) as f64).floor() + 1.0;
+        if need.is_finite() && need < u32::MAX as f64 {
+            (need as u32).max(2)
+        } else {
+            u32::MAX
+        }
     }
 
     /// A grid with exactly `dims` samples whose voxel size is the smallest that fits `bounds`
@@ -457,6 +473,25 @@ mod tests {
         assert_eq!(s.position(3, 4, 5), Vec3::new(2.5, 4.0, 5.5));
         assert_eq!(s.index(1, 2, 3), 1 + 4 * (2 + 5 * 3));
         assert_eq!(s.coords(s.index(1, 2, 3)), UVec3::new(1, 2, 3));
+    }
+
+    #[test]
+    fn min_res_is_the_smallest_accepted_resolution() {
+        let b = Aabb::new(Vec3::ZERO, Vec3::new(2.0, 1.0, 0.5));
+        for pad in [0.0f32, 0.5, 1.0, 2.0, 2.5, 4.0, 7.3] {
+            // The oracle: try every resolution from 0 up.
+            let first = (0..64u32)
+                .find(|&r| GridSpec::from_bounds_res(b, r, pad).is_ok())
+                .unwrap();
+            assert_eq!(GridSpec::min_res(pad), first, "pad {pad}");
+            let e = GridSpec::from_bounds_res(b, first - 1, pad).unwrap_err();
+            assert!(
+                e.to_string()
+                    .contains(&format!("smallest resolution is {first}")),
+                "{e}"
+            );
+        }
+        assert_eq!(GridSpec::min_res(f32::MAX), u32::MAX);
     }
 
     #[test]

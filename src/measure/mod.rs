@@ -10,6 +10,8 @@
 //! - [`stats`]: [`compare`] gives [`ErrorStats`] (max, mean, RMS, wrong signs, `|grad| - 1`);
 //!   [`surface_error`] and [`normal_angle_error`] measure a renderer's hits;
 //!   [`convergence_order`] fits the slope of log error against log voxel size.
+//! - [`evaluation`]: the one error computation of a grid against a reference that `demo`,
+//!   `eval` and `sweep` share ([`grid_error`], [`ErrorSets`]).
 //! - [`chain`]: analytic -> mesh -> grid, tessellation and grid error apart.
 //! - [`reference`](mod@reference): built-in analytic scenes (`scene:sphere`, `scene:torus`, `scene:box`) and
 //!   the mesh distance reference.
@@ -17,6 +19,7 @@
 //!   writers; [`plot`]: the PNG plots.
 
 pub mod chain;
+pub mod evaluation;
 pub mod plot;
 pub mod reference;
 pub mod rng;
@@ -25,6 +28,7 @@ pub mod stats;
 pub mod sweep;
 
 pub use chain::{ChainSplit, split};
+pub use evaluation::{ErrorConfig, ErrorSets, GridError, SignFlips, grid_error, measure_box};
 pub use reference::{Feature, Reference, ReferenceKind};
 pub use samples::{SampleKind, SampleSet, evaluate, gradient_at, gradients};
 pub use stats::{

@@ -82,7 +82,11 @@ pub struct GradientStats {
 }
 
 /// How a field's values compare with a reference's over one sample set.
+///
+/// In JSON the sign counts are `null` when [`ErrorStats::signs`] is false (a set on the zero
+/// set, where the reference's sign is rounding noise).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[serde(into = "ErrorStatsJson")]
 pub struct ErrorStats {
     /// Points compared.
     pub count: usize,
@@ -110,6 +114,44 @@ pub struct ErrorStats {
     pub reference_inside: usize,
     /// `|grad f| - 1` over the same points, when asked for.
     pub gradient: Option<GradientStats>,
+    /// Whether the sign counts mean something: true from [`ErrorStats::from_values`], false
+    /// after [`ErrorStats::without_signs`].
+    pub signs: bool,
+}
+
+/// The JSON form of [`ErrorStats`]: the same fields, sign counts `null` where meaningless.
+#[derive(Serialize)]
+struct ErrorStatsJson {
+    count: usize,
+    max: f64,
+    max_at: Option<[f32; 3]>,
+    mean: f64,
+    rms: f64,
+    bias: f64,
+    wrong_sign: Option<usize>,
+    lost_inside: Option<usize>,
+    false_inside: Option<usize>,
+    reference_inside: Option<usize>,
+    gradient: Option<GradientStats>,
+}
+
+impl From<ErrorStats> for ErrorStatsJson {
+    fn from(e: ErrorStats) -> Self {
+        let sign = |v: usize| e.signs.then_some(v);
+        ErrorStatsJson {
+            count: e.count,
+            max: e.max,
+            max_at: e.max_at,
+            mean: e.mean,
+            rms: e.rms,
+            bias: e.bias,
+            wrong_sign: sign(e.wrong_sign),
+            lost_inside: sign(e.lost_inside),
+            false_inside: sign(e.false_inside),
+            reference_inside: sign(e.reference_inside),
+            gradient: e.gradient,
+        }
+    }
 }
 
 impl ErrorStats {
@@ -160,6 +202,22 @@ impl ErrorStats {
             false_inside,
             reference_inside,
             gradient: None,
+            signs: true,
+        }
+    }
+
+    /// The same statistics with the sign counts cleared and marked meaningless: for points on
+    /// the reference's zero set, whose reference values are zero up to rounding, so "the grid
+    /// has the other sign" says nothing about the grid.
+    #[must_use]
+    pub fn without_signs(self) -> ErrorStats {
+        ErrorStats {
+            wrong_sign: 0,
+            lost_inside: 0,
+            false_inside: 0,
+            reference_inside: 0,
+            signs: false,
+            ..self
         }
     }
 }

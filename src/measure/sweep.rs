@@ -13,10 +13,10 @@ use glam::Vec3;
 use serde::Serialize;
 
 use super::chain::{ChainSplit, split};
+use super::evaluation::{ErrorConfig, ErrorSets};
 use super::reference::{Feature, Reference, ReferenceKind};
-use super::samples::SampleSet;
 use super::stats::{
-    CompareOptions, ErrorStats, OrderFit, Summary, compare, compare_grouped, convergence_order,
+    CompareOptions, ErrorStats, OrderFit, Summary, compare_grouped, convergence_order,
     normal_angle_error, surface_error,
 };
 use crate::bake::bake_field;
@@ -37,7 +37,16 @@ pub struct SweepConfig {
     pub seed: u64,
     /// Measure `|grad| - 1` of each grid on the near-surface set (six evaluations per point).
     pub gradient: bool,
+    /// Bakes per resolution at least; the row's time is their median.
+    pub repeats: u32,
+    /// Small bakes repeat beyond `repeats` until their total time reaches this many seconds
+    /// (at most [`MAX_REPEATS`] bakes), so a bake of a few milliseconds is timed as well as a
+    /// long one.
+    pub min_bake_seconds: f64,
 }
+
+/// Most bakes of one resolution.
+pub const MAX_REPEATS: u32 = 25;
 
 impl Default for SweepConfig {
     fn default() -> Self {
@@ -47,6 +56,8 @@ impl Default for SweepConfig {
             band_voxels: 2.0,
             seed: 1,
             gradient: true,
+            repeats: 3,
+            min_bake_seconds: 0.25,
         }
     }
 }
@@ -76,6 +87,18 @@ impl SweepConfig {
             return Err(Error::InvalidArgument(
                 "the number of samples must be at least 1".into(),
             ));
+        }
+        if !(1..=MAX_REPEATS).contains(&self.repeats) {
+            return Err(Error::InvalidArgument(format!(
+                "repeats {} must be between 1 and {MAX_REPEATS}",
+                self.repeats
+            )));
+        }
+        if !(self.min_bake_seconds >= 0.0 && self.min_bake_seconds.is_finite()) {
+            return Err(Error::InvalidArgument(format!(
+                "minimum bake time {} must be a non-negative number of seconds",
+                self.min_bake_seconds
+            )));
         }
         if !(self.band_voxels > 0.0 && self.band_voxels.is_finite()) {
             return Err(Error::InvalidArgument(format!(
@@ -168,8 +191,14 @@ pub struct SweepRow {
     pub dims: [u32; 3],
     /// Voxel size (the `h` of the convergence fits), world units.
     pub voxel_size: f32,
-    /// Bake wall-clock seconds.
+    /// Bake wall-clock seconds: the median of `bake_repeats` bakes.
     pub bake_seconds: f64,
+    /// Fastest of the bakes.
+    pub bake_seconds_min: f64,
+    /// Slowest of the bakes.
+    pub bake_seconds_max: f64,
+    /// Bakes timed.
+    pub bake_repeats: u32,
     /// Bytes of the baked grid.
     pub bytes: u64,
     /// Near-surface band half-width, world units (`band_voxels * voxel_size`).
@@ -261,40 +290,32 @@ pub fn sweep(
     cfg.validate()?;
     let rf = reference.field();
     let b = reference.bounds;
-    let diag = b.diagonal().max(f32::MIN_POSITIVE);
-    let uniform = SampleSet::uniform(b, cfg.samples, cfg.seed);
-    let surface = SampleSet::on_surface(
-        rf,
-        b,
-        0.01 * diag,
-        cfg.samples,
-        cfg.seed.wrapping_add(1),
-        1e-6 * diag,
-    );
+    // The grids are baked around the reference's box with non-negative padding, so the shared
+    // error computation's box (the reference's box clipped to the grid) is that box for all.
+    let ecfg = ErrorConfig {
+        samples: cfg.samples,
+        band_voxels: cfg.band_voxels,
+        seed: cfg.seed,
+        gradient: cfg.gradient,
+    };
+    let sets = ErrorSets::new(reference, b, &ecfg, None);
     let mut rows = Vec::with_capacity(cfg.resolutions.len());
     for (i, &res) in cfg.resolutions.iter().enumerate() {
-        let baked = bake(res)?;
+        let (baked, timing) = bake_repeated(cfg, res, bake)?;
         let grid = &baked.grid;
         let spec = *grid.spec();
         let h = spec.voxel_size;
-        let band = cfg.band_voxels * h;
-        let sb = spec.sample_bounds();
-        let pb = b.padded(band);
-        let near_box = crate::aabb::Aabb::new(pb.min.max(sb.min), pb.max.min(sb.max));
-        let near = SampleSet::near_surface(rf, near_box, band, cfg.samples, cfg.seed + 2);
-        let near_opts = CompareOptions {
-            gradient_step: cfg.gradient.then_some(0.1 * h),
-        };
         let plain = CompareOptions::default();
-        let near_stats = compare(grid, rf, &near.points, &near_opts);
+        let measured = sets.measure(grid, &spec, reference, None);
+        let band = measured.band;
+        let near_points = &measured.near_points;
         let features = reference.has_features().then(|| {
             let radius = 2.0 * band + 4.0 * h;
-            let groups: Vec<usize> = near
-                .points
+            let groups: Vec<usize> = near_points
                 .iter()
                 .map(|&p| reference.feature(p, radius).map_or(3, Feature::index))
                 .collect();
-            let s = compare_grouped(grid, rf, &near.points, &groups, 3, &plain);
+            let s = compare_grouped(grid, rf, near_points, &groups, 3, &plain);
             FeatureErrors {
                 radius,
                 face: s[0],
@@ -304,7 +325,7 @@ pub fn sweep(
         });
         let chain = analytic.map(|a| {
             let ag = bake_field(a.field(), &spec, None);
-            split(a.field(), rf, grid, &ag, &near.points)
+            split(a.field(), rf, grid, &ag, near_points)
         });
         let render = render.map(|r| {
             let st = r(grid);
@@ -321,12 +342,15 @@ pub fn sweep(
             res,
             dims: spec.dims.to_array(),
             voxel_size: h,
-            bake_seconds: baked.seconds,
+            bake_seconds: timing.median,
+            bake_seconds_min: timing.min,
+            bake_seconds_max: timing.max,
+            bake_repeats: timing.count,
             bytes: baked.bytes,
             band,
-            near: near_stats,
-            uniform: compare(grid, rf, &uniform.points, &plain),
-            surface: compare(grid, rf, &surface.points, &plain),
+            near: measured.near,
+            uniform: measured.uniform,
+            surface: measured.surface,
             features,
             chain,
             render,
@@ -342,11 +366,65 @@ pub fn sweep(
         description: reference.description.clone(),
         analytic: analytic.map(|a| a.name.clone()),
         config: cfg.clone(),
-        surface_samples: surface.points.len(),
+        surface_samples: sets.surface.points.len(),
         scale: b.min.abs().max(b.max.abs()).max_element(),
         rows,
         orders,
     })
+}
+
+/// Median, fastest and slowest of a resolution's bakes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Timing {
+    /// Median seconds (the mean of the middle two for an even count).
+    pub median: f64,
+    /// Fastest.
+    pub min: f64,
+    /// Slowest.
+    pub max: f64,
+    /// Bakes timed.
+    pub count: u32,
+}
+
+impl Timing {
+    /// The timing of `seconds` (at least one value).
+    #[must_use]
+    pub fn of(seconds: &[f64]) -> Timing {
+        let mut v = seconds.to_vec();
+        v.sort_by(f64::total_cmp);
+        let n = v.len();
+        let median = match n {
+            0 => 0.0,
+            _ if n % 2 == 1 => v[n / 2],
+            _ => 0.5 * (v[n / 2 - 1] + v[n / 2]),
+        };
+        Timing {
+            median,
+            min: v.first().copied().unwrap_or(0.0),
+            max: v.last().copied().unwrap_or(0.0),
+            count: n as u32,
+        }
+    }
+}
+
+/// Bakes `res` `cfg.repeats` times, and more while the total stays under
+/// `cfg.min_bake_seconds` (up to [`MAX_REPEATS`]); keeps the last grid (bakes are
+/// deterministic, so every repeat gives the same grid).
+fn bake_repeated(
+    cfg: &SweepConfig,
+    res: u32,
+    bake: &mut dyn FnMut(u32) -> Result<Baked>,
+) -> Result<(Baked, Timing)> {
+    let mut times = Vec::new();
+    loop {
+        let baked = bake(res)?;
+        times.push(baked.seconds);
+        let total: f64 = times.iter().sum();
+        let n = times.len() as u32;
+        if n >= MAX_REPEATS || (n >= cfg.repeats && total >= cfg.min_bake_seconds) {
+            return Ok((baked, Timing::of(&times)));
+        }
+    }
 }
 
 fn fit_orders(rows: &[SweepRow]) -> Orders {
@@ -446,6 +524,18 @@ pub fn feature_verdict(s: &Sweep) -> Option<String> {
 /// count as that.
 pub const SMOOTH_ORDER_LOW: f64 = 1.7;
 
+/// `0.012 (0.011–0.014, 9×)`: median bake time, its range and the number of bakes.
+fn bake_time_text(r: &SweepRow) -> String {
+    if r.bake_repeats <= 1 {
+        format!("{:.3}", r.bake_seconds)
+    } else {
+        format!(
+            "{:.3} ({:.3}–{:.3}, {}×)",
+            r.bake_seconds, r.bake_seconds_min, r.bake_seconds_max, r.bake_repeats
+        )
+    }
+}
+
 fn fit_text(f: Option<OrderFit>) -> String {
     f.map_or("n/a".into(), |f| format!("{:.2}", f.order))
 }
@@ -459,6 +549,9 @@ fn csv_header(s: &Sweep) -> Vec<String> {
         "voxel_size",
         "bake_seconds",
         "grid_bytes",
+        "bake_seconds_min",
+        "bake_seconds_max",
+        "bake_repeats",
         "band",
         "near_count",
         "near_max",
@@ -524,6 +617,9 @@ fn csv_row(s: &Sweep, r: &SweepRow) -> Vec<String> {
         format!("{:e}", r.voxel_size),
         format!("{:e}", r.bake_seconds),
         r.bytes.to_string(),
+        format!("{:e}", r.bake_seconds_min),
+        format!("{:e}", r.bake_seconds_max),
+        r.bake_repeats.to_string(),
         format!("{:e}", r.band),
         r.near.count.to_string(),
         format!("{:e}", r.near.max),
@@ -628,24 +724,26 @@ pub fn markdown(s: &Sweep, title_note: &str) -> String {
         ))
     ));
     o.push_str(&format!(
-        "Errors are absolute, in world units, of the trilinear grid against the reference: **near** = {} points uniform within {} voxels of the surface (`|ref| < band`), **uniform** = {} points in the reference's box, **surface** = {} points on the zero set (shared by all rows). Seed {}. ‖∇‖−1 RMS is the RMS over the near set of the grid’s gradient norm minus 1 (central differences, step h/10; 0 for an exact distance field). Order = least-squares slope of log error against log h.\n\n",
+        "Errors are absolute, in world units, of the trilinear grid against the reference: **near** = {} points uniform within {} voxels of the surface (`|ref| < band`), **uniform** = {} points in the reference's box, **surface** = {} points on the zero set (shared by all rows). Seed {}. ‖∇‖−1 RMS is the RMS over the near set of the grid’s gradient norm minus 1 (central differences, step h/10; 0 for an exact distance field). Order = least-squares slope of log error against log h. Bake s = median of the row's bakes (at least {} each, more while a resolution's bakes total under {} s), with the fastest and slowest in brackets.\n\n",
         s.rows.first().map_or(c.samples, |r| r.near.count),
         c.band_voxels,
         s.rows.first().map_or(c.samples, |r| r.uniform.count),
         s.surface_samples,
-        c.seed
+        c.seed,
+        c.repeats,
+        c.min_bake_seconds
     ));
     o.push_str("| res | dims | h | bake s | MiB | near max | near mean | near RMS | wrong sign | ‖∇‖−1 RMS | uniform max | uniform RMS | surface max | surface RMS |\n");
     o.push_str("|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
     for r in &s.rows {
         o.push_str(&format!(
-            "| {} | {}×{}×{} | {:.4} | {:.3} | {:.2} | {:.2e} | {:.2e} | {:.2e} | {} | {} | {:.2e} | {:.2e} | {:.2e} | {:.2e} |\n",
+            "| {} | {}×{}×{} | {:.4} | {} | {:.2} | {:.2e} | {:.2e} | {:.2e} | {} | {} | {:.2e} | {:.2e} | {:.2e} | {:.2e} |\n",
             r.res,
             r.dims[0],
             r.dims[1],
             r.dims[2],
             r.voxel_size,
-            r.bake_seconds,
+            bake_time_text(r),
             r.bytes as f64 / (1024.0 * 1024.0),
             r.near.max,
             r.near.mean,
@@ -760,4 +858,57 @@ pub fn write_text(path: &Path, text: &str) -> Result<()> {
     write_atomic(path, |w| {
         w.write_all(text.as_bytes()).map_err(|e| Error::io(path, e))
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn timing_is_the_median_with_its_range() {
+        let t = Timing::of(&[0.3, 0.1, 0.2]);
+        assert_eq!((t.median, t.min, t.max, t.count), (0.2, 0.1, 0.3, 3));
+        assert_eq!(Timing::of(&[0.4, 0.1, 0.2, 0.3]).median, 0.25);
+    }
+
+    #[test]
+    fn small_bakes_repeat_until_the_time_floor() {
+        let spec =
+            crate::grid::GridSpec::new(glam::Vec3::ZERO, 1.0, glam::UVec3::splat(2)).unwrap();
+        let grid = DenseGrid::new(spec, vec![1.0; 8]).unwrap();
+        let mut calls = 0u32;
+        let mut bake = |_res: u32| -> Result<Baked> {
+            calls += 1;
+            Ok(Baked {
+                grid: grid.clone(),
+                seconds: 0.01,
+                bytes: 32,
+            })
+        };
+        let cfg = SweepConfig {
+            repeats: 3,
+            min_bake_seconds: 0.1,
+            ..SweepConfig::default()
+        };
+        // 0.01 s bakes: ten reach the 0.1 s floor (more than the 3 asked for).
+        let (_, t) = bake_repeated(&cfg, 8, &mut bake).unwrap();
+        assert!((10..=11).contains(&t.count), "{t:?}");
+        let cfg = SweepConfig {
+            repeats: 3,
+            min_bake_seconds: 0.0,
+            ..SweepConfig::default()
+        };
+        assert_eq!(bake_repeated(&cfg, 8, &mut bake).unwrap().1.count, 3);
+        let cfg = SweepConfig {
+            repeats: 1,
+            min_bake_seconds: 1e9,
+            ..SweepConfig::default()
+        };
+        assert_eq!(
+            bake_repeated(&cfg, 8, &mut bake).unwrap().1.count,
+            MAX_REPEATS
+        );
+        drop(bake);
+        assert!(calls > 0);
+    }
 }

@@ -128,6 +128,18 @@ const TILE: usize = 8;
 /// bands of rows, deterministic (each pixel depends only on its own ray).
 #[must_use]
 pub fn render(marcher: &Marcher<'_>, camera: &Camera, cfg: &RenderConfig) -> Frame {
+    render_observed(marcher, camera, cfg, None)
+}
+
+/// [`render`], calling `progress(bands done, bands)` after each band of 8 rows (from any
+/// thread). The frame is the same with or without the hook.
+#[must_use]
+pub fn render_observed(
+    marcher: &Marcher<'_>,
+    camera: &Camera,
+    cfg: &RenderConfig,
+    progress: Option<crate::bake::Progress<'_>>,
+) -> Frame {
     let (w, h) = (cfg.width, cfg.height);
     let n = w as usize * h as usize;
     let field = marcher.field();
@@ -149,6 +161,7 @@ pub fn render(marcher: &Marcher<'_>, camera: &Camera, cfg: &RenderConfig) -> Fra
             }
         }
         let normal_bands = split(&mut normals, band, bands);
+        let done = std::sync::atomic::AtomicU64::new(0);
         let shaded_bands = split(&mut shaded, band, bands);
         traces
             .par_chunks_mut(band)
@@ -180,6 +193,10 @@ pub fn render(marcher: &Marcher<'_>, camera: &Camera, cfg: &RenderConfig) -> Fra
                         }
                     }
                 }
+                if let Some(cb) = progress {
+                    let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                    cb(d, bands as u64);
+                }
             });
     }
     let stats = RenderStats::from_traces(&traces);
@@ -205,6 +222,19 @@ pub fn render_view(
     method: crate::march::Method,
     shade: bool,
 ) -> crate::Result<(Frame, Camera)> {
+    render_view_observed(field, view, width, height, method, shade, None)
+}
+
+/// [`render_view`] with a progress hook (see [`render_observed`]).
+pub fn render_view_observed(
+    field: &Field,
+    view: crate::sdf::scenes::SceneView,
+    width: u32,
+    height: u32,
+    method: crate::march::Method,
+    shade: bool,
+    progress: Option<crate::bake::Progress<'_>>,
+) -> crate::Result<(Frame, Camera)> {
     let camera = Camera::pinhole(view.eye, view.target, view.up, view.fov_degrees)?;
     let marcher = field.marcher(method)?;
     let shading = shade.then(|| {
@@ -223,5 +253,5 @@ pub fn render_view(
         shading,
         normals: Some(field.normal_h()),
     };
-    Ok((render(&marcher, &camera, &cfg), camera))
+    Ok((render_observed(&marcher, &camera, &cfg, progress), camera))
 }
