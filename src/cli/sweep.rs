@@ -114,7 +114,7 @@ pub fn run(args: Args) -> Result<Outcome> {
     let min_res = GridSpec::min_res(args.pad);
     if let Some(r) = args.res.iter().find(|&&r| r < min_res) {
         bail!(sdfbake::Error::InvalidArgument(format!(
-            "--res {r} is too small: with --pad {} the smallest resolution is {min_res}",
+            "--res: resolution {r} is too small: with a padding of {} voxels per side (--pad) the smallest resolution is {min_res}",
             args.pad
         )));
     }
