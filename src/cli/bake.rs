@@ -91,6 +91,8 @@ pub fn run(args: Args) -> Result<Outcome> {
         None => GridFormat::from_path(&args.output)?,
     };
     io::check_writable(&args.output)?;
+    // From the start: loading a large mesh takes seconds too, and a piped run shows it.
+    let progress = Progress::new(!args.json, "loading the mesh");
     let (m, _) = mesh::load(&args.mesh)?;
     let spec = spec_from_args(m.bounds(), args.res, args.dims, args.voxel, args.pad)?;
     if let Some(band) = args.band {
@@ -123,7 +125,7 @@ pub fn run(args: Args) -> Result<Outcome> {
             ),
             "use a coarser --res or --voxel",
         )?;
-        return run_sparse(&args, &m, &spec, band, format);
+        return run_sparse(&args, &m, &spec, band, format, progress);
     }
     let extra = match args.sign {
         SignMethod::PseudoNormal => 4,
@@ -153,7 +155,7 @@ pub fn run(args: Args) -> Result<Outcome> {
     };
 
     let t0 = Instant::now();
-    let progress = Progress::new(!args.json, "building the BVH and winding data");
+    progress.phase("building the BVH and winding data");
     let (grid, stats, prepare) = with_threads(args.threads, || {
         let tp = Instant::now();
         let sdf = MeshSdf::new(&m, args.sign);
@@ -162,8 +164,8 @@ pub fn run(args: Args) -> Result<Outcome> {
         let (g, s) = bake_mesh(&sdf, &spec, Some(&progress.callback()));
         (g, s, prepare)
     })?;
-    progress.finish();
     let seconds = t0.elapsed().as_secs_f64();
+    progress.phase("writing the grid");
 
     let (min, max) = grid.min_max();
     // Distances beyond the f32 range are legitimately infinite (meshes ~1e19 away); NaN would
@@ -173,6 +175,7 @@ pub fn run(args: Args) -> Result<Outcome> {
     }
     let meta = grid_meta(&args, &m);
     io::save(&args.output, &grid, &meta, format, value_type)?;
+    progress.finish();
     let bytes = std::fs::metadata(&args.output)
         .map(|md| md.len())
         .unwrap_or(0)
@@ -264,6 +267,7 @@ fn run_sparse(
     spec: &GridSpec,
     band: f32,
     format: GridFormat,
+    progress: Progress,
 ) -> Result<Outcome> {
     let value_type = if args.f16 {
         ValueType::F16
@@ -271,7 +275,7 @@ fn run_sparse(
         ValueType::F32
     };
     let t0 = Instant::now();
-    let progress = Progress::new(!args.json, "building the BVH and winding data");
+    progress.phase("building the BVH and winding data");
     let (grid, stats, prepare) = with_threads(args.threads, || -> sdfbake::Result<_> {
         let tp = Instant::now();
         let sdf = MeshSdf::new(m, args.sign);
@@ -280,9 +284,10 @@ fn run_sparse(
         let (g, s) = bake_mesh_sparse(&sdf, spec, band, Some(&progress.callback()))?;
         Ok((g, s, prepare))
     })??;
-    progress.finish();
     let seconds = t0.elapsed().as_secs_f64();
+    progress.phase("writing the grid");
     io::save_sparse(&args.output, &grid, &grid_meta(args, m), format, value_type)?;
+    progress.finish();
     let bytes = std::fs::metadata(&args.output)
         .map(|md| md.len())
         .unwrap_or(0);
