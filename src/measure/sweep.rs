@@ -908,7 +908,7 @@ mod tests {
             bake_repeated(&cfg, 8, &mut bake).unwrap().1.count,
             MAX_REPEATS
         );
-        drop(bake);
-        assert!(calls > 0);
+        // Every counted bake was a call of the closure.
+        assert!(calls >= 10 + 3 + MAX_REPEATS, "{calls}");
     }
 }
