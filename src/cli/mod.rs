@@ -31,7 +31,13 @@ pub enum Outcome {
 #[command(
     name = "sdfbake",
     version,
-    about = "Bake triangle meshes into exact signed distance fields, render them, measure the error"
+    about = "Bake triangle meshes into exact signed distance fields, render them, measure the error",
+    after_help = "Examples:
+  sdfbake demo                                     # bake, render and measure data/bunny.obj
+  sdfbake bake data/bunny.obj -o bunny.sdfb --res 256
+  sdfbake render bunny.sdfb -o bunny.png
+  sdfbake eval bunny.sdfb --reference data/bunny.obj
+  sdfbake <COMMAND> --help                         # each command's flags and examples"
 )]
 struct Cli {
     /// No progress output on stderr (results and errors are still printed).

@@ -131,10 +131,12 @@ impl Progress {
             };
         }
         if std::io::stderr().is_terminal() {
-            let bar = indicatif::ProgressBar::new(0);
+            // Length 1 at position 0 until the phase reports steps: indicatif shows a length
+            // of 0 as 100%.
+            let bar = indicatif::ProgressBar::new(1);
             bar.set_style(
                 indicatif::ProgressStyle::with_template(
-                    "{msg} [{bar:40}] {percent}% ({elapsed}, ETA {eta})",
+                    "{msg} [{wide_bar}] {percent}% ({elapsed}, ETA {eta})",
                 )
                 .expect("valid template")
                 .progress_chars("=> "),
@@ -182,8 +184,9 @@ impl Progress {
             Sink::Off => {}
             Sink::Bar(b) => {
                 b.set_message(label.to_string());
-                b.set_length(0);
                 b.reset();
+                b.set_length(1);
+                b.set_position(0);
             }
             Sink::Lines { state, .. } => {
                 if let Ok(mut l) = state.label.lock() {
