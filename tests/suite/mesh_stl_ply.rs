@@ -5,7 +5,7 @@
 //! (truncated, huge counts, NaN, bad index) exit with code 2 and name the file; `render`,
 //! `bake`, `query`, `eval` and `sweep` read STL/PLY and refuse other extensions by name.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

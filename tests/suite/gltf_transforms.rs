@@ -3,7 +3,7 @@
 //! (node.weights over mesh.weights) are applied to POSITION, dense and sparse targets alike.
 //! Oracles: glam's unit-quaternion TRS, and base + sum of w_i * d_i computed here in f64.
 
-mod common;
+use crate::common;
 
 use common::{GltfDoc, TempDir, tetrahedron, tetrahedron_doc};
 use glam::{DMat4, DQuat, DVec3, Vec3};
