@@ -145,15 +145,10 @@ fn sign_pseudo_normal(
 /// sample's parity is the number of crossings before it. Majority of the three axes.
 fn sign_ray_parity(sdf: &MeshSdf, spec: &GridSpec, values: &mut [f32]) -> SignStats {
     let d = spec.dims;
-    let h = spec.voxel_size;
     let mut votes = vec![0u8; values.len()];
-    let mb = sdf.mesh().bounds();
     for axis in 0..3 {
-        // Rays start a voxel before the row, or, when that is farther, just outside the mesh's
-        // box: ray parameters then keep the precision of the mesh's own size (a 1e30 grid
-        // around a unit box put every hit at t = 3e30 +- 1, which f32 cannot tell apart).
-        // Samples before the start have no crossing before them, as they should.
-        let start_at = mb.min[axis] - (0.5 * mb.size()[axis]).max(1e-3 * mb.diagonal());
+        // One ray per row, the row's scanline as `MeshSdf::scanline_ray` defines it, so that
+        // point queries cast the very same rays and agree with the bake.
         let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
         let (nu, nv, na) = (d[u], d[v], d[axis]);
         let row_votes: Vec<Vec<u32>> = (0..nu * nv)
@@ -163,11 +158,8 @@ fn sign_ray_parity(sdf: &MeshSdf, spec: &GridSpec, values: &mut [f32]) -> SignSt
                 let mut start = UVec3::ZERO;
                 start[u] = iu;
                 start[v] = iv;
-                let mut origin = spec.position(start.x, start.y, start.z);
-                origin[axis] = (origin[axis] - h).max(start_at);
-                let mut dir = Vec3::ZERO;
-                dir[axis] = 1.0;
-                sdf.ray_hits(origin, dir, hits);
+                let (origin, _) = sdf.scanline_ray(spec.position(start.x, start.y, start.z), axis);
+                sdf.ray_hits(origin, Vec3::AXES[axis], hits);
                 hits.sort_by(|a: &(f32, i32), b| a.0.total_cmp(&b.0));
                 let mut odd = Vec::new();
                 let mut h_i = 0;
@@ -177,7 +169,7 @@ fn sign_ray_parity(sdf: &MeshSdf, spec: &GridSpec, values: &mut [f32]) -> SignSt
                     // coordinates are close, so the difference is exact.
                     let mut s = start;
                     s[axis] = ia;
-                    let t = spec.position(s.x, s.y, s.z)[axis] - origin[axis];
+                    let (_, t) = sdf.scanline_ray(spec.position(s.x, s.y, s.z), axis);
                     while h_i < hits.len() && hits[h_i].0 < t {
                         h_i += 1;
                     }

@@ -76,8 +76,10 @@ pub enum SignMethod {
     /// shells (0.04% to 1.3%, 11.4% on beetle); inside overlapping parts (5.9% of cycloidal's
     /// 100 touching parts); and on double-sided sheets (7.9% of chair_model).
     PseudoNormal,
-    /// Parity of crossings along three fixed, skewed rays, majority vote: 1.42 M points/s on
-    /// armadillo, 1.01 M/s on igea. Right on closed meshes, inverted ones, and doubled sheets
+    /// Parity of crossings along the three axis scanlines through the point, from just
+    /// outside the mesh's box (see [`MeshSdf::scanline_ray`]; the dense bake casts the same rays
+    /// per grid row), majority vote. Speed measured with the earlier skewed point rays:
+    /// 1.42 M points/s on armadillo, 1.01 M/s on igea. Right on closed meshes, inverted ones, and doubled sheets
     /// (crossings pair up): 0 wrong on spot, armadillo, horse and chair_model. Wrong where rays
     /// escape through holes (0 to 0.6% on open meshes, 8.7% on beetle) and where parts overlap,
     /// since a point inside two parts sees an even count (0.43% of cycloidal).
@@ -150,7 +152,7 @@ impl PseudoNormals {
             let [a, b, c] = corners32.map(|p| p.as_dvec3());
             // A triangle without area has no normal: it adds nothing to its edges and corners
             // (see `is_inside` for points whose closest feature is only its own).
-            let n = if has_no_area(corners32) {
+            let n = if has_no_reliable_normal(corners32) {
                 glam::DVec3::ZERO
             } else {
                 (b - a).cross(c - a).normalize_or_zero()
@@ -212,17 +214,35 @@ impl PseudoNormals {
     }
 }
 
+/// True when the triangle's normal says nothing about the surface: no area by
+/// [`has_no_area`]'s relative test, or a width (twice the area over the longest edge) within a
+/// few f32 roundings of its coordinates. The second case is a collinear sliver whose middle
+/// corner was rounded off the line: its area is tiny but not zero, relative to its edges it can
+/// be far above `has_no_area`'s threshold when the edges are short against the coordinates
+/// (a sliver on a 0.15-long edge at 50 from the origin), and its normal points anywhere in
+/// the plane across the edge. Counted in the edge and vertex pseudo-normals, it turned them
+/// around and put outside points inside (issue 13).
+#[must_use]
+pub fn has_no_reliable_normal(corners: [Vec3; 3]) -> bool {
+    if has_no_area(corners) {
+        return true;
+    }
+    let [a, b, c] = corners.map(|p| p.as_dvec3());
+    let longest = (b - a).length().max((c - a).length()).max((c - b).length());
+    let width = (b - a).cross(c - a).length() / longest;
+    let scale = corners
+        .iter()
+        .map(|p| p.abs().max_element())
+        .fold(0.0f32, f32::max);
+    width <= SLIVER_ROUNDINGS * f64::from(f32::EPSILON) * f64::from(scale)
+}
+
+/// Widths up to this many f32 epsilons of the coordinates' magnitude count as rounding.
+const SLIVER_ROUNDINGS: f64 = 8.0;
+
 /// A pseudo-normal shorter than this fraction of its weight (the angle sum of a vertex, the face
 /// count of an edge) is treated as degenerate.
 const DEGENERATE_NORMAL: f64 = 0.05;
-
-/// Fixed, slightly skewed ray directions for [`SignMethod::RayParity`]: never parallel to
-/// axis-aligned faces, so grid-aligned geometry does not put rays in a triangle's plane.
-const PARITY_DIRS: [Vec3; 3] = [
-    Vec3::new(0.992_454_5, 0.122_461_9, 0.005_627_3),
-    Vec3::new(-0.071_574_9, 0.979_144, 0.190_113),
-    Vec3::new(0.108_402_5, -0.041_357_7, 0.993_246_4),
-];
 
 /// How a [`MeshSdf`] was prepared.
 #[derive(Clone, Copy, Debug)]
@@ -428,6 +448,25 @@ impl MeshSdf {
         sum
     }
 
+    /// The scanline of [`SignMethod::RayParity`] through `p` along `axis` (0, 1, 2 for x, y,
+    /// z): the ray's origin and the parameter of `p` on it (along the unit axis). The ray starts
+    /// just outside the mesh's box, half its size before it along `axis` (at least 1e-3 of its
+    /// diagonal), with `p`'s other two coordinates, so ray parameters keep the precision of the
+    /// mesh's own size (a 1e30 grid around a unit box put every hit at t = 3e30 +- 1, which f32
+    /// cannot tell apart). `p`'s parity is that of the crossings with parameter below its own;
+    /// a point before the start has none, as it should. The dense bake casts one such ray per
+    /// grid row and the point queries one per point and axis: the same origins, so the same
+    /// watertight crossing decisions and the same signs (they once used different rays, and
+    /// disagreed on thousands of samples of an open cup, issue 13).
+    #[must_use]
+    pub fn scanline_ray(&self, p: Vec3, axis: usize) -> (Vec3, f32) {
+        let mb = self.bounds;
+        let start = mb.min[axis] - (0.5 * mb.size()[axis]).max(1e-3 * mb.diagonal());
+        let mut origin = p;
+        origin[axis] = start;
+        (origin, p[axis] - start)
+    }
+
     /// Inside test for `p` whose closest point is `c`, by the configured method.
     ///
     /// A point outside the mesh's bounding box is outside for every method: a face of the box
@@ -475,9 +514,13 @@ impl MeshSdf {
                 }
             }
             SignMethod::RayParity => {
-                let odd = PARITY_DIRS
-                    .iter()
-                    .filter(|&&d| self.ray_crossings(p, d, stack).0 % 2 == 1)
+                let mut hits = Vec::new();
+                let odd = (0..3)
+                    .filter(|&axis| {
+                        let (origin, t) = self.scanline_ray(p, axis);
+                        self.ray_hits(origin, Vec3::AXES[axis], &mut hits);
+                        hits.iter().filter(|h| h.0 < t).count() % 2 == 1
+                    })
                     .count();
                 odd >= 2
             }
