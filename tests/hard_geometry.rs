@@ -155,7 +155,12 @@ fn open_mesh_signs_follow_the_exact_winding_number() {
         let sdf = MeshSdf::new(&m, method);
         assert!(!sdf.is_closed());
         let (grid, stats) = bake_mesh(&sdf, &spec, None);
-        assert_eq!(stats.sign.path, sdfbake::bake::sign::SignPath::Lattice);
+        let path = if method == SignMethod::Winding {
+            sdfbake::bake::sign::SignPath::Lattice
+        } else {
+            sdfbake::bake::sign::SignPath::Capped
+        };
+        assert_eq!(stats.sign.path, path);
         let worst = check_against_oracles(&method.to_string(), &m, &grid, |w| w > 0.5, margin);
         assert!(worst <= distance_tolerance(&m), "{method}: {worst}");
         // The mouth of the hole: inside below it (the winding number is close to 1 deep

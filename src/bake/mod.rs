@@ -3,6 +3,7 @@
 //! [`bake_field`] samples any [`Sdf`] at every grid sample (the grid of an analytic shape, used to
 //! measure pure grid error). [`dense::bake_mesh`] bakes the exact signed distance of a mesh.
 
+pub mod caps;
 pub mod dense;
 pub mod sign;
 pub mod sparse;

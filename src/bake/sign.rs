@@ -19,9 +19,14 @@
 //! across 0.5 inside without showing it at the corners unless it bends sharply, which the
 //! margin guards against; the tests compare this with per-sample evaluation on the corpus.
 
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use glam::Vec3;
 use rayon::prelude::*;
 
+use super::caps::Caps;
 use crate::grid::GridSpec;
+use crate::query::closest_point_triangle::closest_point_triangle;
 use crate::query::{MeshSdf, SignMethod};
 
 /// How a grid was signed.
@@ -29,8 +34,12 @@ use crate::query::{MeshSdf, SignMethod};
 pub enum SignPath {
     /// Free-space regions, one winding number each (closed meshes).
     Regions,
-    /// Winding numbers on a coarse lattice, per sample near the surface (open meshes).
+    /// Winding numbers on a coarse lattice, per sample near the surface (open meshes, exact
+    /// winding numbers).
     Lattice,
+    /// Holes capped by cones, free-space regions of mesh and caps, and the caps' own winding
+    /// number near them (open meshes, fast winding numbers; see [`super::caps`]).
+    Capped,
     /// Per-sample decisions made during the distance pass (pseudo-normals) or by scanlines
     /// (ray parity).
     PerSample,
@@ -91,10 +100,14 @@ pub fn sign_by_winding(
     method: SignMethod,
 ) -> SignStats {
     if sdf.is_closed() {
-        sign_regions(sdf, spec, values, method)
-    } else {
-        sign_lattice(sdf, spec, values, method)
+        return sign_regions(sdf, spec, values, method);
     }
+    if method == SignMethod::FastWinding
+        && let Some(caps) = Caps::build(sdf.mesh())
+    {
+        return sign_capped(sdf, spec, values, &caps);
+    }
+    sign_lattice(sdf, spec, values, method)
 }
 
 /// Root of `x` in a union-find forest (path halving).
@@ -125,17 +138,39 @@ struct RowRuns {
     min_u: f32,
 }
 
-fn sign_regions(
-    sdf: &MeshSdf,
-    spec: &GridSpec,
-    values: &mut [f32],
-    method: SignMethod,
-) -> SignStats {
+/// Free-space regions of a grid: runs along x, joined across y and z by union-find.
+struct Regions {
+    rows: Vec<RowRuns>,
+    /// First run id of every row (and the total at the end).
+    offset: Vec<u32>,
+    /// Region (index into `reps`) of every run.
+    run_region: Vec<u32>,
+    /// Per region: (u, sample index) of its sample farthest from the surface.
+    reps: Vec<(f32, usize)>,
+}
+
+impl Regions {
+    /// Calls `f(sample range of the row, region)` for every run of row `r`.
+    fn for_each_run(&self, r: usize, nx: usize, mut f: impl FnMut(std::ops::Range<usize>, u32)) {
+        let runs = &self.rows[r];
+        for (c, &start) in runs.starts.iter().enumerate() {
+            let end = runs.starts.get(c + 1).map_or(nx, |&e| e as usize);
+            f(
+                start as usize..end,
+                self.run_region[self.offset[r] as usize + c],
+            );
+        }
+    }
+}
+
+/// Labels the free-space regions of `u` (unsigned distances, or lower bounds of them, x
+/// fastest over `spec`): neighbours `a`, `b` are joined when `u(a) + u(b) > h`.
+fn label_regions(u: &[f32], spec: &GridSpec) -> Regions {
     let d = spec.dims;
     let (nx, ny, nz) = (d.x as usize, d.y as usize, d.z as usize);
     let h = max_sample_spacing(spec);
     let free = |a: f32, b: f32| a + b > h * (1.0 + FREE_MARGIN);
-    let rows: Vec<RowRuns> = values
+    let rows: Vec<RowRuns> = u
         .par_chunks(nx)
         .map(|row| {
             let mut starts = vec![0u32];
@@ -183,10 +218,7 @@ fn sign_regions(
                     union(&mut parent, offset[r1], offset[r2]);
                     continue;
                 }
-                let (ra, rb) = (
-                    &values[r1 * nx..(r1 + 1) * nx],
-                    &values[r2 * nx..(r2 + 1) * nx],
-                );
+                let (ra, rb) = (&u[r1 * nx..(r1 + 1) * nx], &u[r2 * nx..(r2 + 1) * nx]);
                 let (mut ca, mut cb) = (0usize, 0usize);
                 for i in 0..nx {
                     while ca + 1 < a.starts.len() && a.starts[ca + 1] as usize <= i {
@@ -204,29 +236,49 @@ fn sign_regions(
     }
     // One representative per region: its run-best sample farthest from the surface (lowest
     // run id on ties, so the choice is deterministic).
-    let mut rep: Vec<(u32, f32, usize)> = Vec::new(); // per root: (root, u, sample index)
+    let mut reps: Vec<(f32, usize)> = Vec::new();
     let mut rep_of_root = vec![u32::MAX; total as usize];
     for (r, row) in rows.iter().enumerate() {
-        for (c, &(i, u)) in row.best.iter().enumerate() {
+        for (c, &(i, ui)) in row.best.iter().enumerate() {
             let root = find(&mut parent, offset[r] + c as u32);
             let sample = r * nx + i as usize;
             match rep_of_root[root as usize] {
                 u32::MAX => {
-                    rep_of_root[root as usize] = rep.len() as u32;
-                    rep.push((root, u, sample));
+                    rep_of_root[root as usize] = reps.len() as u32;
+                    reps.push((ui, sample));
                 }
                 slot => {
-                    let e = &mut rep[slot as usize];
-                    if u > e.1 {
-                        *e = (root, u, sample);
+                    let e = &mut reps[slot as usize];
+                    if ui > e.0 {
+                        *e = (ui, sample);
                     }
                 }
             }
         }
     }
-    let inside: Vec<bool> = rep
+    let run_region: Vec<u32> = (0..total)
+        .map(|run| rep_of_root[find(&mut parent, run) as usize])
+        .collect();
+    Regions {
+        rows,
+        offset,
+        run_region,
+        reps,
+    }
+}
+
+fn sign_regions(
+    sdf: &MeshSdf,
+    spec: &GridSpec,
+    values: &mut [f32],
+    method: SignMethod,
+) -> SignStats {
+    let nx = spec.dims.x as usize;
+    let regions = label_regions(values, spec);
+    let inside: Vec<bool> = regions
+        .reps
         .par_iter()
-        .map_init(Vec::new, |stack, &(_, u, s)| {
+        .map_init(Vec::new, |stack, &(u, s)| {
             if u == 0.0 {
                 return false; // on the surface: the value is zero either way
             }
@@ -234,28 +286,19 @@ fn sign_regions(
             winding(sdf, method, spec.position(c.x, c.y, c.z), stack) > 0.5
         })
         .collect();
-    let run_inside: Vec<bool> = (0..total)
-        .map(|run| inside[rep_of_root[find(&mut parent, run) as usize] as usize])
-        .collect();
-    values
-        .par_chunks_mut(nx)
-        .zip(rows.par_iter())
-        .enumerate()
-        .for_each(|(r, (row, runs))| {
-            for (c, &start) in runs.starts.iter().enumerate() {
-                if !run_inside[offset[r] as usize + c] {
-                    continue;
-                }
-                let end = runs.starts.get(c + 1).map_or(nx, |&e| e as usize);
-                for v in &mut row[start as usize..end] {
+    values.par_chunks_mut(nx).enumerate().for_each(|(r, row)| {
+        regions.for_each_run(r, nx, |range, region| {
+            if inside[region as usize] {
+                for v in &mut row[range] {
                     *v = -*v;
                 }
             }
         });
+    });
     SignStats {
         path: SignPath::Regions,
-        winding_evaluations: rep.len() as u64,
-        regions: rep.len() as u64,
+        winding_evaluations: regions.reps.len() as u64,
+        regions: regions.reps.len() as u64,
     }
 }
 
@@ -397,5 +440,164 @@ fn sign_lattice(
         path: SignPath::Lattice,
         winding_evaluations: lat.len() as u64 + counts.iter().map(|c| c.0).sum::<u64>(),
         regions: counts.iter().map(|c| c.1).sum(),
+    }
+}
+
+/// What a region of mesh plus caps tells about its samples.
+#[derive(Clone, Copy)]
+enum CapRegion {
+    /// The integer winding number `k` of mesh plus caps: `w = k - w_caps` in the region.
+    K(i64),
+    /// No reliable `k` (the representative lies on the caps, or its winding number was not
+    /// near an integer): every sample is evaluated on its own.
+    Direct,
+}
+
+/// Brick edge, in samples, of the grid of cap bounds.
+const CAP_BRICK: u32 = 8;
+/// Samples decide by `k` alone where `|w_caps|` is bounded below `0.5 - CAP_MARGIN`, and by
+/// `k - w_caps` where that is farther than `CAP_MARGIN` from 0.5 (the fast winding numbers'
+/// error is below 0.02); elsewhere the mesh's winding number is evaluated.
+const CAP_MARGIN: f64 = 0.05;
+
+/// The open-mesh path of the fast winding method: regions of mesh plus caps (see
+/// [`super::caps`]). Distances to the caps enter the free-space test only within two voxels of
+/// the caps (exact there, bounded below by two voxels elsewhere), on a copy of the distances.
+fn sign_capped(sdf: &MeshSdf, spec: &GridSpec, values: &mut [f32], caps: &Caps) -> SignStats {
+    let d = spec.dims;
+    let (nx, ny) = (d.x as usize, d.y as usize);
+    let h = max_sample_spacing(spec);
+    let reach = 2.0 * h;
+    let mut u: Vec<f32> = values.par_iter().map(|&v| v.min(reach)).collect();
+    let cm = caps.mesh();
+    let cap_tris: Vec<[Vec3; 3]> = (0..cm.num_triangles()).map(|t| cm.triangle(t)).collect();
+    let boxes: Vec<(Vec3, Vec3)> = cap_tris
+        .iter()
+        .map(|t| {
+            let lo = t[0].min(t[1]).min(t[2]) - Vec3::splat(reach);
+            let hi = t[0].max(t[1]).max(t[2]) + Vec3::splat(reach);
+            (lo, hi)
+        })
+        .collect();
+    let inv = 1.0 / spec.voxel_size;
+    // Index ranges one sample wider than the box on each side: rounding of the positions
+    // cannot drop a sample within `reach` (any sample's exact cap distance is a valid value).
+    let lo_idx = |x: f32, a: usize| (((x - spec.origin[a]) * inv).floor() - 1.0).max(0.0) as u32;
+    let hi_idx = |x: f32, a: usize| {
+        (((x - spec.origin[a]) * inv).ceil() + 1.0)
+            .min((d[a] - 1) as f32)
+            .max(0.0) as u32
+    };
+    u.par_chunks_mut(nx * ny)
+        .enumerate()
+        .for_each(|(k, layer)| {
+            let z = spec.position(0, 0, k as u32).z;
+            for (&[a, b, c], &(lo, hi)) in cap_tris.iter().zip(&boxes) {
+                if z < lo.z || z > hi.z {
+                    continue;
+                }
+                let (i0, i1, j0, j1) = (
+                    lo_idx(lo.x, 0),
+                    hi_idx(hi.x, 0),
+                    lo_idx(lo.y, 1),
+                    hi_idx(hi.y, 1),
+                );
+                for j in j0..=j1 {
+                    for i in i0..=i1 {
+                        let p = spec.position(i, j, k as u32);
+                        let dist = closest_point_triangle(p, a, b, c).distance_squared.sqrt();
+                        let x = &mut layer[j as usize * nx + i as usize];
+                        if dist < *x {
+                            *x = dist;
+                        }
+                    }
+                }
+            }
+        });
+    let regions = label_regions(&u, spec);
+    drop(u);
+    let position = |s: usize| {
+        let c = spec.coords(s);
+        spec.position(c.x, c.y, c.z)
+    };
+    let status: Vec<CapRegion> = regions
+        .reps
+        .par_iter()
+        .map_init(Vec::new, |stack, &(ur, s)| {
+            if ur == 0.0 {
+                return CapRegion::Direct;
+            }
+            let p = position(s);
+            let w = sdf.winding_number(p, stack) + caps.winding_number(p, stack);
+            let k = w.round();
+            if (w - k).abs() > 0.25 {
+                CapRegion::Direct
+            } else {
+                CapRegion::K(k as i64)
+            }
+        })
+        .collect();
+    let bd = (d + (CAP_BRICK - 1)) / CAP_BRICK;
+    let bounds: Vec<f64> = (0..bd.x as usize * bd.y as usize * bd.z as usize)
+        .into_par_iter()
+        .map(|n| {
+            let n = n as u32;
+            let b = glam::UVec3::new(n % bd.x, (n / bd.x) % bd.y, n / (bd.x * bd.y));
+            let lo = b * CAP_BRICK;
+            let hi = (lo + CAP_BRICK - 1).min(d - 1);
+            caps.bound_in_box(
+                spec.position(lo.x, lo.y, lo.z),
+                spec.position(hi.x, hi.y, hi.z),
+                0.5 - CAP_MARGIN,
+            )
+        })
+        .collect();
+    let evals = AtomicU64::new(0);
+    values
+        .par_chunks_mut(nx)
+        .enumerate()
+        .for_each_init(Vec::new, |stack, (r, row)| {
+            let (j, k) = ((r % ny) as u32, (r / ny) as u32);
+            let brick_row = (j / CAP_BRICK + bd.y * (k / CAP_BRICK)) * bd.x;
+            let mut e = 0u64;
+            regions.for_each_run(r, nx, |range, region| {
+                let st = status[region as usize];
+                for i in range {
+                    if row[i] == 0.0 {
+                        continue;
+                    }
+                    let p = spec.position(i as u32, j, k);
+                    let inside = match st {
+                        CapRegion::Direct => {
+                            e += 1;
+                            sdf.winding_number(p, stack) > 0.5
+                        }
+                        CapRegion::K(kk) => {
+                            let bound = bounds[(brick_row + i as u32 / CAP_BRICK) as usize];
+                            if bound < 0.5 - CAP_MARGIN {
+                                kk >= 1
+                            } else {
+                                e += 1;
+                                let w = kk as f64 - caps.winding_number(p, stack);
+                                if (w - 0.5).abs() > CAP_MARGIN {
+                                    w > 0.5
+                                } else {
+                                    e += 1;
+                                    sdf.winding_number(p, stack) > 0.5
+                                }
+                            }
+                        }
+                    };
+                    if inside {
+                        row[i] = -row[i];
+                    }
+                }
+            });
+            evals.fetch_add(e, Ordering::Relaxed);
+        });
+    SignStats {
+        path: SignPath::Capped,
+        winding_evaluations: regions.reps.len() as u64 + evals.load(Ordering::Relaxed),
+        regions: regions.reps.len() as u64,
     }
 }

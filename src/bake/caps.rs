@@ -1,0 +1,281 @@
+//! Caps over the holes of an open mesh, so that open meshes can be signed by free-space regions
+//! like closed ones.
+//!
+//! The boundary of a mesh `S` (its edges whose uses in the two directions do not cancel, with
+//! their net direction and multiplicity, over the exact weld) is a 1-cycle: at every vertex as
+//! many boundary edges arrive as leave. A cone from one apex over each connected part of that
+//! cycle (triangle `(apex, v, u)` for every boundary edge `u -> v`) is a surface `C` whose
+//! boundary is the opposite cycle, so `S + C` has no boundary at all and its winding number is
+//! an integer off `S` and `C`. Winding numbers add over surfaces, so everywhere off both
+//!
+//! ```text
+//! w_S(p) = k(p) - w_C(p),   k(p) = w_{S+C}(p), an integer, constant in every free-space
+//!                           region of S + C.
+//! ```
+//!
+//! `|w_C|` is small away from the caps (a cone of area `A` whose corners lie in a ball of radius
+//! `r` around `c` subtends at most `A / (|p - c| - r)^2` steradians), so away from the caps the
+//! sign is `k >= 1`; near them `w_C` is evaluated, over the caps only, which are far fewer and
+//! simpler triangles than the mesh. This is the capping idea of the issue 3 notes ("cap each
+//! hole with a cone and propagate the closed part"); the identity is exact for any apex, the
+//! apex (the mean of the part's vertices) only decides how far the caps reach.
+
+use glam::{DVec3, Vec3};
+
+use crate::mesh::TriMesh;
+use crate::mesh::topology::{edge_uses, weld_exact, welded_triangles};
+use crate::query::bvh::MeshBvh;
+use crate::query::winding_number::{FastWinding, winding_number_exact};
+
+/// One connected part of the boundary and its cone.
+#[derive(Clone, Copy, Debug)]
+struct CapPart {
+    /// Centre of the ball holding every corner of the cone's triangles.
+    center: DVec3,
+    /// Its radius.
+    radius: f64,
+    /// Sum of the cone triangles' (unsigned) areas.
+    area: f64,
+}
+
+/// The cones over a mesh's holes, with a fast winding number over them.
+#[derive(Clone, Debug)]
+pub struct Caps {
+    mesh: TriMesh,
+    bvh: MeshBvh,
+    fast: FastWinding,
+    parts: Vec<CapPart>,
+    /// Per BVH node: box of its triangles (f64, from the corners) and their total area.
+    node_bounds: Vec<(DVec3, DVec3, f64)>,
+}
+
+impl Caps {
+    /// The caps of `mesh`, `None` when it has no boundary (every edge's uses cancel).
+    #[must_use]
+    pub fn build(mesh: &TriMesh) -> Option<Caps> {
+        let (weld, nweld) = weld_exact(mesh);
+        let tris = welded_triangles(mesh, &weld);
+        let mut pos = vec![Vec3::ZERO; nweld];
+        for (v, &w) in weld.iter().enumerate() {
+            pos[w as usize] = mesh.positions()[v];
+        }
+        // Net boundary edges: (from, to, multiplicity).
+        let mut edges: Vec<(u32, u32, u32)> = Vec::new();
+        for ((lo, hi), f, b) in edge_uses(&tris) {
+            if f > b {
+                edges.push((lo, hi, f - b));
+            } else if b > f {
+                edges.push((hi, lo, b - f));
+            }
+        }
+        if edges.is_empty() {
+            return None;
+        }
+        let mut parent: Vec<u32> = (0..nweld as u32).collect();
+        for &(u, v, _) in &edges {
+            super::sign::union(&mut parent, u, v);
+        }
+        // Group the edges by part, parts in order of their smallest vertex (deterministic).
+        let mut keyed: Vec<(u32, (u32, u32, u32))> = edges
+            .iter()
+            .map(|&e| (super::sign::find(&mut parent, e.0), e))
+            .collect();
+        keyed.sort_unstable();
+        let mut positions: Vec<Vec3> = pos.clone();
+        let mut cap_tris: Vec<[u32; 3]> = Vec::new();
+        let mut parts = Vec::new();
+        let mut s = 0;
+        while s < keyed.len() {
+            let root = keyed[s].0;
+            let mut e = s;
+            while e < keyed.len() && keyed[e].0 == root {
+                e += 1;
+            }
+            let group = &keyed[s..e];
+            let mut verts: Vec<u32> = group.iter().flat_map(|g| [g.1.0, g.1.1]).collect();
+            verts.sort_unstable();
+            verts.dedup();
+            let mean = verts
+                .iter()
+                .map(|&v| pos[v as usize].as_dvec3())
+                .sum::<DVec3>()
+                / verts.len() as f64;
+            let apex = mean.as_vec3();
+            let apex_id = positions.len() as u32;
+            positions.push(apex);
+            let c = apex.as_dvec3();
+            let mut radius: f64 = 0.0;
+            for &v in &verts {
+                radius = radius.max((pos[v as usize].as_dvec3() - c).length());
+            }
+            let mut area = 0.0;
+            for &(_, (u, v, m)) in group {
+                let (pu, pv) = (pos[u as usize].as_dvec3(), pos[v as usize].as_dvec3());
+                let a = 0.5 * (pv - c).cross(pu - c).length();
+                for _ in 0..m {
+                    cap_tris.push([apex_id, v, u]);
+                    area += a;
+                }
+            }
+            parts.push(CapPart {
+                center: c,
+                // Rounding of the corners to f32 is already in `pos`; a relative hair more
+                // keeps the ball conservative against the f64 sums above.
+                radius: radius * (1.0 + 1e-9) + 1e-30,
+                area,
+            });
+            s = e;
+        }
+        let mesh = TriMesh::new(positions, cap_tris).ok()?;
+        let bvh = MeshBvh::build(&mesh);
+        let fast = FastWinding::build(&bvh);
+        let node_bounds = bvh
+            .nodes
+            .iter()
+            .map(|n| {
+                let (mut lo, mut hi, mut area) = (DVec3::INFINITY, DVec3::NEG_INFINITY, 0.0);
+                for t in &bvh.tris[n.start as usize..n.end as usize] {
+                    let [a, b, c] = t.map(|v| v.as_dvec3());
+                    lo = lo.min(a).min(b).min(c);
+                    hi = hi.max(a).max(b).max(c);
+                    area += 0.5 * (b - a).cross(c - a).length();
+                }
+                (lo, hi, area)
+            })
+            .collect();
+        Some(Caps {
+            mesh,
+            bvh,
+            fast,
+            parts,
+            node_bounds,
+        })
+    }
+
+    /// The cap triangles as a mesh (the mesh's boundary vertices plus one apex per part).
+    #[must_use]
+    pub fn mesh(&self) -> &TriMesh {
+        &self.mesh
+    }
+
+    /// Connected parts of the boundary (one cone each).
+    #[must_use]
+    pub fn num_parts(&self) -> usize {
+        self.parts.len()
+    }
+
+    /// Fast winding number of the caps at `p` (Barill et al. 2018, as for the mesh).
+    #[must_use]
+    pub fn winding_number(&self, p: Vec3, stack: &mut Vec<u32>) -> f64 {
+        self.fast.winding_number(&self.bvh, p, stack)
+    }
+
+    /// Exact winding number of the caps at `p`.
+    #[must_use]
+    pub fn winding_number_exact(&self, p: Vec3) -> f64 {
+        winding_number_exact(&self.mesh, p)
+    }
+
+    /// An upper bound of `|w_C|` over the box `[min, max]`, or infinity once it reaches
+    /// `limit` (or the box touches a cap triangle's box): a sum of `A / (4 pi d^2)` over BVH
+    /// nodes of the caps, `A` the node's triangle area and `d` the distance between the boxes
+    /// (a triangle of area `A` at distance `d` or more subtends at most `A / d^2`), opening
+    /// nodes whose term is above `limit / 64`.
+    #[must_use]
+    pub fn bound_in_box(&self, min: Vec3, max: Vec3, limit: f64) -> f64 {
+        let (lo, hi) = (min.as_dvec3(), max.as_dvec3());
+        let mut sum = 0.0;
+        let mut stack = vec![0u32];
+        while let Some(n) = stack.pop() {
+            let (nlo, nhi, area) = self.node_bounds[n as usize];
+            if area == 0.0 {
+                continue;
+            }
+            let gap = (nlo - hi).max(lo - nhi).max(DVec3::ZERO);
+            let d2 = gap.length_squared();
+            let node = self.bvh.nodes[n as usize];
+            if d2 > 0.0 {
+                let c = area / (4.0 * std::f64::consts::PI * d2);
+                if c <= limit / 64.0 || node.is_leaf() {
+                    sum += c;
+                    if sum >= limit {
+                        return f64::INFINITY;
+                    }
+                    continue;
+                }
+            } else if node.is_leaf() {
+                return f64::INFINITY;
+            }
+            stack.push(node.right);
+            stack.push(n + 1);
+        }
+        sum
+    }
+
+    /// The same bound by parts (one ball per boundary part), the slow obvious twin of
+    /// [`Caps::bound_in_box`] for the tests.
+    #[must_use]
+    pub fn bound_in_box_by_parts(&self, min: Vec3, max: Vec3) -> f64 {
+        let (lo, hi) = (min.as_dvec3(), max.as_dvec3());
+        let mut sum = 0.0;
+        for part in &self.parts {
+            let d = (part.center - part.center.clamp(lo, hi)).length() - part.radius;
+            if d <= 0.0 {
+                return f64::INFINITY;
+            }
+            sum += part.area / (4.0 * std::f64::consts::PI * d * d);
+        }
+        sum
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::shapes::icosphere;
+
+    /// An icosphere with its top and a side window cut away: two holes.
+    fn holed_sphere() -> TriMesh {
+        let s = icosphere(1.0, 3).unwrap();
+        let tris: Vec<[u32; 3]> = (0..s.num_triangles())
+            .filter(|&t| {
+                let c = s.triangle(t).iter().copied().sum::<Vec3>() / 3.0;
+                c.y < 0.6 && !(c.x > 0.7 && c.z.abs() < 0.3 && c.y < 0.2)
+            })
+            .map(|t| s.triangles()[t])
+            .collect();
+        TriMesh::new(s.positions().to_vec(), tris).unwrap()
+    }
+
+    #[test]
+    fn mesh_plus_caps_has_integer_winding_numbers() {
+        let m = holed_sphere();
+        let caps = Caps::build(&m).expect("open");
+        assert_eq!(caps.num_parts(), 2);
+        let both = TriMesh::concat(&[&m, caps.mesh()]).unwrap();
+        let mut fractional = 0;
+        for i in 0..400 {
+            let f = |k: f32| ((i as f32 * k).fract() - 0.5) * 3.0;
+            let p = Vec3::new(f(0.618_034), f(0.414_214), f(0.732_051));
+            let w = winding_number_exact(&both, p);
+            assert!((w - w.round()).abs() < 1e-9, "{p}: {w}");
+            let ws = winding_number_exact(&m, p);
+            if (ws - ws.round()).abs() > 1e-3 {
+                fractional += 1;
+            }
+            // The bound holds where it is finite.
+            let wc = caps.winding_number_exact(p).abs();
+            assert!(wc <= caps.bound_in_box(p, p, 0.45) + 1e-12);
+            assert!(wc <= caps.bound_in_box_by_parts(p, p) + 1e-12);
+            let q = p + Vec3::splat(0.05);
+            for t in [0.0f32, 0.3, 1.0] {
+                let x = p + (q - p) * t;
+                assert!(
+                    caps.winding_number_exact(x).abs() <= caps.bound_in_box(p, q, 0.45) + 1e-12
+                );
+            }
+        }
+        assert!(fractional > 100, "{fractional}");
+        assert!(Caps::build(&icosphere(1.0, 1).unwrap()).is_none());
+    }
+}

@@ -1,0 +1,110 @@
+//! The capped sign path of open meshes (`bake::caps`, `SignPath::Capped`) against its slow
+//! twins: the fast winding number evaluated at every sample on its own, and the exact winding
+//! number (all solid angles, written here in f64) on a subset.
+
+mod common;
+
+use glam::Vec3;
+use sdfbake::bake::bake_mesh;
+use sdfbake::bake::sign::SignPath;
+use sdfbake::grid::GridSpec;
+use sdfbake::mesh::TriMesh;
+use sdfbake::mesh::shapes::icosphere;
+use sdfbake::query::{MeshSdf, SignMethod};
+
+fn winding_f64(m: &TriMesh, p: Vec3) -> f64 {
+    let q = p.as_dvec3();
+    let mut s = 0.0;
+    for t in 0..m.num_triangles() {
+        let [a, b, c] = m.triangle(t).map(|v| v.as_dvec3() - q);
+        let (la, lb, lc) = (a.length(), b.length(), c.length());
+        let det = a.dot(b.cross(c));
+        let den = la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb;
+        s += 2.0 * det.atan2(den);
+    }
+    s / (4.0 * std::f64::consts::PI)
+}
+
+/// Bakes `m` at `res` and checks every sample's sign against the per-sample fast winding number
+/// (where it is 0.02 or more from 1/2), and `exact` evenly spread samples against the exact
+/// winding number (same margin). Returns the number of samples checked against each.
+fn check(name: &str, m: &TriMesh, res: u32, exact: usize) -> (usize, usize) {
+    let sdf = MeshSdf::new(m, SignMethod::FastWinding);
+    assert!(!sdf.is_closed(), "{name}");
+    let spec = GridSpec::from_bounds_res(m.bounds(), res, 2.0).unwrap();
+    let (g, stats) = bake_mesh(&sdf, &spec, None);
+    assert_eq!(stats.sign.path, SignPath::Capped, "{name}");
+    let mut stack = Vec::new();
+    let (mut fast_checked, mut exact_checked) = (0, 0);
+    let n = g.values().len();
+    let every = (n / exact.max(1)).max(1);
+    for (s, &v) in g.values().iter().enumerate() {
+        if v == 0.0 {
+            continue;
+        }
+        let c = spec.coords(s);
+        let p = spec.position(c.x, c.y, c.z);
+        let w = sdf.winding_number(p, &mut stack);
+        if (w - 0.5).abs() > 0.02 {
+            fast_checked += 1;
+            assert_eq!(
+                v < 0.0,
+                w > 0.5,
+                "{name}: sample {c} at {p}: {v} but fast w = {w}"
+            );
+        }
+        if s % every == 0 {
+            let we = winding_f64(sdf.mesh(), p);
+            if (we - 0.5).abs() > 0.02 {
+                exact_checked += 1;
+                assert_eq!(
+                    v < 0.0,
+                    we > 0.5,
+                    "{name}: sample {c} at {p}: {v} but exact w = {we}"
+                );
+            }
+        }
+    }
+    (fast_checked, exact_checked)
+}
+
+#[test]
+fn capped_signs_of_open_spheres_match_the_winding_number() {
+    // An icosphere with a top hole and a side window, and a hemisphere cup.
+    let s = icosphere(1.0, 3).unwrap();
+    let keep = |f: &dyn Fn(Vec3) -> bool| {
+        let tris: Vec<[u32; 3]> = (0..s.num_triangles())
+            .filter(|&t| f(s.triangle(t).iter().copied().sum::<Vec3>() / 3.0))
+            .map(|t| s.triangles()[t])
+            .collect();
+        TriMesh::new(s.positions().to_vec(), tris).unwrap()
+    };
+    let holed = keep(&|c| c.y < 0.6 && !(c.x > 0.7 && c.z.abs() < 0.3 && c.y < 0.2));
+    let cup = keep(&|c| c.y < 0.05);
+    for (name, m) in [("holed sphere", holed), ("cup", cup)] {
+        for res in [17, 32] {
+            let (f, e) = check(name, &m, res, 2000);
+            assert!(f > 1000 && e > 200, "{name}: {f} {e}");
+        }
+    }
+}
+
+#[test]
+fn capped_signs_of_open_corpus_meshes_match_the_winding_number() {
+    let Some(dir) = common::corpus_dir() else {
+        return;
+    };
+    for name in [
+        "stanford-bunny.obj",
+        "beetle.obj",
+        "featuretype.obj",
+        "teapot.obj",
+        "suzanne.obj",
+        "2CylinderEngine.glb",
+    ] {
+        let (m, _) = sdfbake::mesh::load(dir.join(name)).unwrap();
+        let exact = if m.num_triangles() > 50_000 { 40 } else { 400 };
+        let (f, e) = check(name, &m, 24, exact);
+        assert!(f > 2000 && e > exact / 4, "{name}: {f} {e}");
+    }
+}
