@@ -40,6 +40,7 @@
 pub mod aabb;
 pub mod bake;
 pub mod error;
+pub mod extract;
 pub mod grid;
 pub mod march;
 pub mod measure;

@@ -22,6 +22,7 @@ pub mod reference;
 pub mod rng;
 pub mod samples;
 pub mod stats;
+pub mod surface;
 pub mod sweep;
 
 pub use chain::{ChainSplit, split};

@@ -4,6 +4,7 @@
 //! on construction (finite coordinates, indices in range, at least one triangle), plus a
 //! [`LoadReport`] saying what was read and what was skipped.
 
+pub mod export;
 pub mod gltf;
 pub mod obj;
 pub mod orient;

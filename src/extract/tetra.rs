@@ -1,0 +1,545 @@
+//! The marching-tetrahedra kernel: blocks of 8³ cells of the padded lattice in parallel, one
+//! vertex per crossed lattice edge, merged by edge key (see the module docs of
+//! [`crate::extract`] for why it is watertight, manifold and deterministic).
+
+use glam::{DVec3, IVec3, UVec3, Vec3};
+use rayon::prelude::*;
+
+use super::Extraction;
+use crate::grid::sparse::{BRICK, SparseGrid, brick_dims};
+use crate::grid::{DenseGrid, GridSpec};
+
+/// Cells per block edge.
+const B: u32 = 8;
+/// Samples per block edge (the cells' far corners included).
+const S: usize = B as usize + 1;
+
+/// What the kernel needs of a grid.
+pub(super) trait Lattice: Sync {
+    fn spec(&self) -> &GridSpec;
+    /// Value of real sample `[i, j, k]` (in range). Its class (`< iso` or not) must be right;
+    /// its magnitude only matters where a neighbour has the other class.
+    fn value(&self, i: u32, j: u32, k: u32) -> f32;
+    /// False only when no cell of padded block `b` can have a sign change.
+    fn block_may_cross(&self, b: UVec3) -> bool;
+}
+
+pub(super) struct DenseLattice<'a> {
+    grid: &'a DenseGrid,
+}
+
+impl<'a> DenseLattice<'a> {
+    pub(super) fn new(grid: &'a DenseGrid, _iso: f32) -> Self {
+        DenseLattice { grid }
+    }
+}
+
+impl Lattice for DenseLattice<'_> {
+    fn spec(&self) -> &GridSpec {
+        self.grid.spec()
+    }
+    #[inline]
+    fn value(&self, i: u32, j: u32, k: u32) -> f32 {
+        self.grid.value_at_index(i, j, k)
+    }
+    fn block_may_cross(&self, _b: UVec3) -> bool {
+        true
+    }
+}
+
+pub(super) struct SparseLattice<'a> {
+    grid: &'a SparseGrid,
+    iso: f32,
+    /// Per brick (x fastest): `None` for a dense brick, else whether its samples are inside.
+    empty_inside: Vec<Option<bool>>,
+    bdims: UVec3,
+}
+
+impl<'a> SparseLattice<'a> {
+    pub(super) fn new(grid: &'a SparseGrid, iso: f32) -> Self {
+        let bdims = brick_dims(grid.spec().dims);
+        let mut empty_inside = Vec::with_capacity((bdims.x * bdims.y * bdims.z) as usize);
+        for bz in 0..bdims.z {
+            for by in 0..bdims.y {
+                for bx in 0..bdims.x {
+                    let s = UVec3::new(bx, by, bz) * BRICK;
+                    empty_inside.push(
+                        grid.empty_bound(s.x, s.y, s.z)
+                            .map(|v| v.is_sign_negative()),
+                    );
+                }
+            }
+        }
+        SparseLattice {
+            grid,
+            iso,
+            empty_inside,
+            bdims,
+        }
+    }
+}
+
+impl Lattice for SparseLattice<'_> {
+    fn spec(&self) -> &GridSpec {
+        self.grid.spec()
+    }
+    #[inline]
+    fn value(&self, i: u32, j: u32, k: u32) -> f32 {
+        if let Some(v) = self.grid.stored(i, j, k) {
+            return v;
+        }
+        // An empty brick's samples take its sign: a lower bound of -0.0 would otherwise read
+        // as outside.
+        let b = self.grid.empty_bound(i, j, k).unwrap_or(0.0);
+        if b.is_sign_negative() {
+            b.min(next_toward(self.iso, f32::NEG_INFINITY))
+        } else {
+            b.max(self.iso)
+        }
+    }
+    fn block_may_cross(&self, b: UVec3) -> bool {
+        // Padded block `b` covers real samples `8b - 1 ..= 8b + 7`: bricks `b - 1` and `b` per
+        // axis, or the virtual outside layer past either end of the grid.
+        let n = self.grid.spec().dims;
+        let mut class: Option<bool> = None;
+        let mut same = |c: bool| match class {
+            None => {
+                class = Some(c);
+                true
+            }
+            Some(x) => x == c,
+        };
+        let mut ranges = [(0u32, 0u32); 3];
+        let mut touches_outside = false;
+        for a in 0..3 {
+            let lo = (b[a] * B) as i64 - 1;
+            let hi = (b[a] * B + B - 1) as i64;
+            if lo < 0 || hi >= n[a] as i64 {
+                touches_outside = true;
+            }
+            let lo = lo.max(0) as u32;
+            let hi = (hi as u32).min(n[a] - 1);
+            ranges[a] = (lo / BRICK, hi / BRICK);
+        }
+        if touches_outside && !same(false) {
+            return true;
+        }
+        for bz in ranges[2].0..=ranges[2].1 {
+            for by in ranges[1].0..=ranges[1].1 {
+                for bx in ranges[0].0..=ranges[0].1 {
+                    let i = bx + self.bdims.x * (by + self.bdims.y * bz);
+                    match self.empty_inside[i as usize] {
+                        None => return true,
+                        Some(c) => {
+                            if !same(c) {
+                                return true;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        false
+    }
+}
+
+/// The next `f32` after `x` in the direction of `toward` (`x` itself when equal or NaN).
+#[inline]
+fn next_toward(x: f32, toward: f32) -> f32 {
+    if x.is_nan() || toward.is_nan() || x == toward {
+        return x;
+    }
+    if x == 0.0 {
+        let tiny = f32::from_bits(1);
+        return if toward > 0.0 { tiny } else { -tiny };
+    }
+    let bits = x.to_bits();
+    let up = (toward > x) == (x > 0.0);
+    f32::from_bits(if up { bits + 1 } else { bits - 1 })
+}
+
+/// The six tetrahedra of the Kuhn split: corners (as cell-corner indices `i + 2j + 4k`)
+/// `0, e_a, e_a + e_b, 7` for each ordering `(a, b, c)` of the axes.
+const TETS: [[u8; 4]; 6] = [
+    [0, 1, 3, 7],
+    [0, 1, 5, 7],
+    [0, 2, 3, 7],
+    [0, 2, 6, 7],
+    [0, 4, 5, 7],
+    [0, 4, 6, 7],
+];
+
+#[inline]
+fn corner_offset(c: u8) -> IVec3 {
+    IVec3::new((c & 1) as i32, ((c >> 1) & 1) as i32, ((c >> 2) & 1) as i32)
+}
+
+/// Sign of `det(b - a, c - a, d - a)` for lattice corners.
+#[inline]
+fn orient(a: u8, b: u8, c: u8, d: u8) -> bool {
+    let (a, b, c, d) = (
+        corner_offset(a),
+        corner_offset(b),
+        corner_offset(c),
+        corner_offset(d),
+    );
+    (b - a).dot((c - a).cross(d - a)) > 0
+}
+
+/// One block's output: vertices keyed by lattice edge, triangles over local vertex indices.
+#[derive(Default)]
+struct BlockOut {
+    keys: Vec<u64>,
+    positions: Vec<Vec3>,
+    caps: Vec<bool>,
+    triangles: Vec<[u32; 3]>,
+}
+
+struct Ctx<'a, L: Lattice> {
+    lattice: &'a L,
+    iso: f32,
+    /// Real dims.
+    n: UVec3,
+    origin: DVec3,
+    h: f64,
+}
+
+impl<L: Lattice> Ctx<'_, L> {
+    fn padded_key(&self, q: UVec3, d: u8) -> u64 {
+        let (px, py) = (self.n.x as u64 + 2, self.n.y as u64 + 2);
+        ((q.x as u64 + px * (q.y as u64 + py * q.z as u64)) << 3) | d as u64
+    }
+
+    fn world(&self, q: DVec3) -> Vec3 {
+        (self.origin + (q - DVec3::ONE) * self.h).as_vec3()
+    }
+
+    fn block(&self, b: UVec3, cache: &mut Vec<u32>) -> BlockOut {
+        let out = BlockOut::default();
+        if !self.lattice.block_may_cross(b) {
+            return out;
+        }
+        let n = self.n;
+        let base = b * B;
+        // Padded cells go from 0 to n (n + 1 per axis).
+        let cells = (n + UVec3::ONE - base).min(UVec3::splat(B));
+        let samples = cells + UVec3::ONE;
+        let mut vals = [0.0f32; S * S * S];
+        let mut virt = [false; S * S * S];
+        let outside = self.iso + self.h as f32;
+        let (mut any_in, mut any_out) = (false, false);
+        for z in 0..samples.z {
+            for y in 0..samples.y {
+                for x in 0..samples.x {
+                    let q = base + UVec3::new(x, y, z);
+                    let li = x as usize + S * (y as usize + S * z as usize);
+                    let is_virtual = q.cmpeq(UVec3::ZERO).any() || q.cmpgt(n).any();
+                    let v = if is_virtual {
+                        outside
+                    } else {
+                        self.lattice.value(q.x - 1, q.y - 1, q.z - 1)
+                    };
+                    vals[li] = v;
+                    virt[li] = is_virtual;
+                    if v < self.iso {
+                        any_in = true;
+                    } else {
+                        any_out = true;
+                    }
+                }
+            }
+        }
+        if !(any_in && any_out) {
+            return out;
+        }
+        cache.clear();
+        cache.resize(S * S * S * 8, u32::MAX);
+        let (mut keys, mut positions, mut caps) = (Vec::new(), Vec::new(), Vec::new());
+        let mut triangles: Vec<[u32; 3]> = Vec::new();
+        let lidx = |p: UVec3| p.x as usize + S * (p.y as usize + S * p.z as usize);
+        for z in 0..cells.z {
+            for y in 0..cells.y {
+                for x in 0..cells.x {
+                    let l = UVec3::new(x, y, z);
+                    let mut inside = [false; 8];
+                    let mut mask = 0u8;
+                    for (c, ins) in inside.iter_mut().enumerate() {
+                        let o = corner_offset(c as u8).as_uvec3();
+                        *ins = vals[lidx(l + o)] < self.iso;
+                        mask |= (*ins as u8) << c;
+                    }
+                    if mask == 0 || mask == 255 {
+                        continue;
+                    }
+                    for tet in &TETS {
+                        let tin = tet.map(|c| inside[c as usize]);
+                        let count = tin.iter().filter(|&&x| x).count();
+                        if count == 0 || count == 4 {
+                            continue;
+                        }
+                        let mut vert = |u: u8, v: u8| -> u32 {
+                            let (lo, hi) = if u & v == u { (u, v) } else { (v, u) };
+                            let d = lo ^ hi;
+                            let lo_local = l + corner_offset(lo).as_uvec3();
+                            let slot = lidx(lo_local) * 8 + d as usize;
+                            if cache[slot] == u32::MAX {
+                                let (p, cap) = self.vertex(&vals, &virt, lo_local, d, base);
+                                cache[slot] = positions.len() as u32;
+                                keys.push(self.padded_key(base + lo_local, d));
+                                positions.push(p);
+                                caps.push(cap);
+                            }
+                            cache[slot]
+                        };
+                        if count == 1 || count == 3 {
+                            // The corner on its own side: a triangle around it.
+                            let lone_inside = count == 1;
+                            let i = (0..4).find(|&k| tin[k] == lone_inside).unwrap_or(0);
+                            let ci = tet[i];
+                            let [cj, ck, cl] = [1, 2, 3].map(|k| tet[(i + k) % 4]);
+                            let a = vert(ci, cj);
+                            let bb = vert(ci, ck);
+                            let c = vert(ci, cl);
+                            // Normal away from `ci` when it is inside, towards it when outside.
+                            let away = orient(ci, cj, ck, cl);
+                            if away == lone_inside {
+                                triangles.push([a, bb, c]);
+                            } else {
+                                triangles.push([a, c, bb]);
+                            }
+                        } else {
+                            let (mut ins, mut outs) = ([0u8; 2], [0u8; 2]);
+                            let (mut ni, mut no) = (0, 0);
+                            for k in 0..4 {
+                                if tin[k] {
+                                    ins[ni] = tet[k];
+                                    ni += 1;
+                                } else {
+                                    outs[no] = tet[k];
+                                    no += 1;
+                                }
+                            }
+                            let ([a, b2], [c, d]) = (ins, outs);
+                            let ac = vert(a, c);
+                            let ad = vert(a, d);
+                            let bd = vert(b2, d);
+                            let bc = vert(b2, c);
+                            // Both triangles point away from the inside corners; the two
+                            // orientation tests are the same determinant (-orient(a, b, d, c)).
+                            if orient(a, c, d, b2) {
+                                triangles.push([ac, ad, bd]);
+                                triangles.push([ac, bd, bc]);
+                            } else {
+                                triangles.push([ac, bd, ad]);
+                                triangles.push([ac, bc, bd]);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        BlockOut {
+            keys,
+            positions,
+            caps,
+            triangles,
+        }
+    }
+
+    /// The vertex on lattice edge `lo -> lo + d` (block-local lower sample `lo`, direction bits
+    /// `d`): the root of the trilinear interpolant along the edge, moved off the end samples
+    /// when it rounds onto them. Also says whether it is a cap vertex (a virtual sample is
+    /// involved).
+    fn vertex(
+        &self,
+        vals: &[f32; S * S * S],
+        virt: &[bool; S * S * S],
+        lo: UVec3,
+        d: u8,
+        base: UVec3,
+    ) -> (Vec3, bool) {
+        let lidx = |p: UVec3| p.x as usize + S * (p.y as usize + S * p.z as usize);
+        let dv = corner_offset(d).as_uvec3();
+        let a = vals[lidx(lo)];
+        let bv = vals[lidx(lo + dv)];
+        // The samples the interpolant along this segment depends on: the corners lo + s for
+        // every subset s of d (two on a cell edge, four on a face diagonal, eight on the main
+        // diagonal).
+        let mut subsets = [0u8; 8];
+        let mut ns = 0;
+        for s in 0..8u8 {
+            if s & !d == 0 {
+                subsets[ns] = s;
+                ns += 1;
+            }
+        }
+        let subsets = &subsets[..ns];
+        let mut cap = false;
+        let mut finite = true;
+        for &s in subsets {
+            let i = lidx(lo + corner_offset(s).as_uvec3());
+            cap |= virt[i];
+            finite &= vals[i].is_finite();
+        }
+        let iso = self.iso as f64;
+        let a_in = a < self.iso;
+        let t = if cap || !finite || subsets.len() == 2 {
+            let (a64, b64) = (a as f64, bv as f64);
+            if a.is_finite() && bv.is_finite() {
+                ((iso - a64) / (b64 - a64)).clamp(0.0, 1.0)
+            } else if a.is_finite() && bv.is_infinite() {
+                0.0
+            } else if a.is_infinite() && bv.is_finite() {
+                1.0
+            } else {
+                0.5
+            }
+        } else {
+            // Bisection on the exact multilinear polynomial: f(0) and f(1) are on opposite
+            // sides, so a root is bracketed; 60 halvings reach f64 resolution.
+            let mut corner = [(0u8, 0.0f64); 8];
+            for (c, &s) in corner.iter_mut().zip(subsets) {
+                *c = (s, vals[lidx(lo + corner_offset(s).as_uvec3())] as f64);
+            }
+            let corner = &corner[..ns];
+            let f = |t: f64| {
+                let mut acc = 0.0;
+                for &(s, v) in corner {
+                    let mut w = 1.0;
+                    for axis in 0..3 {
+                        if d >> axis & 1 == 1 {
+                            w *= if s >> axis & 1 == 1 { t } else { 1.0 - t };
+                        }
+                    }
+                    acc += w * v;
+                }
+                acc
+            };
+            let (mut t0, mut t1) = (0.0f64, 1.0f64);
+            for _ in 0..60 {
+                let m = 0.5 * (t0 + t1);
+                if (f(m) < iso) == a_in {
+                    t0 = m;
+                } else {
+                    t1 = m;
+                }
+            }
+            0.5 * (t0 + t1)
+        };
+        let q = (base + lo).as_dvec3();
+        let dd = corner_offset(d).as_dvec3();
+        let mut p = self.world(q + dd * t);
+        let pl = self.world(q);
+        let pu = self.world(q + dd);
+        for axis in 0..3 {
+            if d >> axis & 1 == 1 {
+                if p[axis] == pl[axis] {
+                    p[axis] = next_toward(pl[axis], pu[axis]);
+                } else if p[axis] == pu[axis] {
+                    p[axis] = next_toward(pu[axis], pl[axis]);
+                }
+            }
+        }
+        (p, cap)
+    }
+}
+
+/// Extracts the iso-surface of `lattice` (see [`crate::extract`]).
+pub(super) fn extract<L: Lattice>(lattice: &L, iso: f32) -> Extraction {
+    let spec = *lattice.spec();
+    let ctx = Ctx {
+        lattice,
+        iso,
+        n: spec.dims,
+        origin: spec.origin.as_dvec3(),
+        h: spec.voxel_size as f64,
+    };
+    let nb = (spec.dims + UVec3::ONE).map(|c| c.div_ceil(B));
+    let total = nb.x as usize * nb.y as usize * nb.z as usize;
+    let blocks: Vec<BlockOut> = (0..total)
+        .into_par_iter()
+        .map_init(Vec::new, |cache, i| {
+            let b = UVec3::new(
+                (i % nb.x as usize) as u32,
+                ((i / nb.x as usize) % nb.y as usize) as u32,
+                (i / (nb.x as usize * nb.y as usize)) as u32,
+            );
+            ctx.block(b, cache)
+        })
+        .collect();
+    let blocks_visited = (0..total)
+        .filter(|&i| {
+            let b = UVec3::new(
+                (i % nb.x as usize) as u32,
+                ((i / nb.x as usize) % nb.y as usize) as u32,
+                (i / (nb.x as usize * nb.y as usize)) as u32,
+            );
+            lattice.block_may_cross(b)
+        })
+        .count();
+    // Merge: one id per edge key, in key order (independent of scheduling).
+    let mut entries: Vec<(u64, u32, u32)> = Vec::new();
+    for (bi, b) in blocks.iter().enumerate() {
+        for (li, &k) in b.keys.iter().enumerate() {
+            entries.push((k, bi as u32, li as u32));
+        }
+    }
+    entries.par_sort_unstable_by_key(|e| e.0);
+    let mut remap: Vec<Vec<u32>> = blocks.iter().map(|b| vec![0; b.keys.len()]).collect();
+    let mut positions = Vec::new();
+    let mut cap_vertices = 0;
+    let mut last = None;
+    for &(k, bi, li) in &entries {
+        if last != Some(k) {
+            last = Some(k);
+            let b = &blocks[bi as usize];
+            positions.push(b.positions[li as usize]);
+            cap_vertices += b.caps[li as usize] as usize;
+        }
+        remap[bi as usize][li as usize] = positions.len() as u32 - 1;
+    }
+    let triangles: Vec<[u32; 3]> = blocks
+        .par_iter()
+        .zip(remap.par_iter())
+        .flat_map_iter(|(b, r)| {
+            b.triangles
+                .iter()
+                .map(move |t| t.map(|v| r[v as usize]))
+        })
+        .collect();
+    Extraction {
+        positions,
+        triangles,
+        cap_vertices,
+        blocks_visited,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn next_toward_steps_one_ulp() {
+        assert_eq!(next_toward(1.0, 2.0), 1.0 + f32::EPSILON);
+        assert!(next_toward(1.0, 0.0) < 1.0);
+        assert!(next_toward(-1.0, 0.0) > -1.0);
+        assert!(next_toward(0.0, -1.0) < 0.0);
+        assert_eq!(next_toward(3.0, 3.0), 3.0);
+    }
+
+    #[test]
+    fn kuhn_tets_tile_the_cube_with_nonzero_volume() {
+        // Six tetrahedra of volume 1/6 each: |det| = 1 for every one.
+        for t in TETS {
+            let [a, b, c, d] = t.map(corner_offset);
+            assert_eq!((b - a).dot((c - a).cross(d - a)).abs(), 1);
+            // Kuhn edges join comparable corners only (lower is a subset of upper).
+            for i in 0..4 {
+                for j in i + 1..4 {
+                    assert_eq!(t[i] & t[j], t[i]);
+                }
+            }
+        }
+    }
+}
