@@ -9,6 +9,7 @@ mod demo;
 mod eval;
 mod info;
 mod input;
+mod mesh;
 mod query;
 mod ray;
 mod render;
@@ -55,6 +56,8 @@ enum Command {
     Eval(eval::Args),
     /// Bake at several resolutions and measure each: sweep.csv, sweep.md, PNG plots.
     Sweep(sweep::Args),
+    /// Extract the iso-surface of a grid (or of a mesh or scene baked first) as a watertight mesh.
+    Mesh(mesh::Args),
 }
 
 /// Parses the command line, runs it and maps the outcome to an exit code.
@@ -95,6 +98,7 @@ fn run(command: Command) -> anyhow::Result<Outcome> {
         Command::Ray(a) => ray::run(a),
         Command::Eval(a) => eval::run(a),
         Command::Sweep(a) => sweep::run(a),
+        Command::Mesh(a) => mesh::run(a),
     }
 }
 

@@ -97,6 +97,7 @@ pub struct Reference {
     pub bounds: Aabb,
     field: Box<dyn Sdf>,
     classifier: Option<Classifier>,
+    mesh: Option<Arc<MeshSdf>>,
 }
 
 impl std::fmt::Debug for Reference {
@@ -128,6 +129,7 @@ impl Reference {
             bounds,
             field,
             classifier,
+            mesh: None,
         }
     }
 
@@ -154,9 +156,16 @@ impl Reference {
                 }
             ),
             bounds: sdf.mesh().bounds(),
-            field: Box::new(sdf),
+            field: Box::new(sdf.clone()),
             classifier: None,
+            mesh: Some(sdf),
         }
+    }
+
+    /// The mesh behind a mesh reference (surface error measures against its triangles).
+    #[must_use]
+    pub fn source_mesh(&self) -> Option<&crate::mesh::TriMesh> {
+        self.mesh.as_ref().map(|m| m.mesh())
     }
 
     /// The field.

@@ -35,6 +35,18 @@ pub enum SurfaceReference<'a> {
     Field(&'a dyn Sdf, crate::aabb::Aabb),
 }
 
+impl<'a> SurfaceReference<'a> {
+    /// The surface of a sweep/eval [`Reference`]: its mesh when it is a mesh reference, else
+    /// its analytic field and box.
+    #[must_use]
+    pub fn of(r: &'a super::Reference) -> SurfaceReference<'a> {
+        match r.source_mesh() {
+            Some(m) => SurfaceReference::Mesh(m),
+            None => SurfaceReference::Field(r.field(), r.bounds),
+        }
+    }
+}
+
 /// Surface error figures, world units.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
 pub struct SurfaceError {
