@@ -231,7 +231,10 @@ fn run_inner(args: Args) -> Result<Outcome> {
             topo.nonmanifold_edges,
             topo.zero_area_triangles,
             comps.components,
-            comps.genus.as_ref().map_or("n/a".into(), |g| format!("{g:?}"))
+            comps
+                .genus
+                .as_ref()
+                .map_or("n/a".into(), |g| format!("{g:?}"))
         );
         if e.cap_vertices > 0 {
             println!(

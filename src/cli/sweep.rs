@@ -186,6 +186,7 @@ pub fn run(args: Args) -> Result<Outcome> {
             "pad_voxels": pad,
             "rows": sweep.rows,
             "convergence_order": sweep.convergence_order(),
+            "hausdorff_convergence_order": sweep.hausdorff_convergence_order(),
             "orders": sweep.orders,
             "files": files,
         }));
@@ -204,6 +205,9 @@ pub fn run(args: Args) -> Result<Outcome> {
         match sweep.convergence_order() {
             Some(o) => println!("  convergence order (near-surface RMS): {o:.2}"),
             None => println!("  convergence order: needs two resolutions with non-zero error"),
+        }
+        if let Some(o) = sweep.hausdorff_convergence_order() {
+            println!("  Hausdorff convergence order (extracted surface): {o:.2}");
         }
         if let Some(v) = sw::feature_verdict(&sweep) {
             println!("  {v}");

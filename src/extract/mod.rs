@@ -168,7 +168,11 @@ pub struct ComponentTopology {
 /// and, when `closed` (every edge used twice), its genus. Components are ordered by triangle
 /// count, largest first, ties by first triangle.
 #[must_use]
-pub fn component_topology(triangles: &[[u32; 3]], vertices: usize, closed: bool) -> ComponentTopology {
+pub fn component_topology(
+    triangles: &[[u32; 3]],
+    vertices: usize,
+    closed: bool,
+) -> ComponentTopology {
     let mut parent: Vec<u32> = (0..vertices as u32).collect();
     fn find(p: &mut [u32], mut x: u32) -> u32 {
         while p[x as usize] != x {

@@ -395,36 +395,60 @@ impl<L: Lattice> Ctx<'_, L> {
                 0.5
             }
         } else {
-            // Bisection on the exact multilinear polynomial: f(0) and f(1) are on opposite
-            // sides, so a root is bracketed; 60 halvings reach f64 resolution.
-            let mut corner = [(0u8, 0.0f64); 8];
-            for (c, &s) in corner.iter_mut().zip(subsets) {
-                *c = (s, vals[lidx(lo + corner_offset(s).as_uvec3())] as f64);
+            // The multilinear interpolant along a diagonal of k = 2 or 3 axes is, in Bernstein
+            // form, f(t) = sum_m S_m t^m (1 - t)^(k - m) with S_m the sum of the corners that
+            // are m steps up. f(0) and f(1) are on opposite sides, so a root is bracketed:
+            // Newton steps, falling back to bisection whenever a step leaves the bracket.
+            let k = ns.trailing_zeros() as i32;
+            let mut sm = [0.0f64; 4];
+            for &s in subsets {
+                sm[s.count_ones() as usize] += vals[lidx(lo + corner_offset(s).as_uvec3())] as f64;
             }
-            let corner = &corner[..ns];
             let f = |t: f64| {
-                let mut acc = 0.0;
-                for &(s, v) in corner {
-                    let mut w = 1.0;
-                    for axis in 0..3 {
-                        if d >> axis & 1 == 1 {
-                            w *= if s >> axis & 1 == 1 { t } else { 1.0 - t };
-                        }
-                    }
-                    acc += w * v;
+                let u = 1.0 - t;
+                if k == 2 {
+                    let v = sm[0] * u * u + sm[1] * t * u + sm[2] * t * t - iso;
+                    let dv = -2.0 * sm[0] * u + sm[1] * (u - t) + 2.0 * sm[2] * t;
+                    (v, dv)
+                } else {
+                    let v = sm[0] * u * u * u
+                        + sm[1] * t * u * u
+                        + sm[2] * t * t * u
+                        + sm[3] * t * t * t
+                        - iso;
+                    let dv = -3.0 * sm[0] * u * u
+                        + sm[1] * (u * u - 2.0 * t * u)
+                        + sm[2] * (2.0 * t * u - t * t)
+                        + 3.0 * sm[3] * t * t;
+                    (v, dv)
                 }
-                acc
             };
             let (mut t0, mut t1) = (0.0f64, 1.0f64);
-            for _ in 0..60 {
-                let m = 0.5 * (t0 + t1);
-                if (f(m) < iso) == a_in {
-                    t0 = m;
-                } else {
-                    t1 = m;
+            let (a64, b64) = (a as f64, bv as f64);
+            let mut t = ((iso - a64) / (b64 - a64)).clamp(0.0, 1.0);
+            for _ in 0..100 {
+                let (v, dv) = f(t);
+                if v == 0.0 {
+                    break;
                 }
+                if (v < 0.0) == a_in {
+                    t0 = t;
+                } else {
+                    t1 = t;
+                }
+                let newton = t - v / dv;
+                let next = if newton > t0 && newton < t1 {
+                    newton
+                } else {
+                    0.5 * (t0 + t1)
+                };
+                if (next - t).abs() <= 1e-15 || t1 - t0 <= 1e-15 {
+                    t = next;
+                    break;
+                }
+                t = next;
             }
-            0.5 * (t0 + t1)
+            t
         };
         let q = (base + lo).as_dvec3();
         let dd = corner_offset(d).as_dvec3();
@@ -501,11 +525,7 @@ pub(super) fn extract<L: Lattice>(lattice: &L, iso: f32) -> Extraction {
     let triangles: Vec<[u32; 3]> = blocks
         .par_iter()
         .zip(remap.par_iter())
-        .flat_map_iter(|(b, r)| {
-            b.triangles
-                .iter()
-                .map(move |t| t.map(|v| r[v as usize]))
-        })
+        .flat_map_iter(|(b, r)| b.triangles.iter().map(move |t| t.map(|v| r[v as usize])))
         .collect();
     Extraction {
         positions,

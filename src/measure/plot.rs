@@ -47,6 +47,7 @@ const GREY_: RGBColor = RGBColor(90, 90, 90);
 const PURPLE_: RGBColor = RGBColor(148, 103, 189);
 const BROWN_: RGBColor = RGBColor(140, 86, 75);
 const PINK_: RGBColor = RGBColor(227, 119, 194);
+const TEAL_: RGBColor = RGBColor(23, 190, 207);
 
 fn positive(points: impl IntoIterator<Item = (f64, f64)>) -> Vec<(f64, f64)> {
     points
@@ -94,6 +95,15 @@ fn error_curves(s: &Sweep, x: impl Fn(&SweepRow) -> f64) -> Vec<Curve> {
                     .map(|e| e.rms)
             }));
         }
+    }
+    // The surface extracted from each grid, against the reference surface.
+    if s.rows.iter().any(|r| r.surface_mesh.is_some()) {
+        curves.push(pick("extracted surface Hausdorff", GREY_, &|r| {
+            r.surface_mesh.map(|m| m.error.hausdorff)
+        }));
+        curves.push(pick("extracted surface Chamfer", TEAL_, &|r| {
+            r.surface_mesh.map(|m| m.error.chamfer)
+        }));
     }
     curves
 }

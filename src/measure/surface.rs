@@ -181,18 +181,17 @@ pub fn surface_error(
         if v.is_empty() {
             return f64::NAN;
         }
-        v.iter()
-            .map(|x| [x.0, x.1, x.2][k])
-            .sum::<f64>()
-            / v.len() as f64
+        v.iter().map(|x| [x.0, x.1, x.2][k]).sum::<f64>() / v.len() as f64
     };
     let max = |v: &[(f64, f64, f64)]| v.iter().map(|x| x.0).fold(f64::NAN, f64::max);
     let (cf, cb) = (mean(&forward, 0), mean(&backward, 0));
     let (hf, hb) = (max(&forward), max(&backward));
     let nall = (forward.len() + backward.len()).max(1) as f64;
-    let nc = (mean(&forward, 1) * forward.len() as f64 + mean(&backward, 1) * backward.len() as f64)
+    let nc = (mean(&forward, 1) * forward.len() as f64
+        + mean(&backward, 1) * backward.len() as f64)
         / nall;
-    let ns = (mean(&forward, 2) * forward.len() as f64 + mean(&backward, 2) * backward.len() as f64)
+    let ns = (mean(&forward, 2) * forward.len() as f64
+        + mean(&backward, 2) * backward.len() as f64)
         / nall;
     SurfaceError {
         samples_extracted: forward.len(),
@@ -243,7 +242,10 @@ mod tests {
             .iter()
             .map(|&(p, _)| closest_point_mesh_brute(&m, p).distance_from(p) as f64)
             .fold(0.0, f64::max);
-        assert!((e.hausdorff_to_reference - brute).abs() < 1e-6, "{e:?} {brute}");
+        assert!(
+            (e.hausdorff_to_reference - brute).abs() < 1e-6,
+            "{e:?} {brute}"
+        );
     }
 
     #[test]

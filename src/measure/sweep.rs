@@ -19,8 +19,10 @@ use super::stats::{
     CompareOptions, ErrorStats, OrderFit, Summary, compare, compare_grouped, convergence_order,
     normal_angle_error, surface_error,
 };
+use super::surface::{SurfaceError, SurfaceReference, surface_error as mesh_surface_error};
 use crate::bake::bake_field;
 use crate::error::{Error, Result};
+use crate::extract::{ExtractOptions, extract_dense};
 use crate::grid::io::write_atomic;
 use crate::grid::{DenseGrid, MAX_DIM};
 
@@ -159,6 +161,18 @@ impl FeatureErrors {
     }
 }
 
+/// The iso-surface extracted from one grid ([`crate::extract`]) and its surface error against
+/// the reference.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct SurfaceRow {
+    /// Triangles of the extracted mesh.
+    pub triangles: usize,
+    /// Wall-clock seconds of the extraction.
+    pub extract_seconds: f64,
+    /// Chamfer, Hausdorff and normal consistency against the reference.
+    pub error: SurfaceError,
+}
+
 /// The measurements of one resolution.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct SweepRow {
@@ -187,6 +201,8 @@ pub struct SweepRow {
     pub chain: Option<ChainSplit>,
     /// Renderer figures, when a renderer was given.
     pub render: Option<RenderRow>,
+    /// The extracted surface's error (`None` when the grid has no surface).
+    pub surface_mesh: Option<SurfaceRow>,
 }
 
 /// Fitted convergence orders (slope of log error against log voxel size).
@@ -206,6 +222,11 @@ pub struct Orders {
     pub edge_rms: Option<OrderFit>,
     /// See `face_rms`.
     pub corner_rms: Option<OrderFit>,
+    /// Symmetric Hausdorff distance of the extracted surface: the sweep's
+    /// `hausdorff_convergence_order`.
+    pub hausdorff: Option<OrderFit>,
+    /// Symmetric Chamfer distance of the extracted surface.
+    pub chamfer: Option<OrderFit>,
 }
 
 /// A finished sweep.
@@ -237,6 +258,12 @@ impl Sweep {
     #[must_use]
     pub fn convergence_order(&self) -> Option<f64> {
         self.orders.near_rms.map(|f| f.order)
+    }
+
+    /// Order of the extracted surface's Hausdorff distance to the reference.
+    #[must_use]
+    pub fn hausdorff_convergence_order(&self) -> Option<f64> {
+        self.orders.hausdorff.map(|f| f.order)
     }
 }
 
@@ -317,6 +344,23 @@ pub fn sweep(
                 normal_error_deg: normal_angle_error(rf, &st.hits, &st.normals, 0.1 * h),
             }
         });
+        // The surface back out of the grid, measured against the reference surface (seeded
+        // area-uniform samples both ways, exact closest points).
+        let surface_mesh = {
+            let t = std::time::Instant::now();
+            let e = extract_dense(grid, &ExtractOptions::default());
+            let extract_seconds = t.elapsed().as_secs_f64();
+            e.to_mesh().ok().map(|m| SurfaceRow {
+                triangles: m.num_triangles(),
+                extract_seconds,
+                error: mesh_surface_error(
+                    &m,
+                    &SurfaceReference::of(reference),
+                    cfg.samples,
+                    cfg.seed.wrapping_add(3),
+                ),
+            })
+        };
         rows.push(SweepRow {
             res,
             dims: spec.dims.to_array(),
@@ -330,6 +374,7 @@ pub fn sweep(
             features,
             chain,
             render,
+            surface_mesh,
         });
         if let Some(p) = progress {
             p(i as u64 + 1, cfg.resolutions.len() as u64);
@@ -377,6 +422,8 @@ fn fit_orders(rows: &[SweepRow]) -> Orders {
         face_rms: feat(Feature::Face),
         edge_rms: feat(Feature::Edge),
         corner_rms: feat(Feature::Corner),
+        hausdorff: fit(&|r| r.surface_mesh.map(|m| m.error.hausdorff)),
+        chamfer: fit(&|r| r.surface_mesh.map(|m| m.error.chamfer)),
     }
 }
 
@@ -510,6 +557,11 @@ fn csv_header(s: &Sweep) -> Vec<String> {
             h.push(c.into());
         }
     }
+    if s.rows.iter().any(|r| r.surface_mesh.is_some()) {
+        for c in SURFACE_COLUMNS {
+            h.push(c.into());
+        }
+    }
     h
 }
 
@@ -589,8 +641,40 @@ fn csv_row(s: &Sweep, r: &SweepRow) -> Vec<String> {
             None => c.extend(std::iter::repeat_n(String::new(), 8)),
         }
     }
+    if s.rows.iter().any(|r| r.surface_mesh.is_some()) {
+        match &r.surface_mesh {
+            Some(m) => {
+                let e = &m.error;
+                c.extend([
+                    m.triangles.to_string(),
+                    format!("{:e}", m.extract_seconds),
+                    format!("{:e}", e.chamfer),
+                    format!("{:e}", e.chamfer_to_reference),
+                    format!("{:e}", e.chamfer_from_reference),
+                    format!("{:e}", e.hausdorff),
+                    format!("{:e}", e.hausdorff_to_reference),
+                    format!("{:e}", e.hausdorff_from_reference),
+                    format!("{:e}", e.normal_consistency),
+                ]);
+            }
+            None => c.extend(std::iter::repeat_n(String::new(), SURFACE_COLUMNS.len())),
+        }
+    }
     c
 }
+
+/// CSV columns of the extracted surface's figures.
+const SURFACE_COLUMNS: [&str; 9] = [
+    "mesh_triangles",
+    "extract_seconds",
+    "chamfer",
+    "chamfer_to_reference",
+    "chamfer_from_reference",
+    "hausdorff",
+    "hausdorff_to_reference",
+    "hausdorff_from_reference",
+    "normal_consistency",
+];
 
 /// The sweep as CSV text: a header line, then one line per resolution. Numbers are plain
 /// (`1.5e-3` style for reals); no field needs quoting. Absent optional figures are empty.
@@ -730,6 +814,35 @@ pub fn markdown(s: &Sweep, title_note: &str) -> String {
                 ));
             }
         }
+    }
+    if s.rows.iter().any(|r| r.surface_mesh.is_some()) {
+        o.push_str("\n## Surface back out of the grid\n\n");
+        o.push_str("The zero set extracted from each grid (marching tetrahedra, `sdfbake mesh`) against the reference surface: **Chamfer** = mean distance, **Hausdorff** = max distance, over seeded area-uniform samples on each surface with exact closest points on the other (*to* = from the extracted samples to the reference, *from* = the reverse); **normals** = mean |n·n'| at closest points.\n\n");
+        o.push_str("| res | triangles | extract s | Chamfer | Chamfer to | Chamfer from | Hausdorff | Hausdorff to | Hausdorff from | normals |\n");
+        o.push_str("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+        for r in &s.rows {
+            if let Some(m) = &r.surface_mesh {
+                let e = &m.error;
+                o.push_str(&format!(
+                    "| {} | {} | {:.3} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.5} |\n",
+                    r.res,
+                    m.triangles,
+                    m.extract_seconds,
+                    e.chamfer,
+                    e.chamfer_to_reference,
+                    e.chamfer_from_reference,
+                    e.hausdorff,
+                    e.hausdorff_to_reference,
+                    e.hausdorff_from_reference,
+                    e.normal_consistency
+                ));
+            }
+        }
+        o.push_str(&format!(
+            "\n**Hausdorff convergence order**: **{}**; Chamfer: {}.\n",
+            fit_text(ord.hausdorff),
+            fit_text(ord.chamfer)
+        ));
     }
     if s.rows.iter().any(|r| r.render.is_some()) {
         o.push_str("\n## Rendering\n\n");

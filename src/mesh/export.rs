@@ -73,7 +73,9 @@ pub fn save(mesh: &TriMesh, path: impl AsRef<Path>) -> Result<()> {
 pub fn save_as(mesh: &TriMesh, path: impl AsRef<Path>, format: MeshFormat) -> Result<()> {
     let path = path.as_ref();
     let bytes = encode(mesh, format);
-    write_atomic(path, |w| w.write_all(&bytes).map_err(|e| Error::io(path, e)))
+    write_atomic(path, |w| {
+        w.write_all(&bytes).map_err(|e| Error::io(path, e))
+    })
 }
 
 /// The file contents of `mesh` in `format`.
