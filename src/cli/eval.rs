@@ -10,6 +10,9 @@ use serde_json::json;
 
 use super::Outcome;
 use sdfbake::Aabb;
+use sdfbake::extract::{ExtractOptions, extract_dense, extract_sparse};
+use sdfbake::measure::surface::{SurfaceReference, surface_error};
+use sdfbake::measure::sweep::SurfaceRow;
 use sdfbake::grid::io::native::AnyGrid;
 use sdfbake::march::MarchGrid;
 use sdfbake::measure::reference::{self, Reference};
@@ -154,12 +157,26 @@ pub fn run(args: Args) -> Result<Outcome> {
     // A narrow-band grid is measured as itself (exact in the band, its bounds elsewhere), not
     // expanded to a dense one.
     let (grid, meta) = sdfbake::grid::io::load_any(&args.grid)?;
+    // The zero set back out of the grid, for the surface error (Chamfer, Hausdorff, normals).
+    let t = std::time::Instant::now();
+    let extracted = match &grid {
+        AnyGrid::Dense(g) => Some(extract_dense(g, &ExtractOptions::default())),
+        AnyGrid::Sparse(g) => extract_sparse(g, &ExtractOptions::default()).ok(),
+    };
+    let extract_seconds = t.elapsed().as_secs_f64();
     let grid: Box<dyn MarchGrid> = match grid {
         AnyGrid::Dense(g) => Box::new(g),
         AnyGrid::Sparse(g) => Box::new(g),
     };
     let r = resolve_reference(&args.reference)?;
     let ev = evaluate(grid.as_ref(), &r, &args)?;
+    let surface_mesh = extracted
+        .and_then(|e| e.to_mesh().ok())
+        .map(|m| SurfaceRow {
+            triangles: m.num_triangles(),
+            extract_seconds,
+            error: surface_error(&m, &SurfaceReference::of(&r), args.samples, args.seed + 3),
+        });
     let exceeded = args.max_error.is_some_and(|e| ev.near.max > e);
     let spec = grid.spec();
     if args.json {
@@ -176,6 +193,7 @@ pub fn run(args: Args) -> Result<Outcome> {
             "near": ev.near,
             "uniform": ev.uniform,
             "surface": ev.surface,
+            "surface_mesh": surface_mesh,
             "max_error": args.max_error,
             "checked": "near.max",
             "exceeded": exceeded,
@@ -206,6 +224,20 @@ pub fn run(args: Args) -> Result<Outcome> {
                 "  {:<34} {:>7} {:>10.3e} {:>10.3e} {:>10.3e} {:>11}",
                 name, s.count, s.max, s.mean, s.rms, s.wrong_sign
             );
+        }
+        match &surface_mesh {
+            Some(m) => println!(
+                "  extracted surface ({} triangles): Chamfer {:.3e} (to {:.3e}, from {:.3e}), Hausdorff {:.3e} (to {:.3e}, from {:.3e}), normal consistency {:.4}",
+                m.triangles,
+                m.error.chamfer,
+                m.error.chamfer_to_reference,
+                m.error.chamfer_from_reference,
+                m.error.hausdorff,
+                m.error.hausdorff_to_reference,
+                m.error.hausdorff_from_reference,
+                m.error.normal_consistency
+            ),
+            None => println!("  extracted surface: none (the grid has no zero crossing)"),
         }
         if ev.near.lost_inside > 0 {
             println!(
