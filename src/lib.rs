@@ -71,6 +71,7 @@
 pub mod aabb;
 pub mod bake;
 pub mod error;
+pub mod extract;
 pub mod files;
 pub mod grid;
 pub mod march;

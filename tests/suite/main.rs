@@ -33,3 +33,7 @@ mod render_cli;
 mod render_frame;
 mod render_seed_examples;
 mod sdf_scenes;
+mod bake_open_signs;
+mod extract_mesh;
+mod sign_defects;
+mod surface_error;

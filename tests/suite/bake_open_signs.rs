@@ -2,7 +2,7 @@
 //! twins: the fast winding number evaluated at every sample on its own, and the exact winding
 //! number (all solid angles, written here in f64) on a subset.
 
-mod common;
+use crate::common;
 
 use glam::Vec3;
 use sdfbake::bake::bake_mesh;
