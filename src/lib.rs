@@ -47,6 +47,7 @@ pub mod mesh;
 pub mod query;
 pub mod render;
 pub mod sdf;
+pub mod view;
 
 pub use aabb::Aabb;
 pub use error::{Error, Result};

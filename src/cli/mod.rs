@@ -13,6 +13,8 @@ mod query;
 mod ray;
 mod render;
 mod sweep;
+mod sweep_report;
+mod view;
 
 use std::process::ExitCode;
 
@@ -55,6 +57,8 @@ enum Command {
     Eval(eval::Args),
     /// Bake at several resolutions and measure each: sweep.csv, sweep.md, PNG plots.
     Sweep(sweep::Args),
+    /// Write one self-contained HTML page that sphere-traces and slices a grid in the browser.
+    View(view::Args),
 }
 
 /// Parses the command line, runs it and maps the outcome to an exit code.
@@ -95,6 +99,7 @@ fn run(command: Command) -> anyhow::Result<Outcome> {
         Command::Ray(a) => ray::run(a),
         Command::Eval(a) => eval::run(a),
         Command::Sweep(a) => sweep::run(a),
+        Command::View(a) => view::run(a),
     }
 }
 

@@ -231,6 +231,36 @@ pub fn parse_vec3(s: &str) -> Result<Vec3, String> {
     Ok(Vec3::from(v))
 }
 
+/// The camera as JSON: what was asked for (`eye`, `target`, `up`, `fov_degrees`) and the frame
+/// the renderer built from it (`forward`, `right`, `up_frame`), so a viewer or script can put a
+/// camera in the same place.
+fn camera_json(
+    camera: &Camera,
+    eye: Vec3,
+    target: Vec3,
+    up: Vec3,
+    fov: f32,
+    ortho: bool,
+) -> serde_json::Value {
+    let v = |v: Vec3| json!([v.x, v.y, v.z]);
+    let (projection, height) = match camera.projection {
+        sdfbake::render::Projection::Orthographic { height } => ("orthographic", Some(height)),
+        sdfbake::render::Projection::Pinhole { .. } => ("pinhole", None),
+    };
+    debug_assert_eq!(ortho, projection == "orthographic");
+    json!({
+        "projection": projection,
+        "eye": v(eye),
+        "target": v(target),
+        "up": v(up),
+        "fov_degrees": (!ortho).then_some(fov),
+        "ortho_height": height,
+        "forward": v(camera.forward),
+        "right": v(camera.right),
+        "up_frame": v(camera.up),
+    })
+}
+
 pub fn run(args: Args) -> Result<Outcome> {
     // Check the output before the work: a wrong extension, a missing folder, a folder in
     // place of the file or a folder that cannot be written fails at once, not after the render.
@@ -322,6 +352,7 @@ pub fn run(args: Args) -> Result<Outcome> {
             "max_steps": s.max_steps,
             "seconds": seconds,
             "rays_per_second": rps,
+            "camera": camera_json(&camera, eye, target, up, fov, args.ortho),
         }));
     } else {
         if let Some(r) = baked {

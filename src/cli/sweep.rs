@@ -1,6 +1,6 @@
 //! `sdfbake sweep INPUT --res 16,32,64,128,256 -o DIR [--json]`: bake INPUT at each
-//! resolution, measure each grid against the reference, and write `sweep.csv`, `sweep.md` and
-//! two PNG plots into DIR.
+//! resolution, measure each grid against the reference, and write `sweep.csv`, `sweep.md`,
+//! two PNG plots and `report.html` (with each grid's render and viewer page) into DIR.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -119,6 +119,9 @@ pub fn run(args: Args) -> Result<Outcome> {
     let mesh_sdf = mesh_sdf.clone();
     let pad = args.pad;
     let quiet = args.json;
+    let view = view_for(&args.input, bounds);
+    let (out_dir, input) = (args.out.clone(), args.input.clone());
+    let mut report_grids = Vec::new();
     let mut bake = |res: u32| -> sdfbake::Result<Baked> {
         let spec = GridSpec::from_bounds_res(bounds, res, pad)?;
         let t0 = Instant::now();
@@ -133,13 +136,16 @@ pub fn run(args: Args) -> Result<Outcome> {
                 spec.dims.x, spec.dims.y, spec.dims.z
             );
         }
+        // For report.html: this grid's render and viewer page, while the grid is at hand.
+        report_grids.push(super::sweep_report::grid_extras(
+            &out_dir, &input, res, &grid, view, field,
+        )?);
         Ok(Baked {
             bytes: spec.dense_bytes(),
             grid,
             seconds,
         })
     };
-    let view = view_for(&args.input, bounds);
     let render = |g: &DenseGrid| render_grid(g, view);
     let sweep = sw::sweep(
         &cfg,
@@ -172,8 +178,18 @@ pub fn run(args: Args) -> Result<Outcome> {
     )?;
     plot::error_vs_resolution(&sweep, &res_png)?;
     plot::error_vs_bake_time(&sweep, &time_png)?;
+    let report_path = super::sweep_report::write(
+        &args.out,
+        &sweep,
+        &note,
+        &[
+            ("error vs resolution", &res_png),
+            ("error vs bake time", &time_png),
+        ],
+        &report_grids,
+    )?;
 
-    let files: Vec<String> = [&csv_path, &md_path, &res_png, &time_png]
+    let files: Vec<String> = [&csv_path, &md_path, &res_png, &time_png, &report_path]
         .iter()
         .map(|p| p.display().to_string())
         .collect();

@@ -19,6 +19,7 @@
 pub mod chain;
 pub mod plot;
 pub mod reference;
+pub mod report;
 pub mod rng;
 pub mod samples;
 pub mod stats;

@@ -111,8 +111,8 @@ impl Field {
         }
     }
 
-    /// The scene's own view, or one that frames the bounds from the front (`-z`), a little above
-    /// and to the side, with a 40 degree field of view. `None` for an unbounded field without a
+    /// The scene's own view, or one that frames the bounds from the front (`+z`, see
+    /// [`framing_view`]), a little above and to the side, with a 40 degree field of view. `None` for an unbounded field without a
     /// view.
     #[must_use]
     pub fn default_view(&self) -> Option<SceneView> {
@@ -148,14 +148,20 @@ impl Field {
     }
 }
 
-/// A view that frames `b` from the front (`-z`), a little above and to the side, with a 40
-/// degree field of view: the default camera for anything without a view of its own.
+/// A view that frames `b` from the front (`+z`, looking down `-z` with `+y` up), a little above
+/// and to the right, with a 40 degree field of view: the default camera for anything without a
+/// view of its own.
+///
+/// Front is `+z` because glTF says so ("the front of a glTF asset faces +Z", glTF 2.0 spec,
+/// section 3.4) and the classic `y`-up scans face that way as their authors oriented them (the
+/// Stanford bunny and armadillo in the corpus look at `+z`; from `-z` they showed their backs).
+/// A mesh modelled `z`-up (the corpus horse) has no front this rule can find: pass `--eye`.
 #[must_use]
 pub fn framing_view(b: Aabb) -> SceneView {
     let fov = 40.0f32;
     let radius = 0.5 * b.diagonal();
     let dist = radius / (0.5 * fov.to_radians()).sin() * 1.05;
-    let dir = Vec3::new(0.35, 0.3, -1.0).normalize();
+    let dir = Vec3::new(0.35, 0.3, 1.0).normalize();
     SceneView {
         eye: b.center() + dir * dist,
         target: b.center(),
