@@ -148,6 +148,7 @@ pub fn run(args: Args) -> Result<Outcome> {
             "output": args.output.display().to_string(),
             "kind": kind,
             "dims": [d.x, d.y, d.z],
+            "voxel_size": grid.spec().voxel_size,
             "precision": page.precision.name(),
             "bytes": bytes,
             "eps": march.eps,

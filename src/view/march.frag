@@ -6,7 +6,8 @@ precision highp int;
 precision highp sampler3D;
 
 uniform sampler3D uVol;   // samples in voxel units, hardware trilinear
-uniform sampler3D uErr;   // |grid - reference| in voxel units (error view)
+uniform sampler3D uErr;   // |grid - reference| at cell centres, voxel units (error view)
+uniform vec3 uErrDims;    // cells: dims - 1
 uniform vec3 uDims;
 uniform vec3 uOrigin;
 uniform float uH;
@@ -194,7 +195,8 @@ void main() {
     if (uMode == 1) {
       col = clamp(n * 0.5 + 0.5, 0.0, 1.0);
     } else if (uMode == 3) {
-      float e = texture(uErr, ((p - uOrigin) / uH + 0.5) / uDims).r * uH;
+      // Cell c's value sits at index position c + 0.5, the texel centre (c + 0.5) / cells.
+      float e = texture(uErr, ((p - uOrigin) / uH) / uErrDims).r * uH;
       col = heat(e / max(uErrMax, 1e-30)) * (0.35 + 0.65 * lambert);
     } else {
       float lit = lambert > 0.0 ? lambert * shadow(p, n, l) : 0.0;

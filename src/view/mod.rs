@@ -77,7 +77,7 @@ pub struct Page<'a> {
     pub title: String,
     /// What the grid is, in words ("dense grid", "narrow-band grid, densified", ...).
     pub kind: String,
-    /// Per-sample error against a reference ([`error_samples`]), in mesh units, and the
+    /// Per-cell error against a reference ([`error_samples`]), in mesh units, and the
     /// reference's name.
     pub error: Option<(&'a [f32], String)>,
     /// How the samples are embedded.
@@ -100,45 +100,52 @@ pub fn check_size(spec: &GridSpec) -> Result<()> {
     Ok(())
 }
 
-/// `|grid - reference|` at every sample within `band_voxels` voxels of the surface (by the
-/// grid's own value), 0 elsewhere: what the error view paints on the surface. The reference is
-/// evaluated in batches in parallel ([`Sdf::distance_batch`]).
+/// `|grid - reference|` at the centre of every cell within `band_voxels` voxels of the surface
+/// (by the grid's value there), 0 elsewhere: what the error view paints on the surface. One
+/// value per cell, `dims - 1` along each axis, x fastest.
+///
+/// Cell centres, not samples: a bake is exact at its samples (the error there is rounding), and
+/// the trilinear interpolant is farthest from the truth between them, at the centre of a cell
+/// for a smooth surface. The page samples this lattice with hardware trilinear filtering at
+/// texel centres `i + 0.5` of the grid's index space. The reference is evaluated in batches in
+/// parallel ([`Sdf::distance_batch`]).
 #[must_use]
 pub fn error_samples(grid: &DenseGrid, reference: &dyn Sdf, band_voxels: f32) -> Vec<f32> {
     let spec = *grid.spec();
+    let cells = spec.dims.saturating_sub(UVec3::ONE);
+    let n = (cells.x * cells.y * cells.z) as usize;
     let limit = band_voxels * spec.voxel_size;
-    let near: Vec<usize> = grid
-        .values()
-        .iter()
-        .enumerate()
-        .filter(|(_, v)| v.abs() <= limit)
-        .map(|(i, _)| i)
+    let cell = |c: usize| {
+        let (cx, cy) = (cells.x as usize, cells.y as usize);
+        UVec3::new((c % cx) as u32, ((c / cx) % cy) as u32, (c / (cx * cy)) as u32)
+    };
+    let centre_value = |c: UVec3| grid.corners(c).iter().sum::<f32>() * 0.125;
+    let near: Vec<usize> = (0..n)
+        .into_par_iter()
+        .filter(|&c| centre_value(cell(c)).abs() <= limit)
         .collect();
     let errs: Vec<f32> = near
         .par_chunks(4096)
         .flat_map_iter(|chunk| {
             let pts: Vec<Vec3> = chunk
                 .iter()
-                .map(|&i| {
-                    let c = spec.coords(i);
-                    spec.position(c.x, c.y, c.z)
-                })
+                .map(|&c| spec.origin + (cell(c).as_vec3() + 0.5) * spec.voxel_size)
                 .collect();
             let mut out = vec![0.0f32; pts.len()];
             reference.distance_batch(&pts, &mut out);
             chunk
                 .iter()
                 .zip(out)
-                .map(|(&i, r)| {
-                    let e = (grid.values()[i] - r).abs();
+                .map(|(&c, r)| {
+                    let e = (centre_value(cell(c)) - r).abs();
                     if e.is_finite() { e } else { 0.0 }
                 })
                 .collect::<Vec<_>>()
         })
         .collect();
-    let mut all = vec![0.0f32; grid.values().len()];
-    for (&i, e) in near.iter().zip(errs) {
-        all[i] = e;
+    let mut all = vec![0.0f32; n];
+    for (&c, e) in near.iter().zip(errs) {
+        all[c] = e;
     }
     all
 }
@@ -276,6 +283,15 @@ pub fn config_json(page: &Page<'_>) -> serde_json::Value {
         .error
         .as_ref()
         .map(|(e, _)| e.iter().copied().fold(0.0f32, f32::max));
+    // The error view's default colour scale: the 99th percentile of the non-zero errors, so a
+    // few bad cells (a sharp crease) do not leave everything else black.
+    let error_p99 = page.error.as_ref().map(|(e, _)| {
+        let mut nz: Vec<f32> = e.iter().copied().filter(|&x| x > 0.0).collect();
+        nz.sort_by(f32::total_cmp);
+        nz.get((nz.len() * 99 / 100).min(nz.len().saturating_sub(1)))
+            .copied()
+            .unwrap_or(0.0)
+    });
     json!({
         "title": page.title,
         "kind": page.kind,
@@ -299,7 +315,12 @@ pub fn config_json(page: &Page<'_>) -> serde_json::Value {
             "fov_degrees": page.view.fov_degrees,
         },
         "error_reference": page.error.as_ref().map(|(_, r)| r.clone()),
+        "error_dims": page.error.as_ref().map(|_| {
+            let c = spec.dims.saturating_sub(UVec3::ONE);
+            [c.x, c.y, c.z]
+        }),
         "error_max": error_max,
+        "error_p99": error_p99,
         "lut": diverging_lut(),
         "version": env!("CARGO_PKG_VERSION"),
     })
@@ -310,13 +331,16 @@ pub fn config_json(page: &Page<'_>) -> serde_json::Value {
 pub fn html(page: &Page<'_>) -> Result<String> {
     let spec = page.grid.spec();
     check_size(spec)?;
+    let cells = spec.dims.saturating_sub(UVec3::ONE);
     if let Some((e, _)) = &page.error
-        && e.len() != page.grid.values().len()
+        && e.len() as u64 != u64::from(cells.x) * u64::from(cells.y) * u64::from(cells.z)
     {
         return Err(Error::InvalidArgument(format!(
-            "{} error samples for a grid of {}",
+            "{} error values for a grid of {}x{}x{} cells",
             e.len(),
-            page.grid.values().len()
+            cells.x,
+            cells.y,
+            cells.z
         )));
     }
     let h = spec.voxel_size;
@@ -439,7 +463,14 @@ mod tests {
         let spec = GridSpec::new(Vec3::splat(-1.5), 0.25, UVec3::splat(13)).unwrap();
         let grid = crate::bake::bake_field(&Ball, &spec, None);
         let err = error_samples(&grid, &Ball, 2.0);
-        assert!(err.iter().all(|&e| e == 0.0), "same field, no error");
+        assert_eq!(err.len(), 12 * 12 * 12);
+        // The oracle: the interpolant at a cell centre is the mean of its corners.
+        let c = UVec3::new(9, 6, 6);
+        let centre = spec.origin + (c.as_vec3() + 0.5) * spec.voxel_size;
+        let i = (c.x + 12 * (c.y + 12 * c.z)) as usize;
+        assert!((err[i] - (grid.trilinear(centre) - Ball.distance(centre)).abs()).abs() < 1e-6);
+        assert!(err[i] > 0.0, "a sphere is curved: the interpolant is off between samples");
+        assert_eq!(err[0], 0.0, "a corner cell is far from the surface");
         let view = crate::render::field::framing_view(spec.sample_bounds());
         let page = Page {
             grid: &grid,

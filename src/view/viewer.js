@@ -110,7 +110,7 @@
   const slice = program('slice-fs');
   gl.bindVertexArray(gl.createVertexArray());
 
-  function texture3d(unit, data, isHalf) {
+  function texture3d(unit, data, isHalf, [nx, ny, nz]) {
     const t = gl.createTexture();
     gl.activeTexture(gl.TEXTURE0 + unit);
     gl.bindTexture(gl.TEXTURE_3D, t);
@@ -129,8 +129,10 @@
     }
     return t;
   }
-  texture3d(0, raw, f16);
-  texture3d(1, hasError ? new Uint16Array(errBytes.buffer) : new Uint16Array(count), true);
+  texture3d(0, raw, f16, cfg.dims);
+  // The error lattice: one value per cell, at index positions i + 0.5 (view::error_samples).
+  const ed = hasError ? cfg.error_dims : [1, 1, 1];
+  texture3d(1, hasError ? new Uint16Array(errBytes.buffer) : new Uint16Array(1), true, ed);
   // The colour map: LUT_SIZE x 1 RGBA8, fetched by index (no filtering).
   const lutData = new Uint8Array(cfg.lut.length * 4);
   cfg.lut.forEach((c, i) => { lutData.set([c[0], c[1], c[2], 255], 4 * i); });
@@ -146,7 +148,7 @@
   const state = {
     eye: home.eye.slice(), target: home.target.slice(), up: home.up.slice(),
     mode: 'shaded', axis: 2, pos: 0.5, contours: true, range: maxAbs > 0 ? maxAbs : 1,
-    cstep: 0, smax: 64, emax: cfg.error_max || 0, ui: true,
+    cstep: 0, smax: 64, emax: cfg.error_p99 || cfg.error_max || 0, ui: true,
   };
   function readHash() {
     const q = new URLSearchParams(location.search.slice(1) + '&' + location.hash.slice(1));
@@ -251,6 +253,7 @@
       gl.uniform1f(u.uNormalH, cfg.normal_h);
       gl.uniform1f(u.uStepsMax, state.smax);
       gl.uniform1f(u.uErrMax, state.emax > 0 ? state.emax : 1);
+      gl.uniform3f(u.uErrDims, ed[0], ed[1], ed[2]);
     }
     gl.drawArrays(gl.TRIANGLES, 0, 3);
     const glErr = gl.getError();
@@ -283,7 +286,8 @@
         ' (blue, inside) .. +' + state.range.toPrecision(3) + ' (red), contours every ' +
         (state.cstep > 0 ? state.cstep : state.range / 8).toPrecision(3) + ', zero set bold';
     } else if (state.mode === 'error') {
-      m += hasError ? ' |grid - ' + cfg.error_reference + '| from 0 (black) to ' + state.emax.toPrecision(3) + ' (white)'
+      m += hasError ? ' |grid - ' + cfg.error_reference + '| at cell centres, from 0 (black) to ' +
+        state.emax.toPrecision(3) + ' (white; max ' + cfg.error_max.toPrecision(3) + ')'
         : ' (no --reference given: nothing to show)';
     } else if (state.mode === 'steps') {
       m += ', black 0 to white ' + state.smax + ' steps';
@@ -347,10 +351,10 @@
     return 'no hit';
   }
   const errVals = hasError ? new Uint16Array(errBytes.buffer) : null;
+  // The error of the cell holding index-space x.
   function errorAt(x) {
-    const i = Math.min(Math.max(Math.round(x[0]), 0), nx - 1), j = Math.min(Math.max(Math.round(x[1]), 0), ny - 1),
-      k = Math.min(Math.max(Math.round(x[2]), 0), nz - 1);
-    return halfToFloat(errVals[i + nx * (j + ny * k)]) * h;
+    const c = [0, 1, 2].map((a) => Math.min(Math.max(Math.floor(x[a]), 0), ed[a] - 1));
+    return halfToFloat(errVals[c[0] + ed[0] * (c[1] + ed[1] * c[2])]) * h;
   }
   function rayBoxJs(o, d) {
     let t0 = -Infinity, t1 = Infinity;
