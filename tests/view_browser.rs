@@ -238,12 +238,18 @@ fn initial_view_matches_the_cpu_render(band: bool) {
         "the bunny fills a good part of the view ({either})"
     );
     assert!(agreement >= 0.98, "silhouette agreement {agreement}");
-    assert!(normal_mad < 3.0, "normal colours differ by {normal_mad}/255");
+    assert!(
+        normal_mad < 3.0,
+        "normal colours differ by {normal_mad}/255"
+    );
     // Shaded: same light, shadows and occlusion; colours close everywhere, background included.
     let (_, a, b) = &results[1];
     let diffs: Vec<u8> = a.iter().zip(b).map(|(x, y)| x.abs_diff(*y)).collect();
     let mad = diffs.iter().map(|&d| f64::from(d)).sum::<f64>() / diffs.len() as f64;
-    let far = diffs.chunks(3).filter(|p| p.iter().any(|&d| d > 24)).count() as f64
+    let far = diffs
+        .chunks(3)
+        .filter(|p| p.iter().any(|&d| d > 24))
+        .count() as f64
         / (diffs.len() / 3) as f64;
     eprintln!("shaded colour mean |diff| {mad:.2}/255, pixels off by more than 24: {far:.4}");
     assert!(mad < 2.0, "shaded colours differ by {mad}/255 on average");
@@ -275,12 +281,7 @@ fn viewer_slice_colours_map_back_to_the_grid_values() {
         panic!("a dense bake loads dense")
     };
     let page = dir.path().join("view.html");
-    ok(&[
-        "view",
-        path.to_str().unwrap(),
-        "-o",
-        page.to_str().unwrap(),
-    ]);
+    ok(&["view", path.to_str().unwrap(), "-o", page.to_str().unwrap()]);
     let (lo, hi) = grid.min_max();
     // Half the value range, so both ends saturate somewhere and the middle has detail.
     let range = 0.5 * lo.abs().max(hi.abs());
@@ -318,7 +319,9 @@ fn viewer_slice_colours_map_back_to_the_grid_values() {
                 .iter()
                 .enumerate()
                 .map(|(i, l)| {
-                    let d: i32 = (0..3).map(|j| (i32::from(l[j]) - i32::from(c[j])).pow(2)).sum();
+                    let d: i32 = (0..3)
+                        .map(|j| (i32::from(l[j]) - i32::from(c[j])).pow(2))
+                        .sum();
                     (i, d)
                 })
                 .min_by_key(|&(_, d)| d)
@@ -337,7 +340,10 @@ fn viewer_slice_colours_map_back_to_the_grid_values() {
         "slice: {checked} pixels checked, worst {worst:.2} colour-map steps, {off_map} off the map"
     );
     assert!(checked > 10_000, "{checked} pixels checked");
-    assert!(off_map * 100 < checked, "{off_map} pixels off the colour map");
+    assert!(
+        off_map * 100 < checked,
+        "{off_map} pixels off the colour map"
+    );
     // Rounding to the nearest entry is half a step; filtering precision and f16 add a little.
     assert!(
         worst <= 1.5,
@@ -373,7 +379,12 @@ fn sweep_writes_a_report_that_opens_with_every_plot_and_render() {
             .any(|f| f.as_str() == Some(report.to_str().unwrap())),
         "{v}"
     );
-    for f in ["render_16.png", "render_24.png", "view_16.html", "view_24.html"] {
+    for f in [
+        "render_16.png",
+        "render_24.png",
+        "view_16.html",
+        "view_24.html",
+    ] {
         assert!(out.join(f).is_file(), "{f} written");
     }
     let html = std::fs::read_to_string(&report).unwrap();
@@ -383,13 +394,24 @@ fn sweep_writes_a_report_that_opens_with_every_plot_and_render() {
     let Some(chrome) = chromium("sweep report in a browser") else {
         return;
     };
-    let run = browse(&chrome, &format!("file://{}", report.display()), (900, 700), None);
+    let run = browse(
+        &chrome,
+        &format!("file://{}", report.display()),
+        (900, 700),
+        None,
+    );
     assert_clean(&run, "sdfbake-report: ready images=4/4 errors=0");
-    assert!(run.dom.contains("data-images=\"4/4\""), "every image decoded");
+    assert!(
+        run.dom.contains("data-images=\"4/4\""),
+        "every image decoded"
+    );
     // The linked viewer pages open too (with the error view, which has a reference here).
     let run = browse(
         &chrome,
-        &format!("file://{}#ui=1&view=error", out.join("view_24.html").display()),
+        &format!(
+            "file://{}#ui=1&view=error",
+            out.join("view_24.html").display()
+        ),
         (200, 200),
         None,
     );
@@ -441,7 +463,10 @@ fn default_camera_looks_at_the_front_and_render_json_reports_it() {
         let (eye, target) = (&cam["eye"], &cam["target"]);
         let dz = eye[2].as_f64().unwrap() - target[2].as_f64().unwrap();
         let dx = (eye[0].as_f64().unwrap() - target[0].as_f64().unwrap()).abs();
-        assert!(dz > 2.0 * dx, "{m}: the eye is in front (+z) of the target: {cam}");
+        assert!(
+            dz > 2.0 * dx,
+            "{m}: the eye is in front (+z) of the target: {cam}"
+        );
         assert_eq!(cam["projection"], "pinhole");
         assert_eq!(cam["up"], serde_json::json!([0.0, 1.0, 0.0]));
         // The frame is orthonormal and right-handed: right = forward x up.
@@ -495,5 +520,8 @@ fn view_json_reports_the_page_it_wrote() {
     let e = v["error_max"].as_f64().unwrap();
     assert!(e > 0.0, "a baked sphere is off between samples");
     let h = v["voxel_size"].as_f64().unwrap();
-    assert!(e < 0.5 * h, "the error is a fraction of a voxel: {e} (voxel {h})");
+    assert!(
+        e < 0.5 * h,
+        "the error is a fraction of a voxel: {e} (voxel {h})"
+    );
 }

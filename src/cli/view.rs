@@ -93,7 +93,11 @@ fn grid_for(input: &str, res: u32) -> Result<(DenseGrid, Field, String)> {
             )?;
             let sdf = analytic.sdf();
             let grid = sdfbake::bake::bake_field(sdf, &spec, None);
-            Ok((grid, analytic, format!("analytic scene baked at --res {res}")))
+            Ok((
+                grid,
+                analytic,
+                format!("analytic scene baked at --res {res}"),
+            ))
         }
     }
 }
@@ -101,7 +105,10 @@ fn grid_for(input: &str, res: u32) -> Result<(DenseGrid, Field, String)> {
 pub fn run(args: Args) -> Result<Outcome> {
     sdfbake::grid::io::check_writable(&args.output)?;
     if !(args.error_band > 0.0 && args.error_band.is_finite()) {
-        anyhow::bail!("--error-band {} must be a positive number of voxels", args.error_band);
+        anyhow::bail!(
+            "--error-band {} must be a positive number of voxels",
+            args.error_band
+        );
     }
     if args.max_steps == 0 {
         anyhow::bail!("--max-steps must be at least 1");

@@ -93,10 +93,10 @@ pub fn report_html(
     o.push_str(&format!(
         "<p>Reference: {}{}.</p>\n<p>{}</p>\n",
         escape(&sweep.description),
-        sweep
-            .analytic
-            .as_ref()
-            .map_or(String::new(), |a| format!(" (analytic field behind it: {})", escape(a))),
+        sweep.analytic.as_ref().map_or(String::new(), |a| format!(
+            " (analytic field behind it: {})",
+            escape(a)
+        )),
         escape(note)
     ));
     if let Some(order) = sweep.convergence_order() {

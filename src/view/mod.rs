@@ -117,7 +117,11 @@ pub fn error_samples(grid: &DenseGrid, reference: &dyn Sdf, band_voxels: f32) ->
     let limit = band_voxels * spec.voxel_size;
     let cell = |c: usize| {
         let (cx, cy) = (cells.x as usize, cells.y as usize);
-        UVec3::new((c % cx) as u32, ((c / cx) % cy) as u32, (c / (cx * cy)) as u32)
+        UVec3::new(
+            (c % cx) as u32,
+            ((c / cx) % cy) as u32,
+            (c / (cx * cy)) as u32,
+        )
     };
     let centre_value = |c: UVec3| grid.corners(c).iter().sum::<f32>() * 0.125;
     let near: Vec<usize> = (0..n)
@@ -387,8 +391,7 @@ pub fn write(path: &std::path::Path, page: &Page<'_>) -> Result<()> {
     let text = html(page)?;
     crate::grid::io::write_atomic(path, |w| {
         use std::io::Write as _;
-        w.write_all(text.as_bytes())
-            .map_err(|e| Error::io(path, e))
+        w.write_all(text.as_bytes()).map_err(|e| Error::io(path, e))
     })
 }
 
@@ -421,7 +424,10 @@ mod tests {
         assert!((x.x - 0.1).abs() < 1e-5 && (x.y - 19.9).abs() < 1e-5, "{x}");
         assert!((x.z - 2.0).abs() < 1e-6);
         let x = slice_index(2, 1.0, dims, w, (74, 99)).unwrap();
-        assert!((x.x - 9.9).abs() < 1e-5 && (x.y - 0.1).abs() < 1e-5 && x.z == 4.0, "{x}");
+        assert!(
+            (x.x - 9.9).abs() < 1e-5 && (x.y - 0.1).abs() < 1e-5 && x.z == 4.0,
+            "{x}"
+        );
         assert!(slice_index(2, 0.5, dims, w, (75, 50)).is_none());
     }
 
@@ -469,7 +475,10 @@ mod tests {
         let centre = spec.origin + (c.as_vec3() + 0.5) * spec.voxel_size;
         let i = (c.x + 12 * (c.y + 12 * c.z)) as usize;
         assert!((err[i] - (grid.trilinear(centre) - Ball.distance(centre)).abs()).abs() < 1e-6);
-        assert!(err[i] > 0.0, "a sphere is curved: the interpolant is off between samples");
+        assert!(
+            err[i] > 0.0,
+            "a sphere is curved: the interpolant is off between samples"
+        );
         assert_eq!(err[0], 0.0, "a corner cell is far from the surface");
         let view = crate::render::field::framing_view(spec.sample_bounds());
         let page = Page {
