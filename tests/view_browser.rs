@@ -349,6 +349,49 @@ fn viewer_slice_colours_map_back_to_the_grid_values() {
         worst <= 1.5,
         "a slice colour is {worst} colour-map steps from the grid's value"
     );
+
+    // With contours: the zero set is drawn bold (near black) wherever the grid's value changes
+    // sign between two neighbouring pixels.
+    let shot = dir.path().join("contours.png");
+    let run = browse(
+        &chrome,
+        &format!(
+            "file://{}#ui=0&view=slice&axis=z&pos={pos}&contours=1&range={range}",
+            page.display()
+        ),
+        (w, h),
+        Some(&shot),
+    );
+    assert_clean(&run, "sdfbake-view: ready errors=0 mode=slice");
+    let (_, _, rgb) = read_rgb(&shot);
+    let luma = |px: u32, py: u32| {
+        let k = 3 * (py * w + px) as usize;
+        (u32::from(rgb[k]) + u32::from(rgb[k + 1]) + u32::from(rgb[k + 2])) / 3
+    };
+    let value = |px, py| {
+        sdfbake::view::slice_index(axis, pos, grid.spec().dims, (w, h), (px, py))
+            .map(|x| grid.trilinear_index(x))
+    };
+    let (mut crossings, mut dark) = (0usize, 0usize);
+    for py in 0..h {
+        for px in 1..w - 1 {
+            let (Some(a), Some(b)) = (value(px, py), value(px + 1, py)) else {
+                continue;
+            };
+            if (a < 0.0) != (b < 0.0) {
+                crossings += 1;
+                if [px - 1, px, px + 1].iter().any(|&x| luma(x, py) < 60) {
+                    dark += 1;
+                }
+            }
+        }
+    }
+    eprintln!("slice zero set: {dark} of {crossings} sign changes drawn dark");
+    assert!(crossings > 50, "{crossings} crossings");
+    assert!(
+        dark * 100 >= crossings * 95,
+        "{dark} of {crossings} zero crossings drawn"
+    );
 }
 
 #[test]

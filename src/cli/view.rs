@@ -70,6 +70,13 @@ fn grid_for(input: &str, res: u32) -> Result<(DenseGrid, Field, String)> {
             }
         });
     }
+    if is_mesh_path(std::path::Path::new(input)) {
+        // The page's size limit before the bake, which at a large --res takes minutes (the
+        // mesh is loaded twice; that costs little next to the bake).
+        let (mesh, _) = sdfbake::mesh::load(input)?;
+        let spec = sdfbake::grid::GridSpec::from_bounds_res(mesh.bounds(), res, 2.0)?;
+        view::check_size(&spec).with_context(|| format!("{input} at --res {res}"))?;
+    }
     let field = load_input(input, &InputOptions { res })?;
     match field {
         Field::Grid(g) => {

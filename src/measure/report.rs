@@ -63,6 +63,26 @@ fn csv_fields(line: &str) -> Vec<String> {
     out
 }
 
+/// A CSV number shown with 4 significant digits (the cell's tooltip keeps the full text);
+/// integers and words as they are.
+fn short_number(f: &str) -> String {
+    let is_real = f.contains(['.', 'e', 'E']);
+    match f.parse::<f64>() {
+        Ok(v) if is_real && v.is_finite() => {
+            let a = v.abs();
+            if a == 0.0 {
+                "0".into()
+            } else if (1e-3..1e4).contains(&a) {
+                let decimals = (3 - a.log10().floor() as i32).max(0) as usize;
+                format!("{v:.decimals$}")
+            } else {
+                format!("{v:.3e}")
+            }
+        }
+        _ => f.to_string(),
+    }
+}
+
 /// The report as HTML. `plots` are (caption, PNG file) pairs, embedded; `note` is the sweep's
 /// machine/date line.
 pub fn report_html(
@@ -81,7 +101,7 @@ pub fn report_html(
     o.push_str(
         "<style>\nbody { font: 14px/1.4 system-ui, sans-serif; margin: 1.5em; color: #222; }\n\
          table { border-collapse: collapse; font-size: 12px; }\n\
-         th, td { border: 1px solid #ccc; padding: 2px 6px; text-align: right; }\n\
+         th, td { border: 1px solid #ccc; padding: 2px 6px; text-align: right; white-space: nowrap; }\n\
          th { background: #f0f0f0; position: sticky; top: 0; }\n\
          .plots img { max-width: 48%; margin-right: 1%; }\n\
          .grids { display: flex; flex-wrap: wrap; gap: 12px; }\n\
@@ -118,7 +138,12 @@ pub fn report_html(
         let cell = if n == 0 { "th" } else { "td" };
         o.push_str("<tr>");
         for f in csv_fields(line) {
-            o.push_str(&format!("<{cell}>{}</{cell}>", escape(&f)));
+            let shown = if n == 0 { f.clone() } else { short_number(&f) };
+            o.push_str(&format!(
+                "<{cell} title=\"{}\">{}</{cell}>",
+                escape(&f),
+                escape(&shown)
+            ));
         }
         o.push_str("</tr>\n");
     }
@@ -152,6 +177,16 @@ pub fn report_html(
 #[cfg(test)]
 mod tests {
     use super::csv_fields;
+
+    #[test]
+    fn numbers_are_shortened_to_four_significant_digits() {
+        use super::short_number;
+        assert_eq!(short_number("1.4153322e0"), "1.415");
+        assert_eq!(short_number("0.0012346"), "0.001235");
+        assert_eq!(short_number("6.521221995e-5"), "6.521e-5");
+        assert_eq!(short_number("2000"), "2000");
+        assert_eq!(short_number("sphere"), "sphere");
+    }
 
     #[test]
     fn csv_fields_split_on_unquoted_commas() {
