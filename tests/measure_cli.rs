@@ -86,8 +86,27 @@ fn sweep_of_a_scene_writes_csv_markdown_and_two_pngs_and_prints_json() {
         assert_eq!((w, h), PLOT_SIZE);
         assert_eq!(c, png::ColorType::Rgb);
     }
-    // Only the four artefacts: no temporary files left behind.
-    assert_eq!(std::fs::read_dir(&out).unwrap().count(), 4);
+    // Only the artefacts (the four above, report.html, and each grid's render and viewer
+    // page): no temporary files left behind.
+    let mut names: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    let mut expected = vec![
+        "error_vs_bake_time.png".to_string(),
+        "error_vs_resolution.png".into(),
+        "report.html".into(),
+        "sweep.csv".into(),
+        "sweep.md".into(),
+    ];
+    for r in &rows {
+        let res = r["res"].as_u64().unwrap();
+        expected.push(format!("render_{res}.png"));
+        expected.push(format!("view_{res}.html"));
+    }
+    expected.sort();
+    assert_eq!(names, expected);
 }
 
 #[test]
