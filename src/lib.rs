@@ -81,6 +81,7 @@ pub mod mesh;
 pub mod query;
 pub mod render;
 pub mod sdf;
+pub mod view;
 
 pub use aabb::Aabb;
 pub use bake::{BakeOptions, Baked, GridSize, bake};

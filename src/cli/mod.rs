@@ -15,6 +15,8 @@ mod query;
 mod ray;
 mod render;
 mod sweep;
+mod sweep_report;
+mod view;
 
 use std::process::ExitCode;
 
@@ -68,6 +70,8 @@ enum Command {
     Sweep(sweep::Args),
     /// Extract the iso-surface of a grid (or of a mesh or scene baked first) as a watertight mesh.
     Mesh(mesh::Args),
+    /// Write one self-contained HTML page that sphere-traces and slices a grid in the browser.
+    View(view::Args),
 }
 
 /// Parses the command line, runs it and maps the outcome to an exit code.
@@ -110,6 +114,7 @@ fn run(command: Command) -> anyhow::Result<Outcome> {
         Command::Eval(a) => eval::run(a),
         Command::Sweep(a) => sweep::run(a),
         Command::Mesh(a) => mesh::run(a),
+        Command::View(a) => view::run(a),
     }
 }
 

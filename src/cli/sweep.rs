@@ -1,6 +1,7 @@
 //! `sdfbake sweep INPUT --res 16,32,64,128,256 -o DIR [--repeats N] [--json]`: bake INPUT at
 //! each resolution (timing the median of several bakes), measure each grid against the
-//! reference, and write `sweep.csv`, `sweep.md` and two PNG plots into DIR.
+//! reference, and write `sweep.csv`, `sweep.md`, two PNG plots and `report.html` (with each
+//! grid's render and viewer page) into DIR.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -166,6 +167,9 @@ pub fn run(args: Args) -> Result<Outcome> {
     let n_res = args.res.len();
     let mut row = 0usize;
     let mut last_res = None;
+    let view = view_for(&args.input, bounds);
+    let (out_dir, input) = (args.output.clone(), args.input.clone());
+    let mut report_grids = Vec::new();
     let mut bake = |res: u32| -> sdfbake::Result<Baked> {
         if last_res != Some(res) {
             row += 1;
@@ -185,13 +189,19 @@ pub fn run(args: Args) -> Result<Outcome> {
         progress.phase(&format!(
             "res {res} ({row} of {n_res}): measuring and rendering"
         ));
+        // For report.html: this grid's render and viewer page, once per resolution (the
+        // repeats that time the bake make the same grid again), while the grid is at hand.
+        if report_grids.len() < row {
+            report_grids.push(super::sweep_report::grid_extras(
+                &out_dir, &input, res, &grid, view, field,
+            )?);
+        }
         Ok(Baked {
             bytes: spec.dense_bytes(),
             grid,
             seconds,
         })
     };
-    let view = view_for(&args.input, bounds);
     let render = |g: &DenseGrid| render_grid(g, view);
     let sweep = with_threads(args.threads, || {
         sw::sweep(
@@ -228,8 +238,18 @@ pub fn run(args: Args) -> Result<Outcome> {
     )?;
     plot::error_vs_resolution(&sweep, &res_png)?;
     plot::error_vs_bake_time(&sweep, &time_png)?;
+    let report_path = super::sweep_report::write(
+        &args.output,
+        &sweep,
+        &note,
+        &[
+            ("error vs resolution", &res_png),
+            ("error vs bake time", &time_png),
+        ],
+        &report_grids,
+    )?;
 
-    let files: Vec<String> = [&csv_path, &md_path, &res_png, &time_png]
+    let files: Vec<String> = [&csv_path, &md_path, &res_png, &time_png, &report_path]
         .iter()
         .map(|p| p.display().to_string())
         .collect();

@@ -23,6 +23,7 @@ pub mod evaluation;
 #[cfg(feature = "plot")]
 pub mod plot;
 pub mod reference;
+pub mod report;
 pub mod rng;
 pub mod samples;
 pub mod stats;

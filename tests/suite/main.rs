@@ -37,3 +37,4 @@ mod bake_open_signs;
 mod extract_mesh;
 mod sign_defects;
 mod surface_error;
+mod view_browser;
