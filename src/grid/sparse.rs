@@ -5,22 +5,40 @@
 //! [`BRICK`]³ samples; brick `b` owns samples `b * BRICK .. (b + 1) * BRICK` on each axis and
 //! the cells from them to the next sample, its *region* (in index space the box
 //! `[b * BRICK, min((b + 1) * BRICK, n - 1)]`). A brick is **dense** when the surface comes
-//! within the band of its region (or the winding number may cross 1/2 there, for open meshes):
-//! it stores all its samples, exactly as a dense bake of the same spec would. Every other brick
-//! is **empty**: it stores one signed number, a lower bound on the distance from its region's
+//! within the band of its region (or the sign may change there, for open meshes): it stores
+//! all its samples, exactly as a dense bake of the same spec would. Every other brick is
+//! **empty**: it stores one signed number, a lower bound on the distance from its region's
 //! centre to the surface (negative inside; exact near the band, where it matters for shading).
-//! By the 1-Lipschitz property that bound minus `|p - centre|` bounds the distance at any `p`.
 //!
-//! Sampling at `p`:
-//! - where all eight corners of `p`'s cell are stored (everywhere within the band), the same
-//!   trilinear interpolant as the dense grid, bit for bit;
-//! - elsewhere the sign of the empty brick and the largest of the lower bounds the corners give
-//!   (a stored corner `s`: `|v_s| - |p - s|`; an empty brick with centre `c`: its bound minus
-//!   `|p - c|`). Every such value is a true lower bound by the 1-Lipschitz property, so
-//!   the field never overestimates distance there and sphere tracing stays safe. With a band of
-//!   at least 2 voxels no cell the surface crosses has an empty corner, so the sign is right;
-//! - outside the sample box, like the dense grid: the distance to the box plus a lower bound of
-//!   the distance from the box to the surface.
+//! # The band contract
+//!
+//! A band grid never reports a surface the dense grid of the same spec does not have:
+//!
+//! - **Band samples are exact**: a dense brick's samples equal the dense grid's bit for bit,
+//!   and every cell the surface crosses has all eight corners stored (the band is at least
+//!   [`MIN_BAND`] voxels, more than a cell diagonal).
+//! - **Outside the band no sample reads below the band half-width.** Every sample of an empty
+//!   brick is at least `band * h` from the surface (that is what made its brick empty), so
+//!   its value is `max(floor, centre bound - |s - centre|)` with the sign of the brick, where
+//!   `floor` ([`SparseGrid::floor`]) is the band half-width `band * h` shrunk by `2^-16`
+//!   against rounding. (A plain `centre bound - |s - centre|` reaches 0 towards the corners of
+//!   a brick, and marchers took that 0 for the surface.)
+//! - **Between samples, outside the stored cells**, the value is the largest of the lower
+//!   bounds the cell's corners give (a corner `s` with value `v_s`: `|v_s| - |p - s|`; an empty
+//!   corner's brick with centre `c`: its bound minus `|p - c|`), with the empty brick's sign.
+//!   Each term is a true lower bound by the 1-Lipschitz property, so sphere tracing stays safe.
+//!   In a cell whose corners are all empty every corner reads at least `floor`, so the value
+//!   is at least `floor - (sqrt 3 / 2) h` (`band - 0.87` voxels); in a cell with stored and
+//!   empty corners at least `floor - sqrt 3 h` (`band - 1.74` voxels, positive since the band
+//!   is at least 2). Either is far above a marcher's hit threshold, so no marcher (sphere,
+//!   enhanced, DDA; primary or shadow ray) stops outside the stored cells.
+//! - **Signs** of empty bricks equal the dense grid's signs of all their samples.
+//! - Outside the sample box, like the dense grid: the distance to the box plus a lower bound
+//!   of the distance from the box to the surface.
+//!
+//! Where all eight corners of `p`'s cell are stored (everywhere within the band) sampling is
+//! the dense grid's trilinear interpolant, bit for bit. The value is 1-Lipschitz between
+//! samples outside the band and `sqrt 3`-Lipschitz in it, like the dense grid.
 
 use glam::{UVec3, Vec3};
 
@@ -56,6 +74,8 @@ pub struct SparseGrid {
     /// Signed lower bound of the distance at each empty brick's region centre.
     empty: Vec<f32>,
     outside_floor: f32,
+    /// The least magnitude of any empty-brick sample (see [`SparseGrid::floor`]).
+    floor: f32,
 }
 
 /// What a sparse grid is made of, for [`SparseGrid::from_parts`] and the file format.
@@ -71,6 +91,13 @@ pub struct SparseParts {
     pub values: Vec<f32>,
     /// Signed lower bounds of the distance at the empty bricks' region centres.
     pub empty: Vec<f32>,
+}
+
+/// The band half-width `band * h` in world units, shrunk by `2^-16` against rounding: the
+/// least distance an empty brick's samples can have, so the least magnitude they read.
+#[must_use]
+pub fn band_floor(band: f32, voxel_size: f32) -> f32 {
+    band * voxel_size * crate::query::bvh::BOUND_SLACK
 }
 
 /// Bricks per axis for `dims` samples.
@@ -161,6 +188,7 @@ impl SparseGrid {
             values,
             empty,
             outside_floor: 0.0,
+            floor: band_floor(band, spec.voxel_size),
         };
         // As for the dense grid (an empty brick's bound already covers its whole region, so the
         // half-cell allowance is only conservative there).
@@ -190,6 +218,19 @@ impl SparseGrid {
     #[must_use]
     pub fn band(&self) -> f32 {
         self.band
+    }
+
+    /// The band half-width in world units (shrunk by `2^-16` against rounding): no sample
+    /// outside the stored bricks reads below it (the band contract, see the module docs).
+    #[must_use]
+    pub fn floor(&self) -> f32 {
+        self.floor
+    }
+
+    /// Whether brick `bc` (brick coordinates) stores its samples.
+    #[must_use]
+    pub fn brick_is_dense(&self, bc: UVec3) -> bool {
+        self.table[self.brick_index(bc)] & EMPTY == 0
     }
 
     /// Bricks per axis.
@@ -259,7 +300,9 @@ impl SparseGrid {
     }
 
     /// Signed lower bound of the distance at sample `[i, j, k]` if its brick is empty: the
-    /// brick's centre bound less the sample's distance from the centre.
+    /// brick's centre bound less the sample's distance from the centre, never below the band
+    /// half-width ([`SparseGrid::floor`]), since the sample is at least that far from the
+    /// surface.
     #[must_use]
     #[inline]
     pub fn empty_bound(&self, i: u32, j: u32, k: u32) -> Option<f32> {
@@ -268,7 +311,7 @@ impl SparseGrid {
         (e & EMPTY != 0).then(|| {
             let v = self.empty[(e & !EMPTY) as usize];
             let d = (self.spec.position(i, j, k) - self.region_center(bc)).length();
-            (v.abs() - d).max(0.0).copysign(v)
+            (v.abs() - d).max(self.floor).copysign(v)
         })
     }
 
@@ -346,19 +389,26 @@ impl SparseGrid {
         self.bound_at(p, base)
     }
 
-    /// The lower-bound value at `p` in cell `base`, which has at least one empty corner.
+    /// The lower-bound value at `p` in cell `base`, which has at least one empty corner: the
+    /// largest of the corners' bounds (each corner's value less its distance from `p`, and
+    /// each empty corner's centre bound less the centre's distance), with the empty corners'
+    /// sign (no surface crosses a cell with an empty corner, so all corners agree).
     fn bound_at(&self, p: Vec3, base: UVec3) -> f32 {
         let mut best = 0.0f32;
         let mut sign = 1.0f32;
         for n in 0..8u32 {
             let s = base + UVec3::new(n & 1, (n >> 1) & 1, (n >> 2) & 1);
+            let to_s = (p - self.spec.position(s.x, s.y, s.z)).length();
             if let Some(v) = self.stored(s.x, s.y, s.z) {
-                best = best.max(v.abs() - (p - self.spec.position(s.x, s.y, s.z)).length());
+                best = best.max(v.abs() - to_s);
             } else {
                 let bc = UVec3::new(s.x / BRICK, s.y / BRICK, s.z / BRICK);
                 let e = self.empty[(self.table[self.brick_index(bc)] & !EMPTY) as usize];
-                sign = if e < 0.0 { -1.0 } else { 1.0 };
-                best = best.max(e.abs() - (p - self.region_center(bc)).length());
+                let c = self.region_center(bc);
+                sign = if e.is_sign_negative() { -1.0 } else { 1.0 };
+                let at_s =
+                    (e.abs() - (self.spec.position(s.x, s.y, s.z) - c).length()).max(self.floor);
+                best = best.max(at_s - to_s).max(e.abs() - (p - c).length());
             }
         }
         sign * best
@@ -380,55 +430,99 @@ impl SparseGrid {
         DenseGrid::new(self.spec, v).expect("sized from the spec")
     }
 
-    /// A sparse grid of a dense one: bricks whose region holds a sample within `band + 1`
-    /// voxels of the surface (by the samples' own values) are stored; every other brick keeps
-    /// its sign and the centre bound `max over its samples s of |v_s| - |s - centre|` (each
-    /// sample is an exact distance, so each term bounds the distance at the centre).
+    /// A sparse grid of a dense one. A brick is stored when its region holds a sample closer
+    /// to the surface than the band half-width ([`band_floor`]) or samples of both signs (a
+    /// sign change without a near sample: an open mesh's winding number crossing 1/2; the
+    /// bricks holding the rest of its region's samples are stored too, so that every cell
+    /// with a sign change has stored corners). Every other brick keeps its sign and the centre
+    /// bound `max over its samples s of |v_s| - |s - centre|` (each sample is a distance or a
+    /// lower bound of one, so each term bounds the distance at the centre).
+    ///
+    /// The criterion reads the samples only, so a band grid densified by
+    /// [`SparseGrid::to_dense`] comes back with every band sample (every value below the
+    /// floor) stored bit for bit: its empty bricks' samples read at least the floor and stay
+    /// empty. Bricks a bake stored although all their samples lie beyond the floor (the
+    /// surface passes near the region between samples) come back empty, which the contract
+    /// allows (no cell the surface crosses has a corner there).
     pub fn from_dense(grid: &DenseGrid, band: f32) -> Result<SparseGrid> {
+        if !(band.is_finite() && band >= MIN_BAND) {
+            return Err(Error::InvalidArgument(format!(
+                "narrow band of {band} voxels: it must be at least {MIN_BAND}"
+            )));
+        }
         let spec = *grid.spec();
         let h = spec.voxel_size;
+        let floor = band_floor(band, h);
         let bdims = brick_dims(spec.dims);
         let nb = (bdims.x * bdims.y * bdims.z) as usize;
-        let mut table = Vec::with_capacity(nb);
-        let mut values = Vec::new();
-        let mut empty = Vec::new();
+        let bidx = |c: UVec3| {
+            c.x as usize + bdims.x as usize * (c.y as usize + bdims.y as usize * c.z as usize)
+        };
+        // Per brick: stored?, and for empty ones the signed centre bound.
+        let mut dense = vec![false; nb];
+        let mut bound = vec![0.0f32; nb];
         for bz in 0..bdims.z {
             for by in 0..bdims.y {
                 for bx in 0..bdims.x {
                     let b = UVec3::new(bx, by, bz);
                     let (lo, hi) = brick_region(spec.dims, b);
                     let centre = spec.origin + (lo + hi).as_vec3() * (0.5 * h);
-                    let mut min_abs = f32::INFINITY;
+                    let mut near = false;
+                    let (mut neg, mut pos) = (false, false);
                     let mut centre_bound = 0.0f32;
-                    let mut negative = false;
                     for k in lo.z..=hi.z {
                         for j in lo.y..=hi.y {
                             for i in lo.x..=hi.x {
                                 let v = grid.value_at_index(i, j, k);
-                                if v.abs() < min_abs {
-                                    min_abs = v.abs();
-                                    negative = v < 0.0;
+                                near |= v.abs() < floor;
+                                if v.is_sign_negative() {
+                                    neg = true;
+                                } else {
+                                    pos = true;
                                 }
                                 let d = (spec.position(i, j, k) - centre).length();
                                 centre_bound = centre_bound.max(v.abs() - d);
                             }
                         }
                     }
-                    if min_abs <= (band + 1.0) * h {
-                        table.push((values.len() / BRICK_SAMPLES) as u32);
-                        for l in 0..BRICK_SAMPLES as u32 {
-                            let s = (b * BRICK
-                                + UVec3::new(l % BRICK, (l / BRICK) % BRICK, l / (BRICK * BRICK)))
-                            .min(spec.dims - UVec3::ONE);
-                            values.push(grid.value_at_index(s.x, s.y, s.z));
+                    if near {
+                        dense[bidx(b)] = true;
+                    } else if neg && pos {
+                        for n in 0..8u32 {
+                            let o = b + UVec3::new(n & 1, (n >> 1) & 1, (n >> 2) & 1);
+                            if o.cmplt(bdims).all() {
+                                dense[bidx(o)] = true;
+                            }
                         }
                     } else {
-                        table.push(EMPTY | empty.len() as u32);
                         // Shrunk by 2^-16 against f32 rounding (as the bake does).
-                        let b = centre_bound * crate::query::bvh::BOUND_SLACK;
-                        empty.push(if negative { -b } else { b });
+                        let c = centre_bound * crate::query::bvh::BOUND_SLACK;
+                        bound[bidx(b)] = if neg { -c } else { c };
                     }
                 }
+            }
+        }
+        let mut table = Vec::with_capacity(nb);
+        let mut values = Vec::new();
+        let mut empty = Vec::new();
+        for (n, &is_dense) in dense.iter().enumerate() {
+            let b = UVec3::new(
+                n as u32 % bdims.x,
+                (n as u32 / bdims.x) % bdims.y,
+                n as u32 / (bdims.x * bdims.y),
+            );
+            if is_dense {
+                table.push((values.len() / BRICK_SAMPLES) as u32);
+                for l in 0..BRICK_SAMPLES as u32 {
+                    // Slots past the grid's end copy the last sample, as the bake does.
+                    let s = (b * BRICK
+                        + UVec3::new(l % BRICK, (l / BRICK) % BRICK, l / (BRICK * BRICK)))
+                    .min(spec.dims - UVec3::ONE);
+                    values.push(grid.value_at_index(s.x, s.y, s.z));
+                }
+            } else {
+                table.push(EMPTY | empty.len() as u32);
+                empty.push(bound[n]);
             }
         }
         SparseGrid::from_parts(SparseParts {
@@ -484,10 +578,13 @@ mod tests {
                 for i in 0..d.x {
                     let exact = g.value_at_index(i, j, k);
                     let v = s.value_at_index(i, j, k);
-                    if exact.abs() <= 3.0 * h {
+                    if exact.abs() < s.floor() {
                         assert_eq!(v, exact, "band sample [{i},{j},{k}]");
                     } else {
                         assert!(v.abs() <= exact.abs() + 1e-6 && v.signum() == exact.signum());
+                        if s.stored(i, j, k).is_none() {
+                            assert!(v.abs() >= s.floor(), "floor at [{i},{j},{k}]: {v}");
+                        }
                     }
                 }
             }
