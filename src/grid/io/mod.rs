@@ -20,6 +20,7 @@
 pub mod exr;
 pub mod native;
 pub mod npy;
+pub mod vdb;
 
 use std::fmt;
 use std::fs::{self, File, OpenOptions};
