@@ -1,5 +1,5 @@
 //! `sdfbake bake MESH -o OUT [--res N | --dims X,Y,Z | --voxel H] [--pad VOXELS]
-//! [--band VOXELS] [--sign METHOD] [--format native|npy|exr] [--f16] [--threads N] [--json]`.
+//! [--band VOXELS] [--sign METHOD] [--format native|npy|exr|vdb] [--f16] [--threads N] [--json]`.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -10,9 +10,11 @@ use serde_json::json;
 
 use super::Outcome;
 use super::common::{check_memory, parse_uvec3, progress_bar, with_threads};
+use super::convert::{OutFormat, write_grid};
 use sdfbake::bake::{bake_mesh, bake_mesh_sparse};
 use sdfbake::grid::GridSpec;
-use sdfbake::grid::io::{self, GridFormat, GridMeta, ValueType};
+use sdfbake::grid::io::native::AnyGrid;
+use sdfbake::grid::io::{self, GridMeta, ValueType};
 use sdfbake::grid::sparse::{MIN_BAND, brick_dims};
 use sdfbake::mesh;
 use sdfbake::query::{MeshSdf, SignMethod};
@@ -37,15 +39,16 @@ pub struct Args {
     #[arg(long, default_value_t = 2.0)]
     pub pad: f32,
     /// Narrow band: store exact values only within this many voxels of the surface (at least
-    /// 2), signs and distance bounds elsewhere. Native format only.
+    /// 2), signs and distance bounds elsewhere. Native and VDB files keep the band; NPY and
+    /// EXR get the densified grid.
     #[arg(long, value_name = "VOXELS")]
     pub band: Option<f32>,
     /// Sign method: fast-winding (default), winding, pseudo-normal, ray-parity.
     #[arg(long, default_value = "fast-winding")]
     pub sign: SignMethod,
-    /// Output format (default: from the extension).
-    #[arg(long)]
-    pub format: Option<GridFormat>,
+    /// Output format: native, npy, exr, vdb (default: from the extension).
+    #[arg(long, value_enum, ignore_case = true)]
+    pub format: Option<OutFormat>,
     /// Store values as f16 (half the size; relative error up to 2^-11).
     #[arg(long)]
     pub f16: bool,
@@ -78,19 +81,12 @@ pub fn spec_from_args(
 pub fn run(args: Args) -> Result<Outcome> {
     let format = match args.format {
         Some(f) => f,
-        None => GridFormat::from_path(&args.output)?,
+        None => OutFormat::from_path(&args.output)?,
     };
     io::check_writable(&args.output)?;
     let (m, _) = mesh::load(&args.mesh)?;
     let spec = spec_from_args(m.bounds(), args.res, args.dims, args.voxel, args.pad)?;
     if let Some(band) = args.band {
-        if format != GridFormat::Native {
-            bail!(sdfbake::Error::InvalidArgument(format!(
-                "{}: narrow-band grids are stored in the native format (.sdfb) only; drop --band for a dense {} file",
-                args.output.display(),
-                format.name()
-            )));
-        }
         if !(band.is_finite() && band >= MIN_BAND) {
             bail!(sdfbake::Error::InvalidArgument(format!(
                 "--band {band}: a narrow band must be at least {MIN_BAND} voxels wide"
@@ -104,8 +100,14 @@ pub fn run(args: Args) -> Result<Outcome> {
             .min(spec.num_samples() as f64) as u64;
         let b = brick_dims(spec.dims);
         let bricks = b.x as u64 * b.y as u64 * b.z as u64;
+        // NPY and EXR get the densified grid (EXR's writer copies it once more).
+        let densified = match format {
+            OutFormat::Npy => spec.num_samples() * 4,
+            OutFormat::Exr => spec.num_samples() * 8,
+            _ => 0,
+        };
         check_memory(
-            band_samples * 5 + bricks * 16 + m.num_triangles() as u64 * 600,
+            band_samples * 5 + bricks * 16 + m.num_triangles() as u64 * 600 + densified,
             args.max_memory,
             &format!(
                 "a narrow-band {}x{}x{} grid",
@@ -123,7 +125,7 @@ pub fn run(args: Args) -> Result<Outcome> {
     // The grid, plus per-sample extras of the sign method, plus the EXR writer's copy of the
     // values, plus the mesh's own structures; the sign pass's region labels are per row of
     // samples (a few bytes each), not per sample.
-    let writer = if format == GridFormat::Exr { 4 } else { 0 };
+    let writer = if format == OutFormat::Exr { 4 } else { 0 };
     let rows = spec.dims.y as u64 * spec.dims.z as u64;
     let needed =
         spec.num_samples() * (4 + extra + writer) + rows * 64 + m.num_triangles() as u64 * 600;
@@ -169,17 +171,8 @@ pub fn run(args: Args) -> Result<Outcome> {
         bail!("the bake produced NaN values (a bug, please report it)");
     }
     let meta = grid_meta(&args, &m);
-    io::save(&args.output, &grid, &meta, format, value_type)?;
-    let bytes = std::fs::metadata(&args.output)
-        .map(|md| md.len())
-        .unwrap_or(0)
-        + if format == GridFormat::Npy {
-            std::fs::metadata(io::npy::sidecar_path(&args.output))
-                .map(|md| md.len())
-                .unwrap_or(0)
-        } else {
-            0
-        };
+    let grid = AnyGrid::Dense(grid);
+    let bytes = write_grid(&args.output, &grid, &meta, format, value_type)?.bytes;
     let cells = spec.num_samples();
     let cps = cells as f64 / seconds.max(1e-12);
     if args.json {
@@ -260,7 +253,7 @@ fn run_sparse(
     m: &sdfbake::mesh::TriMesh,
     spec: &GridSpec,
     band: f32,
-    format: GridFormat,
+    format: OutFormat,
 ) -> Result<Outcome> {
     let value_type = if args.f16 {
         ValueType::F16
@@ -286,12 +279,6 @@ fn run_sparse(
         Ok((g, s, prepare))
     })??;
     let seconds = t0.elapsed().as_secs_f64();
-    io::save_sparse(&args.output, &grid, &grid_meta(args, m), format, value_type)?;
-    let bytes = std::fs::metadata(&args.output)
-        .map(|md| md.len())
-        .unwrap_or(0);
-    let cells = spec.num_samples();
-    let cps = cells as f64 / seconds.max(1e-12);
     let (min, max) = grid
         .parts()
         .values
@@ -300,6 +287,12 @@ fn run_sparse(
         .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &v| {
             (a.min(v), b.max(v))
         });
+    let memory_bytes = grid.bytes();
+    let grid = AnyGrid::Sparse(grid);
+    let written = write_grid(&args.output, &grid, &grid_meta(args, m), format, value_type)?;
+    let bytes = written.bytes;
+    let cells = spec.num_samples();
+    let cps = cells as f64 / seconds.max(1e-12);
     if args.json {
         super::print_json(&json!({
             "dims": spec.dims.to_array(),
@@ -317,10 +310,11 @@ fn run_sparse(
             "empty_bricks": stats.empty_bricks,
             "band_cells": stats.band_cells,
             "bytes": bytes,
-            "memory_bytes": grid.bytes(),
+            "memory_bytes": memory_bytes,
             "dense_bytes": spec.dense_bytes(),
             "format": format.name(),
-            "layout": "sparse",
+            "layout": written.layout,
+            "densified": written.densified,
             "value_type": if args.f16 { "f16" } else { "f32" },
             "sign_method": args.sign.name(),
             "winding_evaluations": stats.winding_evaluations,
@@ -347,8 +341,8 @@ fn run_sparse(
             stats.dense_bricks,
             stats.band_cells,
             stats.empty_bricks,
-            grid.bytes() as f64 / (1u64 << 20) as f64,
-            100.0 * grid.bytes() as f64 / spec.dense_bytes() as f64
+            memory_bytes as f64 / (1u64 << 20) as f64,
+            100.0 * memory_bytes as f64 / spec.dense_bytes() as f64
         );
         println!(
             "  activation {:.3} s, distances {:.3} s, signs {:.3} s ({} winding evaluations)",
@@ -357,9 +351,15 @@ fn run_sparse(
             stats.sign_seconds,
             stats.winding_evaluations
         );
+        let layout = match (written.layout, written.densified) {
+            ("sparse", _) => "sparse bricks",
+            (_, true) => "densified: the band's exact values, signed lower bounds elsewhere",
+            _ => "dense",
+        };
         println!(
-            "  wrote {} (native, sparse bricks, {} bytes)",
+            "  wrote {} ({}, {layout}, {} bytes)",
             args.output.display(),
+            format.name(),
             bytes
         );
     }

@@ -5,6 +5,7 @@
 
 mod bake;
 mod common;
+mod convert;
 mod demo;
 mod eval;
 mod info;
@@ -47,6 +48,8 @@ enum Command {
     Query(query::Args),
     /// Bake a mesh into a signed distance grid.
     Bake(bake::Args),
+    /// Convert a grid file: any format to any other (.sdfb, .npy, .exr, .vdb), band <-> dense.
+    Convert(convert::Args),
     /// Render a field (scene:NAME, grid or mesh) to PNG or EXR; report rays, steps and speed.
     Render(render::Args),
     /// March one ray and print every step and the hit (t, steps, normal).
@@ -91,6 +94,7 @@ fn run(command: Command) -> anyhow::Result<Outcome> {
         Command::Info(a) => info::run(a),
         Command::Query(a) => query::run(a),
         Command::Bake(a) => bake::run(a),
+        Command::Convert(a) => convert::run(a),
         Command::Render(a) => render::run(a),
         Command::Ray(a) => ray::run(a),
         Command::Eval(a) => eval::run(a),
