@@ -94,16 +94,27 @@ fn f32_file(path: &Path, v: impl IntoIterator<Item = f32>) {
 /// Runs the check on `vdb_path` for a grid whose active voxels hold `expected` (NaN:
 /// inactive) and whose every sample has sdfbake's value `values`; then checks the polygon
 /// points against the mesh.
+/// What an exported grid must hold: active voxel values (NaN: inactive), every sample's
+/// sdfbake value (for the inactive signs), the background.
+struct Expect<'a> {
+    expected: &'a [f32],
+    values: &'a [f32],
+    background: f32,
+}
+
 fn check(
     name: &str,
     dir: &common::TempDir,
     vdb_path: &Path,
     spec: &GridSpec,
-    expected: &[f32],
-    values: &[f32],
-    background: f32,
+    want: Expect<'_>,
     mesh: &TriMesh,
 ) {
+    let Expect {
+        expected,
+        values,
+        background,
+    } = want;
     let tag = vdb_path.file_stem().unwrap().to_string_lossy().into_owned();
     let exp = dir.path().join(format!("{tag}.exp"));
     let signs = dir.path().join(format!("{tag}.signs"));
@@ -180,9 +191,11 @@ fn export_and_check(name: &str, m: &TriMesh, res: u32) {
         &dir,
         &pd,
         &spec,
-        &vals,
-        &vals,
-        3.0 * spec.voxel_size,
+        Expect {
+            expected: &vals,
+            values: &vals,
+            background: 3.0 * spec.voxel_size,
+        },
         m,
     );
     // Band: the dense bricks' samples active, equal to the band (and dense) samples.
@@ -204,9 +217,11 @@ fn export_and_check(name: &str, m: &TriMesh, res: u32) {
         &dir,
         &pb,
         &spec,
-        &exp,
-        bvals.values(),
-        3.0 * spec.voxel_size,
+        Expect {
+            expected: &exp,
+            values: bvals.values(),
+            background: 3.0 * spec.voxel_size,
+        },
         m,
     );
     let _: &DenseGrid = &dense;
