@@ -113,17 +113,19 @@ fn band_bake_writes_a_sparse_native_file_equal_to_the_library_bake() {
             .zip(&want.parts().values)
             .all(|(a, b)| a.to_bits() == b.to_bits())
     );
-    // Narrow bands are native-only; too thin a band is refused.
-    let (code, _, err) = sdfbake(&[
+    // A band asked for as NPY is written densified, and the JSON says so (tests/convert_cli.rs
+    // checks the values); too thin a band is refused.
+    let (code, j, err) = sdfbake(&[
         "bake",
         mesh.to_str().unwrap(),
         "-o",
         dir.path().join("t.npy").to_str().unwrap(),
         "--band",
         "3",
+        "--json",
     ]);
-    assert_eq!(code, 2);
-    assert!(err.contains("native"), "{err}");
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(j["densified"], true, "{j}");
     let (code, _, err) = sdfbake(&[
         "bake",
         mesh.to_str().unwrap(),
