@@ -197,7 +197,8 @@ fn a_thin_sheet_has_no_ghost_surfaces() {
 
 /// The bar on the whole corpus at 256 (band 3), for every method: asserts 0 false
 /// hits and prints the table of shading differences (the bar there is under 0.5% of the hits
-/// off by more than 0.05). Minutes in release mode.
+/// off by more than 0.05). Minutes in release mode; `SDFBAKE_BAND_MESHES=a.obj,b.glb` picks
+/// meshes.
 #[test]
 #[ignore = "minutes: run with --release -- --ignored --nocapture"]
 fn corpus_at_256_band_3() {
@@ -214,6 +215,10 @@ fn corpus_at_256_band_3() {
         })
         .collect();
     names.sort();
+    // SDFBAKE_BAND_MESHES=a.obj,b.glb restricts the run to those meshes.
+    if let Ok(only) = std::env::var("SDFBAKE_BAND_MESHES") {
+        names.retain(|n| only.split(',').any(|o| o == n));
+    }
     let mut failures = Vec::new();
     eprintln!(
         "| mesh | method | dense hits | band hits | false hits | missed | shaded off > 0.05 |"

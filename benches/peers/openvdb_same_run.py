@@ -142,6 +142,7 @@ def main():
     verts, tris = load_obj(mesh)
     print(f'load: {os.getloadavg()}', file=sys.stderr)
     rows = []
+    print_header()
     with tempfile.TemporaryDirectory() as tmp:
         for n in res:
             band = os.path.join(tmp, 'band.sdfb')
@@ -171,15 +172,22 @@ def main():
             rows.append((name, n, h, med([t[0] for t in times]), med([t[1] for t in times]),
                          med([t[2] for t in times]), med([t[3] for t in times]),
                          med([t[0] / t[2] for t in times]), res_err))
+            print_row(rows[-1])
     print(f'load after: {os.getloadavg()}', file=sys.stderr)
+
+
+def print_header():
     print('| mesh | res | voxel | OpenVDB s | OpenVDB MiB | sdfbake s | sdfbake MiB | speed-up '
           '(median of pairs) | active OpenVDB / sdfbake | mean, max error OpenVDB (voxels) | '
           'mean, max error sdfbake (voxels) | sign disagreement OpenVDB / sdfbake |')
-    print('|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|')
-    for (name, n, h, to, mo, ts, ms, r, ((co, mo_e, xo_e, so), (cs, ms_e, xs_e, ss))) in rows:
-        print(f'| {name} | {n} | {h:.6g} | {to:.2f} | {mo:.0f} | {ts:.2f} | {ms:.0f} | {r:.2f}x | '
-              f'{co:,} / {cs:,} | {mo_e:.4f}, {xo_e:.3f} | {ms_e:.2e}, {xs_e:.2e} | '
-              f'{so:.2f}% / {ss:.2f}% |')
+    print('|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|', flush=True)
+
+
+def print_row(row):
+    (name, n, h, to, mo, ts, ms, r, ((co, mo_e, xo_e, so), (cs, ms_e, xs_e, ss))) = row
+    print(f'| {name} | {n} | {h:.6g} | {to:.2f} | {mo:.0f} | {ts:.2f} | {ms:.0f} | {r:.2f}x | '
+          f'{co:,} / {cs:,} | {mo_e:.4f}, {xo_e:.3f} | {ms_e:.2e}, {xs_e:.2e} | '
+          f'{so:.2f}% / {ss:.2f}% |', flush=True)
 
 
 if __name__ == '__main__':
