@@ -38,3 +38,7 @@ mod extract_mesh;
 mod sign_defects;
 mod surface_error;
 mod view_browser;
+mod band_contract;
+mod band_reader;
+mod convert_cli;
+mod vdb_export;
