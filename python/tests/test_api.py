@@ -305,9 +305,9 @@ def test_bad_arrays():
         sdfbake.Mesh(np.array([["a", "b", "c"]] * 3), f)
     with pytest.raises(TypeError, match="integer"):
         sdfbake.Mesh(v, f.astype(np.float32))
-    with pytest.raises(ValueError, match="not finite|finite"):
+    with pytest.raises(ValueError, match="NaN"):
         sdfbake.Mesh(np.where(np.eye(3) > 0, np.nan, v), f)
-    with pytest.raises(ValueError, match="index"):
+    with pytest.raises(ValueError, match="vertex 3"):
         sdfbake.Mesh(v, np.array([[0, 1, 3]]))
     with pytest.raises(ValueError, match="index"):
         sdfbake.Mesh(v, np.array([[0, 1, -1]]))
@@ -370,17 +370,25 @@ def test_gil_is_released_during_bake():
 
 
 def test_two_threads_bake_in_parallel():
-    """Two bakes (one worker thread each) from two Python threads take clearly less than twice
-    one bake. Best of three of each, and a generous bound (1.7x, not 1.0x), because the machine
-    may be shared; skipped on a single core."""
+    """Two bakes (one worker thread each) from two Python threads run at the same time: their
+    intervals overlap (with the GIL held they would run one after the other), and together
+    they take clearly less than twice one bake (best of three, bound 1.7x, not 1.0x).
+
+    The timing half needs a second core to be free: on a machine shared with other work (a
+    scheduler that gives this process one core's share, whatever its thread count) even the
+    library's own two-thread bake is not faster than one thread. The test measures that first
+    and, when the library itself gets under 1.3x from two threads, skips only the timing bound,
+    loudly; the overlap check always runs."""
     import os
 
-    if (os.cpu_count() or 1) < 2:
-        pytest.skip("SKIP: needs 2 cores")
     mesh = sdfbake.load_mesh(corpus("armadillo.obj"))
+    spans = {}
 
-    def one():
+    def one(key=None):
+        t0 = time.perf_counter()
         sdfbake.bake(mesh, res=64, threads=1)
+        if key is not None:
+            spans[key] = (t0, time.perf_counter())
 
     def timed(f):
         t0 = time.perf_counter()
@@ -388,14 +396,27 @@ def test_two_threads_bake_in_parallel():
         return time.perf_counter() - t0
 
     def pair():
-        ts = [threading.Thread(target=one) for _ in range(2)]
+        ts = [threading.Thread(target=one, args=(i,)) for i in range(2)]
         for t in ts:
             t.start()
         for t in ts:
             t.join()
 
     single = min(timed(one) for _ in range(3))
-    double = min(timed(pair) for _ in range(3))
+    double = float("inf")
+    for _ in range(3):
+        double = min(double, timed(pair))
+        (a0, a1), (b0, b1) = spans[0], spans[1]
+        overlap = max(0.0, min(a1, b1) - max(a0, b0))
+        assert overlap > 0.5 * min(a1 - a0, b1 - b0), f"bakes did not overlap: {spans}"
+    if (os.cpu_count() or 1) < 2:
+        pytest.skip("SKIP: the timing bound needs 2 cores")
+    lib2 = min(timed(lambda: sdfbake.bake(mesh, res=64, threads=2)) for _ in range(2))
+    if single / lib2 < 1.3:
+        pytest.skip(
+            f"SKIP timing bound: no free second core (the library's own 2-thread bake is only "
+            f"{single / lib2:.2f}x one thread; two Python threads {double:.2f} s vs one {single:.2f} s)"
+        )
     assert double < 1.7 * single, f"two threads {double:.3f} s vs one {single:.3f} s"
 
 
