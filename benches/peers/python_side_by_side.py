@@ -37,7 +37,7 @@ import numpy as np  # noqa: E402
 import sdfbake  # noqa: E402
 
 CORPUS = pathlib.Path(__file__).resolve().parents[3] / "shared" / "meshes"
-DEFAULT = ["armadillo.obj", "stanford-bunny.obj", "featuretype.obj"]
+DEFAULT = ["armadillo.obj", "stanford-bunny.obj", "2CylinderEngine.glb"]
 
 
 def points_for(V, F, n, seed):
@@ -150,6 +150,7 @@ def main():
     ap.add_argument("--points", type=int, default=200_000)
     ap.add_argument("--samples", type=int, default=100_000, help="near-surface samples (sample_sdf_near_surface)")
     ap.add_argument("--rounds", type=int, default=2)
+    ap.add_argument("--bake-res", type=int, default=64, help="dense bake: samples along the longest axis")
     ap.add_argument("--json", help="also write the results here")
     args = ap.parse_args()
     results = []
@@ -169,8 +170,10 @@ def main():
         fns = peers(V, F, mesh)
         best = {k: float("inf") for k in fns}
         wrong = {}
-        for _ in range(args.rounds):
+        for rnd in range(args.rounds):
             for k, f in fns.items():
+                if rnd > 0 and k.startswith("mesh_to_sdf"):
+                    continue  # one round: about 100 s a call, dominated by its 10M-point cloud
                 try:
                     s, d = timed(f, P)
                 except Exception as e:  # noqa: BLE001
@@ -180,12 +183,32 @@ def main():
                 best[k] = min(best[k], s)
                 d = np.asarray(d, dtype=np.float64).reshape(-1)
                 wrong[k] = int(np.sum((np.signbit(d) != np.signbit(truth)) & counted))
-        info = mesh.info()
+        info = m0.info()  # topology of the file as loaded
         for k in fns:
             results.append({"mesh": path.name, "triangles": info["triangles"], "watertight": info["watertight"],
                             "boundary_edges": info["boundary_edges"], "peer": k, "points": len(P),
                             "seconds": best[k], "points_per_second": len(P) / best[k],
                             "wrong_signs": wrong.get(k)})
+        # A dense bake: sdfbake.bake against peers asked for the very same grid positions.
+        grid = sdfbake.bake(mesh, res=args.bake_res)
+        nx, ny, nz = grid.dims
+        k_, j_, i_ = np.meshgrid(np.arange(nz), np.arange(ny), np.arange(nx), indexing="ij")
+        G = (np.array(grid.origin, np.float64) + grid.voxel_size * np.stack([i_, j_, k_], -1).reshape(-1, 3)).astype(np.float32)
+        gtruth = sdfbake.query(mesh, G, "winding")
+        gc = np.abs(gtruth) > 1e-6 * diag
+        bakers = {f"sdfbake.bake res={args.bake_res}": lambda: sdfbake.bake(mesh, res=args.bake_res).values.reshape(-1)}
+        for k, f in fns.items():
+            if k.startswith(("pysdf", "Open3D", "Warp")):
+                bakers[k + " at the grid's points"] = (lambda f=f: f(G))
+        for k, f in bakers.items():
+            s = float("inf")
+            for _ in range(args.rounds):
+                t, d = timed(f)
+                s = min(s, t)
+            w = int(np.sum((np.signbit(np.asarray(d, np.float64)) != np.signbit(gtruth)) & gc))
+            results.append({"mesh": path.name, "triangles": info["triangles"], "watertight": info["watertight"],
+                            "boundary_edges": info["boundary_edges"], "peer": k, "points": len(G),
+                            "seconds": s, "points_per_second": len(G) / s, "wrong_signs": w})
         # Sample generation, DeepSDF protocol: sdfbake vs mesh_to_sdf.sample_sdf_near_surface.
         try:
             import mesh_to_sdf
@@ -199,7 +222,7 @@ def main():
             }
             for k, f in gen.items():
                 s = float("inf")
-                for _ in range(args.rounds):
+                for _ in range(1 if k.startswith("mesh_to_sdf") else args.rounds):
                     t, (p, d) = timed(f)
                     s = min(s, t)
                 p = np.asarray(p, dtype=np.float32)

@@ -33,7 +33,10 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 
 /// The fields of `sdfbake info --json`, for a loaded mesh (with its load report) or one built
 /// from arrays (`file` null, `format` "array").
-pub(crate) fn mesh_info(m: &TriMesh, source: Option<&(String, LoadReport, f64)>) -> serde_json::Value {
+pub(crate) fn mesh_info(
+    m: &TriMesh,
+    source: Option<&(String, LoadReport, f64)>,
+) -> serde_json::Value {
     let topo = Topology::compute(m);
     let b = m.bounds();
     let array_report = LoadReport {
@@ -195,7 +198,9 @@ fn sample_near_surface<'py>(
         (pts, d)
     });
     let flat: Vec<f32> = pts.iter().flat_map(|p| p.to_array()).collect();
-    let p = PyArray1::from_vec(py, flat).reshape([pts.len(), 3])?.into_any();
+    let p = PyArray1::from_vec(py, flat)
+        .reshape([pts.len(), 3])?
+        .into_any();
     Ok((p, vec_f32(py, d)))
 }
 
@@ -299,7 +304,8 @@ fn render_rgb<'py>(
     let eye = eye.map_or(base.eye, Vec3::from);
     let target = target.map_or(base.target, Vec3::from);
     let up = up.map_or(base.up, Vec3::from);
-    let camera = Camera::pinhole(eye, target, up, fov.unwrap_or(base.fov_degrees)).map_err(py_err)?;
+    let camera =
+        Camera::pinhole(eye, target, up, fov.unwrap_or(base.fov_degrees)).map_err(py_err)?;
     let mut march = f.march_config(eye);
     march.max_steps = max_steps;
     march.relaxation = relaxation;

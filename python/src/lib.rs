@@ -108,7 +108,10 @@ fn vec3s<'py>(py: Python<'py>, v: &[Vec3]) -> PyResult<Bound<'py, PyArray2<f32>>
     PyArray1::from_vec(py, flat).reshape([v.len(), 3])
 }
 
-pub(crate) fn json_to_py<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound<'py, PyAny>> {
+pub(crate) fn json_to_py<'py>(
+    py: Python<'py>,
+    v: &serde_json::Value,
+) -> PyResult<Bound<'py, PyAny>> {
     py.import("json")?.call_method1("loads", (v.to_string(),))
 }
 
@@ -363,7 +366,8 @@ impl Grid {
     ) -> PyResult<Bound<'py, PyArray1<f32>>> {
         let pts = points_arg(py, points, "points")?;
         check_finite(&pts, "sample point")?;
-        let out: Vec<f32> = py.allow_threads(|| pts.par_iter().map(|&p| self.grid.sample(p)).collect());
+        let out: Vec<f32> =
+            py.allow_threads(|| pts.par_iter().map(|&p| self.grid.sample(p)).collect());
         Ok(vec_f32(py, out))
     }
 
@@ -459,7 +463,9 @@ fn bake(
     };
     let m = mesh.get();
     let tm: &TriMesh = &m.mesh;
-    let baked = py.allow_threads(|| sdfbake::bake(tm, &opts)).map_err(py_err)?;
+    let baked = py
+        .allow_threads(|| sdfbake::bake(tm, &opts))
+        .map_err(py_err)?;
     let source = m
         .source
         .as_ref()
