@@ -39,9 +39,15 @@ fn rotation_quaternions_are_normalised_with_a_note_past_1e_3() {
     let dir = TempDir::new("quat");
     let unit = DQuat::from_axis_angle(DVec3::new(1.0, -2.0, 0.5).normalize(), 1.1);
     // (scale of the quaternion, note expected)
-    for (k, (s, noted)) in [(1.0, false), (1.0 + 1e-4, false), (2.0, true), (0.25, true)]
-        .into_iter()
-        .enumerate()
+    for (k, (s, noted)) in [
+        (1.0, false),
+        (1.0 + 1e-8, false),
+        (1.0 + 1e-4, false),
+        (2.0, true),
+        (0.25, true),
+    ]
+    .into_iter()
+    .enumerate()
     {
         let mut d = tetrahedron_doc();
         let q = unit.to_array().map(|c| c * s);

@@ -73,11 +73,14 @@ pub(super) fn local_transform(path: &Path, ni: usize, node: &Node) -> Result<(DM
     // The rotation matrix of the unit quaternion (x, y, z, w). glTF 2.0 requires unit rotation
     // quaternions ("Transformations"); one written with another length would scale the node by
     // its squared length, so it is normalised, as Blender's and Assimp's importers do (the
-    // caller notes lengths off by more than 1e-3). A zero quaternion has no direction: it is
-    // taken as the identity, which is also what its unnormalised matrix was. T * R * S is then
-    // exact: the columns of R scaled, with the translation as the last column.
+    // caller notes lengths off by more than 1e-3). Lengths within 1e-6 of 1 are used as written:
+    // a unit quaternion stored as f32 is off by about 1e-8 (every corpus file is), and keeping
+    // it bit for bit keeps the load identical to other f64 loaders (the corpus facts); its
+    // scale error, 2e-8, is below the f32 rounding of the positions. A zero quaternion has no
+    // direction: it is taken as the identity, which is also what its unnormalised matrix was.
+    // T * R * S is then exact: the columns of R scaled, with the translation as the last column.
     let len = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
-    let (x, y, z, w) = if len == 1.0 {
+    let (x, y, z, w) = if (len - 1.0).abs() <= 1e-6 {
         (q[0], q[1], q[2], q[3])
     } else if len > 0.0 && len.is_finite() {
         (q[0] / len, q[1] / len, q[2] / len, q[3] / len)
