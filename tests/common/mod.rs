@@ -319,10 +319,11 @@ pub fn hostile_inputs() -> Vec<Hostile> {
             "magic",
         ),
         h(
-            "wrong_ext.stl",
-            b"solid x\nendsolid x\n".to_vec(),
+            // STL is read since issue 14; FBX is not.
+            "wrong_ext.fbx",
+            b"Kaydara FBX Binary  \0".to_vec(),
             Kind::Unsupported,
-            "extension",
+            "unsupported mesh format .fbx",
         ),
     ];
 
