@@ -72,8 +72,8 @@ pub(super) fn local_transform(path: &Path, ni: usize, node: &Node) -> Result<(DM
     let s = get(&node.scale, "scale", 3)?.unwrap_or_else(|| vec![1.0; 3]);
     // The rotation matrix of the unit quaternion (x, y, z, w). glTF 2.0 requires unit rotation
     // quaternions ("Transformations"); one written with another length would scale the node by
-    // its squared length, so it is normalised, as Blender's and Assimp's importers do (the
-    // caller notes lengths off by more than 1e-3). Lengths within 1e-6 of 1 are used as written:
+    // its squared length, so it is normalised: the rotation the writer meant (the caller
+    // notes lengths off by more than 1e-3). Lengths within 1e-6 of 1 are used as written:
     // a unit quaternion stored as f32 is off by about 1e-8 (every corpus file is), and keeping
     // it bit for bit keeps the load identical to other f64 loaders (the corpus facts); its
     // scale error, 2e-8, is below the f32 rounding of the positions. A zero quaternion has no
