@@ -4,10 +4,10 @@
 //!
 //! Output is deterministic: OBJ coordinates are printed like C's `%.9g` (nine significant digits,
 //! enough to read every `f32` back exactly), the glTF scene is written by hand in a fixed order
-//! with an embedded base64 buffer. `tests/data_meshes.rs` regenerates everything into a temporary
+//! with an embedded base64 buffer. `tests/suite/data_meshes.rs` regenerates everything into a temporary
 //! folder and compares it with `data/` byte for byte.
 
-#![allow(dead_code)] // also compiled into tests/data_meshes.rs, which uses only some items
+#![allow(dead_code)] // also compiled into tests/suite/data_meshes.rs, which uses only some items
 
 use std::fmt::Write as _;
 use std::io;

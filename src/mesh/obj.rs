@@ -370,7 +370,7 @@ mod tests {
 
     #[test]
     fn huge_texcoord_and_normal_indices_do_not_overflow_the_parser() {
-        // Found by tests/fuzz_loaders.rs: tobj computed `vt * 2` and `vn * 3` unchecked.
+        // Found by tests/suite/fuzz_loaders.rs: tobj computed `vt * 2` and `vn * 3` unchecked.
         for f in [
             "f 1/99999999999999999 2/1 3/1",
             "f 1//4611686018427387904 2//1 3//1",
