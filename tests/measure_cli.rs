@@ -100,7 +100,7 @@ fn sweep_of_a_scene_writes_csv_markdown_and_two_pngs_and_prints_json() {
         "sweep.csv".into(),
         "sweep.md".into(),
     ];
-    for r in &rows {
+    for r in rows {
         let res = r["res"].as_u64().unwrap();
         expected.push(format!("render_{res}.png"));
         expected.push(format!("view_{res}.html"));
