@@ -14,11 +14,11 @@ use super::common::{check_report_output, emit_report, measured_scenes, with_thre
 use super::progress::Progress;
 use sdfbake::Aabb;
 use sdfbake::extract::{ExtractOptions, extract_dense, extract_sparse};
-use sdfbake::measure::surface::{SurfaceReference, surface_error};
-use sdfbake::measure::sweep::SurfaceRow;
 use sdfbake::grid::io::native::AnyGrid;
 use sdfbake::march::MarchGrid;
 use sdfbake::measure::reference::{self, Reference};
+use sdfbake::measure::surface::{SurfaceReference, surface_error};
+use sdfbake::measure::sweep::SurfaceRow;
 use sdfbake::measure::{ErrorConfig, GridError, SignFlips, grid_error, measure_box};
 use sdfbake::query::{MeshSdf, SignMethod};
 

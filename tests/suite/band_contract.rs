@@ -158,7 +158,6 @@ fn assert_bar(name: &str, res: u32, diffs: &[(Method, Diff)], shade_permille: u6
 #[test]
 fn band_renders_like_dense_on_the_meshes_that_broke() {
     if common::corpus_dir().is_none() {
-        eprintln!("SKIP: the mesh corpus (../shared/meshes) is missing");
         return;
     }
     // Open scan, open multi-part, cracked CAD, CAD hierarchy with thin parts (sparse bricks).
@@ -203,7 +202,6 @@ fn a_thin_sheet_has_no_ghost_surfaces() {
 #[ignore = "minutes: run with --release -- --ignored --nocapture"]
 fn corpus_at_256_band_3() {
     let Some(dir) = common::corpus_dir() else {
-        eprintln!("SKIP: the mesh corpus (../shared/meshes) is missing");
         return;
     };
     let mut names: Vec<String> = std::fs::read_dir(&dir)

@@ -29,8 +29,8 @@ fn readme_python_reader_reads_both_native_layouts() {
         .output()
         .is_ok_and(|o| o.status.success());
     if !ok {
-        eprintln!(
-            "SKIP: README reader not run: /usr/bin/python3 cannot import numpy (Debian package python3-numpy)"
+        common::skip(
+            "README reader not run: /usr/bin/python3 cannot import numpy (Debian package python3-numpy)",
         );
         return;
     }

@@ -2,14 +2,19 @@
 //! Modules that use the shared corpus find it through `common::corpus_dir`.
 
 mod bake_dense;
+mod bake_open_signs;
 mod bake_sparse;
+mod band_contract;
+mod band_reader;
 mod cli_bake_query;
 mod cli_front_door;
 mod cli_info;
 mod common;
+mod convert_cli;
 mod corpus_load;
 mod data_meshes;
 mod determinism;
+mod extract_mesh;
 mod fuzz_loaders;
 mod gltf_features;
 mod gltf_transforms;
@@ -33,12 +38,7 @@ mod render_cli;
 mod render_frame;
 mod render_seed_examples;
 mod sdf_scenes;
-mod bake_open_signs;
-mod extract_mesh;
 mod sign_defects;
 mod surface_error;
-mod view_browser;
-mod band_contract;
-mod band_reader;
-mod convert_cli;
 mod vdb_export;
+mod view_browser;

@@ -40,9 +40,9 @@ fn chromium(test: &str) -> Option<PathBuf> {
     ];
     let found = candidates.into_iter().flatten().find(|p| p.is_file());
     if found.is_none() {
-        eprintln!(
-            "SKIP: {test}: needs the Debian package chromium (headless browser for the WebGL viewer tests); install it with apt-get install chromium"
-        );
+        common::skip(&format!(
+            "{test}: needs the Debian package chromium (headless browser for the WebGL viewer tests); install it with apt-get install chromium"
+        ));
     }
     found
 }
