@@ -28,12 +28,11 @@ fn winding_f64(m: &TriMesh, p: Vec3) -> f64 {
 /// Bakes `m` at `res` and checks every sample's sign against the per-sample fast winding number
 /// (where it is 0.02 or more from 1/2), and `exact` evenly spread samples against the exact
 /// winding number (same margin). Returns the number of samples checked against each.
-fn check(name: &str, m: &TriMesh, res: u32, exact: usize) -> (usize, usize) {
+fn check(name: &str, m: &TriMesh, res: u32, exact: usize) -> (usize, usize, SignPath) {
     let sdf = MeshSdf::new(m, SignMethod::FastWinding);
     assert!(!sdf.is_closed(), "{name}");
     let spec = GridSpec::from_bounds_res(m.bounds(), res, 2.0).unwrap();
     let (g, stats) = bake_mesh(&sdf, &spec, None);
-    assert_eq!(stats.sign.path, SignPath::Capped, "{name}");
     let mut stack = Vec::new();
     let (mut fast_checked, mut exact_checked) = (0, 0);
     let n = g.values().len();
@@ -65,7 +64,7 @@ fn check(name: &str, m: &TriMesh, res: u32, exact: usize) -> (usize, usize) {
             }
         }
     }
-    (fast_checked, exact_checked)
+    (fast_checked, exact_checked, stats.sign.path)
 }
 
 #[test]
@@ -79,12 +78,18 @@ fn capped_signs_of_open_spheres_match_the_winding_number() {
             .collect();
         TriMesh::new(s.positions().to_vec(), tris).unwrap()
     };
-    let holed = keep(&|c| c.y < 0.6 && !(c.x > 0.7 && c.z.abs() < 0.3 && c.y < 0.2));
+    // Small holes (the capped path), and the cup's mouth, as wide as the mesh (the lattice
+    // path: the caps would reach most of the grid).
+    let holed = keep(&|c| c.y < 0.9 && !(c.x > 0.9 && c.z.abs() < 0.2 && c.y.abs() < 0.2));
     let cup = keep(&|c| c.y < 0.05);
-    for (name, m) in [("holed sphere", holed), ("cup", cup)] {
+    for (name, m, path) in [
+        ("holed sphere", holed, SignPath::Capped),
+        ("cup", cup, SignPath::Lattice),
+    ] {
         for res in [17, 32] {
-            let (f, e) = check(name, &m, res, 2000);
+            let (f, e, p) = check(name, &m, res, 2000);
             assert!(f > 1000 && e > 200, "{name}: {f} {e}");
+            assert_eq!(p, path, "{name} at {res}");
         }
     }
 }
@@ -94,6 +99,7 @@ fn capped_signs_of_open_corpus_meshes_match_the_winding_number() {
     let Some(dir) = common::corpus_dir() else {
         return;
     };
+    let mut capped = Vec::new();
     for name in [
         "stanford-bunny.obj",
         "beetle.obj",
@@ -104,7 +110,14 @@ fn capped_signs_of_open_corpus_meshes_match_the_winding_number() {
     ] {
         let (m, _) = sdfbake::mesh::load(dir.join(name)).unwrap();
         let exact = if m.num_triangles() > 50_000 { 40 } else { 400 };
-        let (f, e) = check(name, &m, 24, exact);
+        let (f, e, path) = check(name, &m, 24, exact);
         assert!(f > 2000 && e > exact / 4, "{name}: {f} {e}");
+        if path == SignPath::Capped {
+            capped.push(name);
+        }
+    }
+    // The scans and CAD meshes with small holes take the capped path.
+    for name in ["stanford-bunny.obj", "featuretype.obj", "suzanne.obj"] {
+        assert!(capped.contains(&name), "{name} was not capped: {capped:?}");
     }
 }

@@ -155,12 +155,14 @@ fn open_mesh_signs_follow_the_exact_winding_number() {
         let sdf = MeshSdf::new(&m, method);
         assert!(!sdf.is_closed());
         let (grid, stats) = bake_mesh(&sdf, &spec, None);
-        let path = if method == SignMethod::Winding {
-            sdfbake::bake::sign::SignPath::Lattice
-        } else {
-            sdfbake::bake::sign::SignPath::Capped
-        };
-        assert_eq!(stats.sign.path, path);
+        // Fast winding numbers take the capped path unless the caps reach much of the grid.
+        use sdfbake::bake::sign::SignPath;
+        assert!(
+            stats.sign.path == SignPath::Lattice
+                || (method == SignMethod::FastWinding && stats.sign.path == SignPath::Capped),
+            "{:?}",
+            stats.sign.path
+        );
         let worst = check_against_oracles(&method.to_string(), &m, &grid, |w| w > 0.5, margin);
         assert!(worst <= distance_tolerance(&m), "{method}: {worst}");
         // The mouth of the hole: inside below it (the winding number is close to 1 deep

@@ -5,8 +5,10 @@
 //! the mesh's [`SignMethod`]: for the winding-number methods, by free-space regions (closed
 //! meshes) or a winding-number lattice (open meshes), see [`super::sign`]; for pseudo-normals,
 //! from each sample's closest feature; for ray parity, by scanlines along x, y and z with a
-//! majority vote. Memory beyond the grid itself: nothing per sample for the winding methods,
-//! one `u32` per sample for pseudo-normals, one byte per sample for ray parity.
+//! majority vote. Memory beyond the grid itself: nothing per sample for the winding methods on
+//! closed meshes, one `f32` per sample for fast winding numbers on open meshes (the capped
+//! path's copy of the distances), one `u32` per sample for pseudo-normals, one byte per sample
+//! for ray parity.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;

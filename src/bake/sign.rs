@@ -10,7 +10,12 @@
 //! surface, and signs every sample of the region with it. Exact, and typically a few thousand
 //! winding evaluations for a whole grid.
 //!
-//! **Open or messy meshes**: the winding number varies smoothly off the surface and can cross
+//! **Open or messy meshes, fast winding numbers**: the holes are capped by cones and the
+//! regions of mesh plus caps are labelled as above, see [`super::caps`] and `sign_capped`;
+//! where the caps would reach more than a few bricks of the grid, the lattice below runs
+//! instead.
+//!
+//! **Open or messy meshes, exact winding numbers** (and the fallback): the winding number varies smoothly off the surface and can cross
 //! 0.5 in empty space (across a hole), so regions are not enough. The winding number is
 //! evaluated on a lattice of every fourth sample; a lattice cell whose samples are all farther
 //! than half a voxel diagonal from the surface (so the cell holds no surface) and whose eight
@@ -453,6 +458,9 @@ enum CapRegion {
     Direct,
 }
 
+/// Largest share of bricks near the caps for which the capped path is used.
+const CAP_MAX_NEAR: f64 = 0.12;
+
 /// Brick edge, in samples, of the grid of cap bounds.
 const CAP_BRICK: u32 = 8;
 /// Samples decide by `k` alone where `|w_caps|` is bounded below `0.5 - CAP_MARGIN`, and by
@@ -466,6 +474,29 @@ const CAP_MARGIN: f64 = 0.05;
 fn sign_capped(sdf: &MeshSdf, spec: &GridSpec, values: &mut [f32], caps: &Caps) -> SignStats {
     let d = spec.dims;
     let (nx, ny) = (d.x as usize, d.y as usize);
+    let bd = (d + (CAP_BRICK - 1)) / CAP_BRICK;
+    let bounds: Vec<f64> = (0..bd.x as usize * bd.y as usize * bd.z as usize)
+        .into_par_iter()
+        .map(|n| {
+            let n = n as u32;
+            let b = glam::UVec3::new(n % bd.x, (n / bd.x) % bd.y, n / (bd.x * bd.y));
+            let lo = b * CAP_BRICK;
+            let hi = (lo + CAP_BRICK - 1).min(d - 1);
+            caps.bound_in_box(
+                spec.position(lo.x, lo.y, lo.z),
+                spec.position(hi.x, hi.y, hi.z),
+                0.5 - CAP_MARGIN,
+            )
+        })
+        .collect();
+    // Where the caps reach much of the grid (a hole as big as the mesh, holes all through an
+    // assembly), evaluating them there costs more than the lattice path: measured on the
+    // corpus at 128^3, beetle (half the bricks near its caps) and 2CylinderEngine (nearly all)
+    // were 2 to 5 times slower capped, the bunny (3%) and suzanne (9%) 4 to 12 times faster.
+    let near = bounds.iter().filter(|&&b| b >= 0.5 - CAP_MARGIN).count();
+    if near as f64 > CAP_MAX_NEAR * bounds.len() as f64 {
+        return sign_lattice(sdf, spec, values, SignMethod::FastWinding);
+    }
     let h = max_sample_spacing(spec);
     let reach = 2.0 * h;
     let mut u: Vec<f32> = values.par_iter().map(|&v| v.min(reach)).collect();
@@ -535,21 +566,6 @@ fn sign_capped(sdf: &MeshSdf, spec: &GridSpec, values: &mut [f32], caps: &Caps) 
             } else {
                 CapRegion::K(k as i64)
             }
-        })
-        .collect();
-    let bd = (d + (CAP_BRICK - 1)) / CAP_BRICK;
-    let bounds: Vec<f64> = (0..bd.x as usize * bd.y as usize * bd.z as usize)
-        .into_par_iter()
-        .map(|n| {
-            let n = n as u32;
-            let b = glam::UVec3::new(n % bd.x, (n / bd.x) % bd.y, n / (bd.x * bd.y));
-            let lo = b * CAP_BRICK;
-            let hi = (lo + CAP_BRICK - 1).min(d - 1);
-            caps.bound_in_box(
-                spec.position(lo.x, lo.y, lo.z),
-                spec.position(hi.x, hi.y, hi.z),
-                0.5 - CAP_MARGIN,
-            )
         })
         .collect();
     let evals = AtomicU64::new(0);

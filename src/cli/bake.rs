@@ -118,7 +118,9 @@ pub fn run(args: Args) -> Result<Outcome> {
     let extra = match args.sign {
         SignMethod::PseudoNormal => 4,
         SignMethod::RayParity => 1,
-        _ => 0,
+        // The capped path of open meshes works on a copy of the distances.
+        SignMethod::FastWinding => 4,
+        SignMethod::Winding => 0,
     };
     // The grid, plus per-sample extras of the sign method, plus the EXR writer's copy of the
     // values, plus the mesh's own structures; the sign pass's region labels are per row of
