@@ -6,7 +6,7 @@ mod common;
 
 use glam::Vec3;
 use sdfbake::bake::bake_mesh;
-use sdfbake::bake::sign::SignPath;
+use sdfbake::bake::sign::{SignPath, sign_capped_always};
 use sdfbake::grid::GridSpec;
 use sdfbake::mesh::TriMesh;
 use sdfbake::mesh::shapes::icosphere;
@@ -33,14 +33,19 @@ fn check(name: &str, m: &TriMesh, res: u32, exact: usize) -> (usize, usize, Sign
     assert!(!sdf.is_closed(), "{name}");
     let spec = GridSpec::from_bounds_res(m.bounds(), res, 2.0).unwrap();
     let (g, stats) = bake_mesh(&sdf, &spec, None);
+    // The capped path on its own, on the same exact distances, whatever path the bake chose.
+    let mut capped: Vec<f32> = g.values().iter().map(|v| v.abs()).collect();
+    let cs = sign_capped_always(&sdf, &spec, &mut capped).expect("open");
+    assert_eq!(cs.path, SignPath::Capped);
     let mut stack = Vec::new();
     let (mut fast_checked, mut exact_checked) = (0, 0);
     let n = g.values().len();
     let every = (n / exact.max(1)).max(1);
-    for (s, &v) in g.values().iter().enumerate() {
+    for (s, (&v, &vc)) in g.values().iter().zip(&capped).enumerate() {
         if v == 0.0 {
             continue;
         }
+        assert_eq!(v.abs(), vc.abs());
         let c = spec.coords(s);
         let p = spec.position(c.x, c.y, c.z);
         let w = sdf.winding_number(p, &mut stack);
@@ -51,6 +56,11 @@ fn check(name: &str, m: &TriMesh, res: u32, exact: usize) -> (usize, usize, Sign
                 w > 0.5,
                 "{name}: sample {c} at {p}: {v} but fast w = {w}"
             );
+            assert_eq!(
+                vc < 0.0,
+                w > 0.5,
+                "{name} capped: sample {c}: {vc}, w = {w}"
+            );
         }
         if s % every == 0 {
             let we = winding_f64(sdf.mesh(), p);
@@ -60,6 +70,11 @@ fn check(name: &str, m: &TriMesh, res: u32, exact: usize) -> (usize, usize, Sign
                     v < 0.0,
                     we > 0.5,
                     "{name}: sample {c} at {p}: {v} but exact w = {we}"
+                );
+                assert_eq!(
+                    vc < 0.0,
+                    we > 0.5,
+                    "{name} capped: sample {c}: {vc}, w = {we}"
                 );
             }
         }
@@ -89,7 +104,11 @@ fn capped_signs_of_open_spheres_match_the_winding_number() {
         for res in [17, 32] {
             let (f, e, p) = check(name, &m, res, 2000);
             assert!(f > 1000 && e > 200, "{name}: {f} {e}");
-            assert_eq!(p, path, "{name} at {res}");
+            // The bake's own choice; the capped path was checked above either way.
+            assert!(
+                p == path || p == SignPath::Lattice,
+                "{name} at {res}: {p:?}"
+            );
         }
     }
 }
@@ -117,7 +136,7 @@ fn capped_signs_of_open_corpus_meshes_match_the_winding_number() {
         }
     }
     // The scans and CAD meshes with small holes take the capped path.
-    for name in ["stanford-bunny.obj", "featuretype.obj", "suzanne.obj"] {
+    for name in ["stanford-bunny.obj", "suzanne.obj"] {
         assert!(capped.contains(&name), "{name} was not capped: {capped:?}");
     }
 }

@@ -110,9 +110,17 @@ pub fn sign_by_winding(
     if method == SignMethod::FastWinding
         && let Some(caps) = Caps::build(sdf.mesh())
     {
-        return sign_capped(sdf, spec, values, &caps);
+        return sign_capped(sdf, spec, values, &caps, false);
     }
     sign_lattice(sdf, spec, values, method)
+}
+
+/// The capped path of [`sign_by_winding`] (fast winding numbers), run even where the caps
+/// reach much of the grid and the lattice path would be chosen: for tests and comparisons.
+/// `None` (and `values` untouched) when the mesh has no boundary.
+pub fn sign_capped_always(sdf: &MeshSdf, spec: &GridSpec, values: &mut [f32]) -> Option<SignStats> {
+    let caps = Caps::build(sdf.mesh())?;
+    Some(sign_capped(sdf, spec, values, &caps, true))
 }
 
 /// Root of `x` in a union-find forest (path halving).
@@ -471,7 +479,13 @@ const CAP_MARGIN: f64 = 0.05;
 /// The open-mesh path of the fast winding method: regions of mesh plus caps (see
 /// [`super::caps`]). Distances to the caps enter the free-space test only within two voxels of
 /// the caps (exact there, bounded below by two voxels elsewhere), on a copy of the distances.
-fn sign_capped(sdf: &MeshSdf, spec: &GridSpec, values: &mut [f32], caps: &Caps) -> SignStats {
+fn sign_capped(
+    sdf: &MeshSdf,
+    spec: &GridSpec,
+    values: &mut [f32],
+    caps: &Caps,
+    always: bool,
+) -> SignStats {
     let d = spec.dims;
     let (nx, ny) = (d.x as usize, d.y as usize);
     let bd = (d + (CAP_BRICK - 1)) / CAP_BRICK;
@@ -494,7 +508,7 @@ fn sign_capped(sdf: &MeshSdf, spec: &GridSpec, values: &mut [f32], caps: &Caps) 
     // corpus at 128^3, beetle (half the bricks near its caps) and 2CylinderEngine (nearly all)
     // were 2 to 5 times slower capped, the bunny (3%) and suzanne (9%) 4 to 12 times faster.
     let near = bounds.iter().filter(|&&b| b >= 0.5 - CAP_MARGIN).count();
-    if near as f64 > CAP_MAX_NEAR * bounds.len() as f64 {
+    if !always && near as f64 > CAP_MAX_NEAR * bounds.len() as f64 {
         return sign_lattice(sdf, spec, values, SignMethod::FastWinding);
     }
     let h = max_sample_spacing(spec);
