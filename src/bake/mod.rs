@@ -3,11 +3,14 @@
 //! [`bake_field`] samples any [`Sdf`] at every grid sample (the grid of an analytic shape, used to
 //! measure pure grid error). [`dense::bake_mesh`] bakes the exact signed distance of a mesh.
 
+#[doc(hidden)] // a kernel of the bake; public for the benches and tests, not an API
 pub mod caps;
 pub mod dense;
 pub mod options;
+#[doc(hidden)] // a kernel of the bake; public for the benches and tests, not an API
 pub mod sign;
 pub mod sparse;
+#[doc(hidden)] // a kernel of the bake; public for the benches and tests, not an API
 pub mod unsigned;
 
 use rayon::prelude::*;

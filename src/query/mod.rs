@@ -4,6 +4,7 @@
 pub mod bvh;
 pub mod closest_point_mesh;
 pub mod closest_point_triangle;
+#[doc(hidden)] // the packet kernel; public for the benches and tests, not an API
 pub mod packet;
 pub mod ray_triangle;
 pub mod sign;

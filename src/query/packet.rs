@@ -7,9 +7,7 @@
 //! point-triangle distance suits SIMD where Ericson's region walk does not.
 //!
 //! The kernel is compiled three times and chosen at run time: AVX-512, AVX2, and the baseline
-//! target. Measured on armadillo.obj (86k triangles) at 128^3, one core of an AMD EPYC with
-//! AVX-512 (2026-12-13): 3.96 M samples/s with the AVX-512 build, 3.08 M/s with the AVX2 build
-//! forced, against 0.43 M/s for one neighbour-seeded scalar query per sample. Rust never fuses
+//! target (how much each gains over one scalar query per sample is in BENCHMARKS.md). Rust never fuses
 //! multiply-adds on its own, so every build computes the same values. Min, max, clamp and the
 //! lane reductions are written so that they compile to single vector instructions; the
 //! library versions' NaN handling and ordered folds once took a third of the time.

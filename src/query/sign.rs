@@ -28,62 +28,51 @@ use crate::sdf::Sdf;
 
 /// How the inside/outside decision is made; the magnitude is always the exact unsigned distance.
 ///
-/// Figures are measured, not estimated: `cargo bench --bench sign` and `--bench query` on the
-/// 2-core benchmark machine (see BENCHMARKS.md, *Sign methods* and *Queries*). "Wrong" is the
-/// share of points whose sign differs from the exact winding number, on points uniform in the
-/// bounding box grown by 10% per side; speeds are [`MeshSdf::query_batch`] (closest point and
-/// sign) with two threads on 1M such points.
+/// What each costs and how often it is wrong is measured, not estimated: BENCHMARKS.md,
+/// *Sign methods* and *Queries*, has the figures with machine and date (`cargo bench --bench
+/// sign` and `--bench query`). "Wrong" there is the share of points whose sign differs from the
+/// exact winding number.
 ///
-/// | method | armadillo, 1M points | open and messy meshes, wrong | fails on |
-/// | --- | ---: | ---: | --- |
-/// | `Winding` | 0.012 M/s (closed: exact anchors every 32 points) | reference | (nothing: the definition) |
-/// | `FastWinding` | 2.56 M/s | 0.013% (0 to 0.067% per mesh) | only where `w` itself is fractional |
-/// | `PseudoNormal` | 3.07 M/s | 0 to 11.4% | holes, overlaps, double-sided sheets |
-/// | `RayParity` | 1.42 M/s | 0 to 8.7% | holes, overlapping parts |
+/// | method | cost | fails on |
+/// | --- | --- | --- |
+/// | `Winding` | O(triangles) per evaluation: for oracles and small meshes | nothing: the definition |
+/// | `FastWinding` | about a closest-point query (closed meshes); more on open ones | only where `w` itself is fractional (the mesh leaves inside undecided) |
+/// | `PseudoNormal` | free once the closest point is known | holes, overlaps, double-sided sheets |
+/// | `RayParity` | three scanline casts | holes, overlapping parts |
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
 pub enum SignMethod {
     /// Exact generalized winding number (Jacobson, Kavan and Sorkine-Hornung 2013), `w > 0.5`:
     /// the reference the others are measured against, right by definition for open,
-    /// overlapping, non-manifold and double-sided meshes. Cost O(triangles) per evaluation: 10
-    /// to 20 ns per triangle with two threads (about 1 ms on armadillo's 86k triangles). On
-    /// closed meshes, batch queries evaluate it once per 32 points and propagate between them
-    /// (0.012 M points/s on armadillo) and bakes once per free-space region (4,640 times for
-    /// armadillo at 128^3, 5.0 s against 0.32 s for [`SignMethod::FastWinding`]); on open meshes
-    /// every point pays it, so it is for small meshes and oracles there.
+    /// overlapping, non-manifold and double-sided meshes. Cost O(triangles) per evaluation. On
+    /// closed meshes, batch queries evaluate it once per 32 points and propagate between them,
+    /// and bakes once per free-space region; on open meshes every point pays it, so it is for
+    /// small meshes and oracles there.
     Winding,
     /// Hierarchical winding number (Barill et al. 2018, order 2, beta 2), `w > 0.5`. The default.
-    /// On the open and messy corpus meshes (stanford-bunny, teapot, suzanne, beetle,
-    /// featuretype, 2CylinderEngine, CesiumMilkTruck) its sign differs from
-    /// [`SignMethod::Winding`] on 68 of 522,628 uniform points (0.013%; at most 0.067%, on
-    /// beetle), every one where the exact `w` is between 0.25 and 0.75, i.e. where the mesh
-    /// leaves the inside undecided; none on the closed, inverted, overlapping and double-sided
-    /// meshes. Largest `|w - w_exact|` 4e-3 to 1.7e-2. On closed meshes,
-    /// [`MeshSdf::query_batch`] evaluates it only to anchor and check runs of points in Morton
-    /// order and propagates the (integer) winding number between neighbours by watertight
-    /// segment crossings, so the sign costs about as much as a pseudo-normal there (see
-    /// BENCHMARKS.md, *Queries*); on open meshes every point is evaluated, 10 to 30 times the
-    /// closest-point cost on CAD meshes with long thin triangles and big assemblies
-    /// (featuretype 4.6 us per point against 0.15 for pseudo-normals, 2CylinderEngine 11.5
-    /// against 1.0).
+    /// Its sign differs from [`SignMethod::Winding`] only where the exact `w` is itself
+    /// fractional (between 0.25 and 0.75 on the corpus), i.e. where the mesh leaves the inside
+    /// undecided; never on the closed, inverted, overlapping and double-sided corpus meshes. On
+    /// closed meshes [`MeshSdf::query_batch`] evaluates it only to anchor and check runs of
+    /// points in Morton order and propagates the (integer) winding number between neighbours by
+    /// watertight segment crossings; on open meshes every query point is evaluated, several
+    /// times the closest-point cost on CAD meshes with long thin triangles and big assemblies
+    /// (bakes sign such meshes by regions of the mesh closed with cones over its holes, or by a
+    /// lattice of evaluations: `bake::sign`).
     #[default]
     FastWinding,
     /// Angle-weighted pseudo-normal at the closest feature (Baerentzen and Aanaes 2005): free once
-    /// the closest point is known, the cheapest (3.07 M points/s on armadillo, 2.19 M/s on igea).
-    /// Exact for closed, consistently oriented meshes without self-intersections or folds (0
-    /// wrong on spot and armadillo). Where the feature has no usable normal the fast winding
-    /// number decides instead: where the normal nearly cancels (faces folded back onto each
-    /// other, as at one spike of horse.obj, where it used to be wrong on 0.6% of the points) and
-    /// where the feature belongs only to zero-area triangles. Wrong near holes and on open
-    /// shells (0.04% to 1.3%, 11.4% on beetle); inside overlapping parts (5.9% of cycloidal's
-    /// 100 touching parts); and on double-sided sheets (7.9% of chair_model).
+    /// the closest point is known, the cheapest. Exact for closed, consistently oriented meshes
+    /// without self-intersections or folds. Where the feature has no usable normal the fast
+    /// winding number decides instead: where the normal nearly cancels (faces folded back onto
+    /// each other, as at one spike of horse.obj) and where the feature belongs only to triangles
+    /// without a reliable normal (zero area, or slivers whose area is rounding). Wrong near holes
+    /// and on open shells, inside overlapping parts, and on double-sided sheets.
     PseudoNormal,
     /// Parity of crossings along the three axis scanlines through the point, from just
     /// outside the mesh's box (see [`MeshSdf::scanline_ray`]; the dense bake casts the same rays
-    /// per grid row), majority vote. Speed measured with the earlier skewed point rays:
-    /// 1.42 M points/s on armadillo, 1.01 M/s on igea. Right on closed meshes, inverted ones, and doubled sheets
-    /// (crossings pair up): 0 wrong on spot, armadillo, horse and chair_model. Wrong where rays
-    /// escape through holes (0 to 0.6% on open meshes, 8.7% on beetle) and where parts overlap,
-    /// since a point inside two parts sees an even count (0.43% of cycloidal).
+    /// per grid row), majority vote. Right on closed meshes, inverted ones, and doubled sheets
+    /// (crossings pair up). Wrong where rays escape through holes and where parts overlap,
+    /// since a point inside two parts sees an even count.
     RayParity,
 }
 
