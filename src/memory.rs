@@ -49,7 +49,8 @@ pub fn check(needed: u64, max_bytes: Option<u64>, what: &str, hint: &str) -> Res
 }
 
 /// Peak bytes of a dense mesh bake of `spec`: the grid, the per-sample extras of the sign
-/// method (nearest-triangle ids for pseudo-normals, a parity byte for ray parity), the EXR
+/// method (nearest-triangle ids for pseudo-normals, a parity byte for ray parity, the capped
+/// sign path's copy of the distances for the fast winding number), the EXR
 /// writer's copy of the values when `exr_copy`, the sign pass's per-row region labels, and the
 /// mesh's own structures.
 #[must_use]
@@ -57,7 +58,9 @@ pub fn dense_bake_bytes(spec: &GridSpec, mesh: &TriMesh, sign: SignMethod, exr_c
     let extra = match sign {
         SignMethod::PseudoNormal => 4,
         SignMethod::RayParity => 1,
-        _ => 0,
+        // The capped path of open meshes works on a copy of the distances.
+        SignMethod::FastWinding => 4,
+        SignMethod::Winding => 0,
     };
     let writer = if exr_copy { 4 } else { 0 };
     let rows = spec.dims.y as u64 * spec.dims.z as u64;

@@ -17,7 +17,7 @@ use sdfbake::bake::{bake_mesh, bake_mesh_sparse};
 use sdfbake::grid::GridSpec;
 use sdfbake::grid::io::native::AnyGrid;
 use sdfbake::grid::io::{self, GridMeta, ValueType};
-use sdfbake::grid::sparse::{MIN_BAND, brick_dims};
+use sdfbake::grid::sparse::MIN_BAND;
 use sdfbake::mesh;
 use sdfbake::query::{MeshSdf, SignMethod};
 
@@ -104,14 +104,6 @@ pub fn run(args: Args) -> Result<Outcome> {
                 "--band {band}: a narrow band must be at least {MIN_BAND} voxels wide"
             )));
         }
-        // Band samples: about the surface area over h^2, times the band's width and the
-        // bricks' rounding; one number per brick elsewhere.
-        let h = spec.voxel_size as f64;
-        let area = m.surface_area();
-        let band_samples = ((area / (h * h)) * (2.0 * band as f64 + 8.0) * 2.0)
-            .min(spec.num_samples() as f64) as u64;
-        let b = brick_dims(spec.dims);
-        let bricks = b.x as u64 * b.y as u64 * b.z as u64;
         // NPY and EXR get the densified grid (EXR's writer copies it once more).
         let densified = match format {
             OutFormat::Npy => spec.num_samples() * 4,
@@ -119,7 +111,7 @@ pub fn run(args: Args) -> Result<Outcome> {
             _ => 0,
         };
         check_memory(
-            band_samples * 5 + bricks * 16 + m.num_triangles() as u64 * 600 + densified,
+            sdfbake::memory::sparse_bake_bytes(&spec, &m, band) + densified,
             args.max_memory,
             &format!(
                 "a narrow-band {}x{}x{} grid",
@@ -129,20 +121,7 @@ pub fn run(args: Args) -> Result<Outcome> {
         )?;
         return run_sparse(&args, &m, &spec, band, format, progress);
     }
-    let extra = match args.sign {
-        SignMethod::PseudoNormal => 4,
-        SignMethod::RayParity => 1,
-        // The capped path of open meshes works on a copy of the distances.
-        SignMethod::FastWinding => 4,
-        SignMethod::Winding => 0,
-    };
-    // The grid, plus per-sample extras of the sign method, plus the EXR writer's copy of the
-    // values, plus the mesh's own structures; the sign pass's region labels are per row of
-    // samples (a few bytes each), not per sample.
-    let writer = if format == OutFormat::Exr { 4 } else { 0 };
-    let rows = spec.dims.y as u64 * spec.dims.z as u64;
-    let needed =
-        spec.num_samples() * (4 + extra + writer) + rows * 64 + m.num_triangles() as u64 * 600;
+    let needed = sdfbake::memory::dense_bake_bytes(&spec, &m, args.sign, format == OutFormat::Exr);
     check_memory(
         needed,
         args.max_memory,

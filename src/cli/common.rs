@@ -1,6 +1,6 @@
 //! Helpers shared by the subcommands: vector arguments, memory limits, progress bars.
 
-use anyhow::{Result, bail};
+use anyhow::Result;
 use glam::{UVec3, Vec3};
 
 /// Parses `X,Y,Z` into a vector.
@@ -35,33 +35,11 @@ pub fn parse_uvec3(s: &str) -> Result<UVec3, String> {
     Ok(UVec3::from(v))
 }
 
-/// Bytes of memory the system reports as available (Linux `MemAvailable`), if known.
-pub fn available_memory() -> Option<u64> {
-    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
-    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
-    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kib * 1024)
-}
-
-/// Refuses work that needs more than `max_mib` (if given) or 80% of the available memory.
+/// Refuses work that needs more than `max_mib` (if given) or 80% of the available memory: the
+/// library's one check ([`sdfbake::memory::check`]), with the limit in MiB as the flags give it.
 pub fn check_memory(needed: u64, max_mib: Option<u64>, what: &str, hint: &str) -> Result<()> {
-    let limit = match max_mib {
-        Some(m) => m.saturating_mul(1 << 20),
-        None => available_memory().map_or(u64::MAX, |a| a / 10 * 8),
-    };
-    if needed > limit {
-        bail!(sdfbake::Error::TooLarge(format!(
-            "{what} needs about {:.1} MiB, more than the limit of {:.1} MiB{}",
-            needed as f64 / (1u64 << 20) as f64,
-            limit as f64 / (1u64 << 20) as f64,
-            if hint.is_empty() {
-                String::new()
-            } else {
-                format!("; {hint}")
-            }
-        )));
-    }
-    Ok(())
+    let max_bytes = max_mib.map(|m| m.saturating_mul(1 << 20));
+    Ok(sdfbake::memory::check(needed, max_bytes, what, hint)?)
 }
 
 /// Refuses a dense grid of `spec` that would not fit in memory (see [`check_memory`]), before
@@ -91,7 +69,7 @@ pub fn check_grid_memory(
 /// Padding around a mesh's (or field's) box, in voxels, wherever a grid is made from a
 /// resolution: `bake`, `sweep`, `demo`, and the on-the-fly bakes of `render`, `ray` and `query`
 /// inputs. One default, so `--res 128` is the same voxel size in every command.
-pub const DEFAULT_PAD: f32 = 2.0;
+pub use sdfbake::bake::options::DEFAULT_PAD;
 
 /// `scene:NAME` for each name, comma-separated: the lists in `--help` are made from the same
 /// lists the commands accept.
@@ -141,25 +119,8 @@ pub fn check_report_output(output: Option<&std::path::Path>) -> Result<()> {
     Ok(())
 }
 
-/// Most worker threads `--threads` accepts.
-pub const MAX_THREADS: usize = 1024;
-
-/// Runs `f` on a rayon pool of `threads` threads (the global pool when `None`).
+/// Runs `f` on a rayon pool of `threads` threads (the global pool when `None`), refusing 0 and
+/// more than [`sdfbake::bake::options::MAX_THREADS`]: the library's one pool set-up.
 pub fn with_threads<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) -> Result<T> {
-    match threads {
-        None => Ok(f()),
-        Some(0) => bail!(sdfbake::Error::InvalidArgument(
-            "--threads must be at least 1".into()
-        )),
-        // Each worker is an OS thread with its own stack: --threads 100000 spent minutes
-        // creating them.
-        Some(n) if n > MAX_THREADS => bail!(sdfbake::Error::InvalidArgument(format!(
-            "--threads {n}: at most {MAX_THREADS} (this machine has {})",
-            std::thread::available_parallelism().map_or(1, |c| c.get())
-        ))),
-        Some(n) => {
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(n).build()?;
-            Ok(pool.install(f))
-        }
-    }
+    Ok(sdfbake::bake::options::with_threads(threads, f)?)
 }

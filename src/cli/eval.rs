@@ -12,7 +12,6 @@ use serde_json::json;
 use super::Outcome;
 use super::common::{check_report_output, emit_report, measured_scenes, with_threads};
 use super::progress::Progress;
-use sdfbake::Aabb;
 use sdfbake::extract::{ExtractOptions, extract_dense, extract_sparse};
 use sdfbake::grid::io::native::AnyGrid;
 use sdfbake::march::MarchGrid;
