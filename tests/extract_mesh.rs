@@ -161,7 +161,13 @@ fn random_grids_with_exact_zeros_are_closed_manifolds() {
             .collect();
         let g = DenseGrid::new(spec, values).unwrap();
         for iso in [0.0f32, 0.5] {
-            let e = extract_dense(&g, &ExtractOptions { iso, ..Default::default() });
+            let e = extract_dense(
+                &g,
+                &ExtractOptions {
+                    iso,
+                    ..Default::default()
+                },
+            );
             if e.is_empty() {
                 continue;
             }
@@ -192,7 +198,11 @@ fn output_is_bit_identical_for_one_two_and_three_threads() {
         )
     };
     for n in [2, 3] {
-        assert_eq!(bits(&one), bits(&extract_with_threads(&g, n)), "{n} threads");
+        assert_eq!(
+            bits(&one),
+            bits(&extract_with_threads(&g, n)),
+            "{n} threads"
+        );
     }
 }
 
@@ -208,7 +218,10 @@ fn band_and_dense_extraction_give_the_same_mesh() {
     let spec = GridSpec::from_bounds_res(m.bounds(), 48, 2.0).unwrap();
     let (dense, _) = bake_mesh(&sdf, &spec, None);
     let (sparse, _) = bake_mesh_sparse(&sdf, &spec, 3.0, None).unwrap();
-    assert!(sparse.empty_bricks() > 0, "the band must leave empty bricks");
+    assert!(
+        sparse.empty_bricks() > 0,
+        "the band must leave empty bricks"
+    );
     let a = extract_dense(&dense, &ExtractOptions::default());
     let b = extract_sparse(&sparse, &ExtractOptions::default()).unwrap();
     assert_closed_manifold(&a, "bunny dense");

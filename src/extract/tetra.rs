@@ -527,11 +527,76 @@ pub(super) fn extract<L: Lattice>(lattice: &L, iso: f32) -> Extraction {
         .zip(remap.par_iter())
         .flat_map_iter(|(b, r)| b.triangles.iter().map(move |t| t.map(|v| r[v as usize])))
         .collect();
+    let mut positions = positions;
+    repair_zero_area(&mut positions, &triangles);
     Extraction {
         positions,
         triangles,
         cap_vertices,
         blocks_visited,
+    }
+}
+
+/// Exactly zero area in `f64` (the test [`crate::mesh::Topology`] counts).
+fn zero_area(p: &[Vec3], t: &[u32; 3]) -> bool {
+    let [a, b, c] = t.map(|v| p[v as usize].as_dvec3());
+    (b - a).cross(c - a) == DVec3::ZERO
+}
+
+/// Where a sample sits exactly (or within rounding) on the iso value, the vertices of its
+/// edges are all within an ulp of it, and three of them can be collinear: a triangle that is
+/// degenerate in exact arithmetic too (the surface passes through the sample). Such triangles
+/// (found by the exact test) get one of their vertices moved by one ulp on one axis, choosing
+/// the first move (vertex, axis, direction, in that order) that gives every triangle around
+/// that vertex non-zero area and keeps positions distinct. The vertex stays within ulps of the
+/// zero set; the topology is untouched.
+fn repair_zero_area(positions: &mut [Vec3], triangles: &[[u32; 3]]) {
+    let bad: Vec<usize> = triangles
+        .par_iter()
+        .enumerate()
+        .filter(|(_, t)| zero_area(positions, t))
+        .map(|(i, _)| i)
+        .collect();
+    if bad.is_empty() {
+        return;
+    }
+    let involved: std::collections::BTreeSet<u32> =
+        bad.iter().flat_map(|&i| triangles[i]).collect();
+    let mut around: std::collections::BTreeMap<u32, Vec<usize>> = Default::default();
+    for (i, t) in triangles.iter().enumerate() {
+        for v in t {
+            if involved.contains(v) {
+                around.entry(*v).or_default().push(i);
+            }
+        }
+    }
+    let mut taken: std::collections::HashSet<[u32; 3]> = positions
+        .iter()
+        .map(|p| p.to_array().map(|c| (c + 0.0).to_bits()))
+        .collect();
+    for &ti in &bad {
+        if !zero_area(positions, &triangles[ti]) {
+            continue;
+        }
+        'search: for &v in &triangles[ti] {
+            let old = positions[v as usize];
+            for axis in 0..3 {
+                for toward in [f32::INFINITY, f32::NEG_INFINITY] {
+                    let mut p = old;
+                    p[axis] = next_toward(p[axis], toward);
+                    let key = p.to_array().map(|c| (c + 0.0).to_bits());
+                    if taken.contains(&key) {
+                        continue;
+                    }
+                    positions[v as usize] = p;
+                    if around[&v].iter().all(|&t| !zero_area(positions, &triangles[t])) {
+                        taken.insert(key);
+                        break 'search;
+                    }
+                    positions[v as usize] = old;
+                }
+            }
+        }
     }
 }
 

@@ -1,0 +1,117 @@
+#!/usr/bin/env python3
+"""Same-run comparison of iso-surface extraction: `sdfbake mesh` against scikit-image's
+`marching_cubes` (Lewiner) on the same grid (the NPY `sdfbake bake` writes), whole processes
+(start-up, loading the grid, extraction, writing a binary PLY), alternated A B A B; then the
+surface error of both outputs against the source mesh with the same measure
+(`examples/surface_error.rs`: seeded area-uniform samples, exact closest points both ways).
+
+Usage (from the checkout, after `cargo build --release --examples` and a venv with
+scikit-image and numpy):
+    python3 benches/peers/extract_same_run.py --python .venv-extract/bin/python \
+        --mesh data/bunny.obj --res 256 --pairs 5
+Prints one line per pair and a summary with the median ratio (skimage time / sdfbake time).
+"""
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+SKIMAGE_RUNNER = r'''
+import json, sys, time
+import numpy as np
+from skimage.measure import marching_cubes
+t0 = time.perf_counter()
+grid, out = sys.argv[1], sys.argv[2]
+meta = json.load(open(grid + ".json"))
+a = np.load(grid)  # shape (nz, ny, nx): arr[k, j, i] is sample [i, j, k]
+t1 = time.perf_counter()
+verts, faces, _, _ = marching_cubes(a, level=0.0)
+t2 = time.perf_counter()
+# Index (k, j, i) -> world origin + h * (i, j, k); faces reversed so normals point outward
+# (skimage orders them for the gradient 'descent' direction, i.e. towards lower values).
+h = meta["voxel_size"]
+world = (np.asarray(meta["origin"], dtype=np.float64) + h * verts[:, ::-1]).astype(np.float32)
+faces = faces[:, ::-1].astype(np.int32)
+if out.endswith(".ply"):
+    with open(out, "wb") as f:
+        f.write(("ply\nformat binary_little_endian 1.0\nelement vertex %d\nproperty float x\n"
+                 "property float y\nproperty float z\nelement face %d\n"
+                 "property list uchar int vertex_indices\nend_header\n"
+                 % (len(world), len(faces))).encode())
+        f.write(world.astype("<f4").tobytes())
+        rec = np.empty(len(faces), dtype=[("n", "u1"), ("v", "<i4", 3)])
+        rec["n"] = 3
+        rec["v"] = faces
+        f.write(rec.tobytes())
+else:
+    with open(out, "w") as f:
+        for p in world:
+            f.write("v %r %r %r\n" % (float(p[0]), float(p[1]), float(p[2])))
+        for t in faces + 1:
+            f.write("f %d %d %d\n" % tuple(t))
+t3 = time.perf_counter()
+print(json.dumps({"triangles": int(len(faces)), "vertices": int(len(world)),
+                  "load_s": t1 - t0, "extract_s": t2 - t1, "write_s": t3 - t2}))
+'''
+
+
+def wall(cmd):
+    t = time.perf_counter()
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    dt = time.perf_counter() - t
+    if r.returncode != 0:
+        sys.exit("failed: %s\n%s" % (" ".join(cmd), r.stderr))
+    return dt, r.stdout
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--sdfbake", default="target/release/sdfbake")
+    ap.add_argument("--example", default="target/release/examples/surface_error")
+    ap.add_argument("--python", default=sys.executable)
+    ap.add_argument("--mesh", default="data/bunny.obj")
+    ap.add_argument("--res", type=int, default=256)
+    ap.add_argument("--pairs", type=int, default=5)
+    ap.add_argument("--samples", type=int, default=20000)
+    a = ap.parse_args()
+    d = tempfile.mkdtemp(prefix="extract-same-run-")
+    grid = os.path.join(d, "grid.npy")
+    wall([a.sdfbake, "bake", a.mesh, "-o", grid, "--res", str(a.res)])
+    runner = os.path.join(d, "skimage_mc.py")
+    open(runner, "w").write(SKIMAGE_RUNNER)
+    ours_cmd = [a.sdfbake, "mesh", grid, "-o", os.path.join(d, "ours.ply"), "--json"]
+    peer_cmd = [a.python, runner, grid, os.path.join(d, "skimage.ply")]
+    wall(ours_cmd)  # warm the page cache for both
+    wall(peer_cmd)
+    ratios, ours_t, peer_t = [], [], []
+    for i in range(a.pairs):
+        t_peer, out_peer = wall(peer_cmd)
+        t_ours, out_ours = wall(ours_cmd)
+        ours = json.loads(out_ours)
+        peer = json.loads(out_peer)
+        ratios.append(t_peer / t_ours)
+        ours_t.append(t_ours)
+        peer_t.append(t_peer)
+        print("pair %d: skimage %.3f s (marching_cubes %.3f s, %d tris) | sdfbake %.3f s "
+              "(extract %.3f s, %d tris) | ratio %.2f"
+              % (i + 1, t_peer, peer["extract_s"], peer["triangles"], t_ours,
+                 ours["extract_seconds"], ours["triangles"], t_peer / t_ours))
+    # Surface error of both outputs against the source, same measure, same seed.
+    wall([a.sdfbake, "mesh", grid, "-o", os.path.join(d, "ours.obj")])
+    wall([a.python, runner, grid, os.path.join(d, "skimage.obj")])
+    for name in ["ours", "skimage"]:
+        _, out = wall([a.example, os.path.join(d, name + ".obj"), a.mesh, str(a.samples)])
+        e = json.loads(out)["surface_error"]
+        print("%-8s surface error vs %s: Chamfer %.3e, Hausdorff %.3e, normal consistency %.5f"
+              % (name, a.mesh, e["chamfer"], e["hausdorff"], e["normal_consistency"]))
+    print("median whole-process: skimage %.3f s, sdfbake %.3f s, ratio (skimage/sdfbake) %.2f "
+          "(per-pair %s)" % (statistics.median(peer_t), statistics.median(ours_t),
+                             statistics.median(ratios), ", ".join("%.2f" % r for r in ratios)))
+
+
+if __name__ == "__main__":
+    main()
