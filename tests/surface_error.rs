@@ -98,7 +98,16 @@ fn mesh_command_rejects_bad_input_with_exit_code_2() {
         vec!["mesh", "scene:torus", "-o", "x.off"],
         vec!["mesh", "no/such/file.obj", "-o", o],
         vec!["mesh", "scene:nope", "-o", o],
-        vec!["mesh", "scene:torus", "-o", o, "--iso", "-1000", "--res", "16"],
+        vec![
+            "mesh",
+            "scene:torus",
+            "-o",
+            o,
+            "--iso",
+            "-1000",
+            "--res",
+            "16",
+        ],
         vec!["mesh", "scene:torus", "-o", o, "--method", "cubes"],
         vec!["mesh", "scene:torus", "-o", o, "--band", "3"],
     ] {

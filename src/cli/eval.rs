@@ -11,11 +11,11 @@ use serde_json::json;
 use super::Outcome;
 use sdfbake::Aabb;
 use sdfbake::extract::{ExtractOptions, extract_dense, extract_sparse};
-use sdfbake::measure::surface::{SurfaceReference, surface_error};
-use sdfbake::measure::sweep::SurfaceRow;
 use sdfbake::grid::io::native::AnyGrid;
 use sdfbake::march::MarchGrid;
 use sdfbake::measure::reference::{self, Reference};
+use sdfbake::measure::surface::{SurfaceReference, surface_error};
+use sdfbake::measure::sweep::SurfaceRow;
 use sdfbake::measure::{CompareOptions, ErrorStats, SampleSet, compare};
 use sdfbake::query::{MeshSdf, SignMethod};
 

@@ -140,7 +140,7 @@ pub fn extract_sparse(grid: &SparseGrid, opts: &ExtractOptions) -> Result<Extrac
     // A cell with a corner in an empty brick has every corner farther than
     // `(band - sqrt 3) * h` from the zero set, so iso values within that stay inside the band.
     let limit = (grid.band() - 3f32.sqrt()).max(0.0) * grid.spec().voxel_size;
-    if !(opts.iso.abs() <= limit) {
+    if opts.iso.is_nan() || opts.iso.abs() > limit {
         return Err(Error::InvalidArgument(format!(
             "iso value {} is outside the narrow band of this grid (|iso| must be at most {limit}, \
              band - sqrt(3) voxels): the band holds no samples there; extract from a dense grid",
@@ -212,8 +212,8 @@ pub fn component_topology(
         }
     }
     let mut v_count = vec![0i64; ncomp];
-    for v in 0..vertices {
-        if used[v] {
+    for (v, &u) in used.iter().enumerate() {
+        if u {
             let r = find(&mut parent, v as u32) as usize;
             v_count[label[r] as usize] += 1;
         }

@@ -527,7 +527,6 @@ pub(super) fn extract<L: Lattice>(lattice: &L, iso: f32) -> Extraction {
         .zip(remap.par_iter())
         .flat_map_iter(|(b, r)| b.triangles.iter().map(move |t| t.map(|v| r[v as usize])))
         .collect();
-    let mut positions = positions;
     repair_zero_area(&mut positions, &triangles);
     Extraction {
         positions,
@@ -589,7 +588,10 @@ fn repair_zero_area(positions: &mut [Vec3], triangles: &[[u32; 3]]) {
                         continue;
                     }
                     positions[v as usize] = p;
-                    if around[&v].iter().all(|&t| !zero_area(positions, &triangles[t])) {
+                    if around[&v]
+                        .iter()
+                        .all(|&t| !zero_area(positions, &triangles[t]))
+                    {
                         taken.insert(key);
                         break 'search;
                     }

@@ -83,7 +83,7 @@ pub fn sample_mesh(mesh: &TriMesh, n: usize, seed: u64) -> Vec<(Vec3, Vec3)> {
         total += 0.5 * (b - a).cross(c - a).length();
         cum.push(total);
     }
-    if !(total > 0.0) {
+    if total.is_nan() || total <= 0.0 {
         return Vec::new();
     }
     let mut rng = SplitMix64::new(seed);

@@ -165,7 +165,7 @@ fn glb(mesh: &TriMesh) -> Vec<u8> {
         }
     }
     let idx_len = bin.len() - pos_len;
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let json = serde_json::json!({
@@ -186,7 +186,7 @@ fn glb(mesh: &TriMesh) -> Vec<u8> {
         ]
     });
     let mut json = json.to_string().into_bytes();
-    while json.len() % 4 != 0 {
+    while !json.len().is_multiple_of(4) {
         json.push(b' ');
     }
     let total = 12 + 8 + json.len() + 8 + bin.len();
