@@ -36,7 +36,7 @@ pub enum SurfaceReference<'a> {
 }
 
 impl<'a> SurfaceReference<'a> {
-    /// The surface of a sweep/eval [`Reference`]: its mesh when it is a mesh reference, else
+    /// The surface of a sweep/eval [`Reference`](super::Reference): its mesh when it is a mesh reference, else
     /// its analytic field and box.
     #[must_use]
     pub fn of(r: &'a super::Reference) -> SurfaceReference<'a> {
