@@ -193,7 +193,8 @@ pub fn run(args: Args) -> Result<Outcome> {
             "near": ev.near,
             "uniform": ev.uniform,
             "surface": ev.surface,
-            "surface_mesh": surface_mesh,
+            // Without the extraction time, so the JSON is the same for any thread count.
+            "surface_mesh": surface_mesh.map(|m| json!({"triangles": m.triangles, "error": m.error})),
             "max_error": args.max_error,
             "checked": "near.max",
             "exceeded": exceeded,
