@@ -36,7 +36,7 @@ pub enum SurfaceReference<'a> {
 }
 
 impl<'a> SurfaceReference<'a> {
-    /// The surface of a sweep/eval [`Reference`]: its mesh when it is a mesh reference, else
+    /// The surface of a sweep/eval [`Reference`](super::Reference): its mesh when it is a mesh reference, else
     /// its analytic field and box.
     #[must_use]
     pub fn of(r: &'a super::Reference) -> SurfaceReference<'a> {
@@ -83,7 +83,7 @@ pub fn sample_mesh(mesh: &TriMesh, n: usize, seed: u64) -> Vec<(Vec3, Vec3)> {
         total += 0.5 * (b - a).cross(c - a).length();
         cum.push(total);
     }
-    if !(total > 0.0) {
+    if total.is_nan() || total <= 0.0 {
         return Vec::new();
     }
     let mut rng = SplitMix64::new(seed);
