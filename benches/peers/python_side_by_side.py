@@ -37,6 +37,9 @@ import numpy as np  # noqa: E402
 import sdfbake  # noqa: E402
 
 CORPUS = pathlib.Path(__file__).resolve().parents[3] / "shared" / "meshes"
+# mesh_to_sdf's surface point cloud: 1M points instead of its default 10M (ten times less work
+# for it, and coarser distances; on a shared 2-core machine the default takes minutes a call).
+M2S_CLOUD = int(os.environ.get("M2S_CLOUD", "1000000"))
 DEFAULT = ["armadillo.obj", "stanford-bunny.obj", "2CylinderEngine.glb"]
 
 
@@ -130,9 +133,10 @@ def peers(V, F, mesh):
         tm = trimesh.Trimesh(V, F, process=False)
 
         def run_m2s(P):
-            return mesh_to_sdf.mesh_to_sdf(tm, P, surface_point_method="sample", sign_method="normal")
+            return mesh_to_sdf.mesh_to_sdf(tm, P, surface_point_method="sample", sign_method="normal",
+                                           sample_point_count=M2S_CLOUD)
 
-        out[f"mesh_to_sdf {version('mesh-to-sdf')} (sample, normal)"] = run_m2s
+        out[f"mesh_to_sdf {version('mesh-to-sdf')} (sample, normal, {M2S_CLOUD // 10**6}M cloud)"] = run_m2s
     except Exception as e:  # noqa: BLE001
         print(f"skip mesh_to_sdf: {e}")
     return out
@@ -218,7 +222,8 @@ def main():
             gen = {
                 "sdfbake.sample_near_surface": lambda: sdfbake.sample_near_surface(mesh, args.samples, seed=0),
                 "mesh_to_sdf.sample_sdf_near_surface": lambda: mesh_to_sdf.sample_sdf_near_surface(
-                    tm, number_of_points=args.samples, surface_point_method="sample", sign_method="normal"),
+                    tm, number_of_points=args.samples, surface_point_method="sample", sign_method="normal",
+                    sample_point_count=M2S_CLOUD),
             }
             for k, f in gen.items():
                 s = float("inf")
