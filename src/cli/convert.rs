@@ -134,13 +134,21 @@ pub fn write_grid(
     })
 }
 
+/// The examples of `sdfbake convert --help`.
+const EXAMPLES: &str = "Examples:
+  sdfbake convert arm.sdfb -o arm.vdb                  # a band (or dense) grid for OpenVDB, Houdini, Blender
+  sdfbake convert arm.sdfb -o arm.npy                  # band to dense NPY (+ .npy.json sidecar)
+  sdfbake convert bunny.npy -o bunny.sdfb --band 3     # dense to a narrow band
+  sdfbake convert bunny.sdfb -o bunny.exr --dense --f16 --json";
+
 #[derive(clap::Args)]
+#[command(after_help = EXAMPLES)]
 pub struct Args {
     /// Input grid file (.sdfb dense or band, .npy with its sidecar, .exr).
     input: PathBuf,
     /// Output file; the format comes from the extension (.sdfb, .npy, .exr, .vdb) unless
     /// --format names it.
-    #[arg(short = 'o', long = "output")]
+    #[arg(short = 'o', long = "output", alias = "out")]
     output: PathBuf,
     /// Output format.
     #[arg(long, value_enum, ignore_case = true)]

@@ -36,13 +36,21 @@ fn parse_method(s: &str) -> Result<Method, String> {
         })
 }
 
+/// The examples of `sdfbake mesh --help`.
+const EXAMPLES: &str = "Examples:
+  sdfbake mesh ../shared/meshes/stanford-bunny.obj -o bunny-closed.obj --res 128 --json  # a watertight scan
+  sdfbake mesh bunny.sdfb -o bunny.ply --reference data/bunny.obj    # with its surface error
+  sdfbake mesh arm.sdfb -o arm.glb --iso 0.002 --threads 2           # an offset surface
+  sdfbake mesh scene:torus -o torus.stl --res 96";
+
 #[derive(clap::Args)]
+#[command(after_help = EXAMPLES)]
 pub struct Args {
     /// A grid file (.sdfb dense or narrow band, .npy + sidecar, .exr), a mesh (.obj, .gltf,
     /// .glb; baked at --res) or scene:NAME (baked at --res).
     input: String,
     /// Output mesh: .obj, .ply (binary), .stl (binary) or .glb.
-    #[arg(short = 'o', long = "output")]
+    #[arg(short = 'o', long = "output", alias = "out")]
     output: PathBuf,
     /// Iso value to extract (0: the zero set of a signed distance grid).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]

@@ -14,13 +14,21 @@ use sdfbake::grid::io::native::AnyGrid;
 use sdfbake::render::Field;
 use sdfbake::view::{self, Page, Precision};
 
+/// The examples of `sdfbake view --help`.
+const EXAMPLES: &str = "Examples:
+  sdfbake view data/bunny.obj -o bunny.html                      # baked at 128, opened in a browser
+  sdfbake view bunny.sdfb -o bunny.html --reference data/bunny.obj  # error painted on the surface
+  sdfbake view scene:torus -o torus.html --res 96 --threads 2
+  sdfbake view arm.sdfb -o arm.html#view=slice&axis=z&pos=0.5     # (then open the page with a hash)";
+
 #[derive(clap::Args, Debug)]
+#[command(after_help = EXAMPLES)]
 pub struct Args {
     /// What `render` takes: a grid file (dense or narrow band), a mesh (baked at --res) or
     /// `scene:NAME` (baked at --res).
     input: String,
     /// The page to write (.html).
-    #[arg(short, long)]
+    #[arg(short = 'o', long = "output", alias = "out")]
     output: PathBuf,
     /// A mesh or `scene:NAME` to measure the grid against: the error view paints
     /// |grid - reference| on the surface (computed now, at samples within --error-band voxels).
@@ -38,6 +46,9 @@ pub struct Args {
     /// Step limit of the page's marcher (`render`'s default).
     #[arg(long, default_value_t = 256)]
     max_steps: u32,
+    /// Worker threads for the bake and the error values (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
     /// Print one JSON object with what was written.
     #[arg(long)]
     json: bool,
@@ -110,6 +121,11 @@ fn grid_for(input: &str, res: u32) -> Result<(DenseGrid, Field, String)> {
 }
 
 pub fn run(args: Args) -> Result<Outcome> {
+    let threads = args.threads;
+    super::common::with_threads(threads, move || run_in_pool(args))?
+}
+
+fn run_in_pool(args: Args) -> Result<Outcome> {
     sdfbake::grid::io::check_writable(&args.output)?;
     if !(args.error_band > 0.0 && args.error_band.is_finite()) {
         anyhow::bail!(

@@ -71,7 +71,9 @@ fn every_subcommand_help_has_an_example_and_output_flag() {
     ] {
         assert!(names.iter().any(|n| n == want), "{want} not in {names:?}");
     }
-    let computing = ["bake", "query", "render", "sweep", "eval", "demo"];
+    let computing = [
+        "bake", "query", "render", "sweep", "eval", "demo", "mesh", "view",
+    ];
     for name in &names {
         let (code, out, err) = run(&[name, "--help"]);
         assert_eq!(code, 0, "{name}: {err}");

@@ -78,10 +78,10 @@ fn python_with_openvdb() -> bool {
         .output()
         .is_ok_and(|o| o.status.success());
     if !ok {
-        common::skip(&format!(
+        common::skip(
             "OpenVDB read-back not run: /usr/bin/python3 cannot import pyopenvdb and numpy \
-             (needs Debian packages python3-openvdb and python3-numpy)"
-        ));
+             (needs Debian packages python3-openvdb and python3-numpy)",
+        );
     }
     ok
 }
