@@ -133,12 +133,15 @@ fn raw_npy(bytes: &[u8]) -> (String, &[u8]) {
     (header, &bytes[10 + hlen..])
 }
 
-fn numpy_available() -> bool {
-    Command::new("python3")
-        .args(["-c", "import numpy"])
-        .output()
-        .map(|o| o.status.success())
-        .unwrap_or(false)
+/// A Python that can import numpy: `python3` on the PATH, else Debian's `/usr/bin/python3`
+/// (with python3-numpy, which CI installs).
+fn numpy_python() -> Option<&'static str> {
+    ["python3", "/usr/bin/python3"].into_iter().find(|py| {
+        Command::new(py)
+            .args(["-c", "import numpy"])
+            .output()
+            .is_ok_and(|o| o.status.success())
+    })
 }
 
 #[test]
@@ -178,10 +181,13 @@ fn npy_element_k_j_i_is_sample_i_j_k() {
     );
     assert_eq!(car["sign_convention"], "negative inside");
 
-    if !numpy_available() {
-        common::skip("numpy not importable by python3; np.load layout check not run");
+    let Some(python) = numpy_python() else {
+        common::skip(
+            "numpy not importable by python3 or /usr/bin/python3 (Debian package python3-numpy); \
+             np.load layout check not run",
+        );
         return;
-    }
+    };
     let script = format!(
         "import numpy as np, json\n\
          a = np.load({p:?})\n\
@@ -196,10 +202,7 @@ fn npy_element_k_j_i_is_sample_i_j_k() {
         ly = dims.y - 1,
         lx = dims.x - 1,
     );
-    let out = Command::new("python3")
-        .args(["-c", &script])
-        .output()
-        .unwrap();
+    let out = Command::new(python).args(["-c", &script]).output().unwrap();
     assert!(
         out.status.success(),
         "{}",
