@@ -15,7 +15,7 @@ use serde_json::json;
 
 use sdfbake::measure::reference::{self, Reference};
 use sdfbake::measure::rng::SplitMix64;
-use sdfbake::measure::{CompareOptions, SampleSet, compare};
+use sdfbake::measure::{ErrorConfig, grid_error, measure_box};
 use sdfbake::mesh::{LoadReport, Topology};
 use sdfbake::query::{MeshSdf, SignMethod};
 use sdfbake::render::{self, Aov, Camera, Field, ShadeConfig, Shadows};
@@ -395,7 +395,8 @@ fn evaluate<'py>(
     json_to_py(py, &v)
 }
 
-/// `sdfbake eval`'s three sample sets and statistics (src/cli/eval.rs), as its JSON.
+/// `sdfbake eval`'s three sample sets and statistics, as its JSON: the library's one error
+/// computation (`measure::evaluation::grid_error`), which `eval`, `demo` and `sweep` share.
 fn evaluate_json(
     grid: &sdfbake::Grid,
     name: &str,
@@ -405,10 +406,7 @@ fn evaluate_json(
     seed: u64,
 ) -> sdfbake::Result<serde_json::Value> {
     let spec = grid.spec();
-    let field = grid.as_sdf();
-    let sb = spec.sample_bounds();
-    let b = Aabb::new(r.bounds.min.max(sb.min), r.bounds.max.min(sb.max));
-    if b.is_empty() {
+    if measure_box(r, spec).is_empty() {
         return Err(Error::InvalidArgument(format!(
             "{name}: the grid's box does not overlap the reference {}",
             r.name
@@ -419,41 +417,32 @@ fn evaluate_json(
             "band must be a positive number of voxels and samples at least 1".into(),
         ));
     }
-    let h = spec.voxel_size;
-    let band = band_voxels * h;
-    let rf = r.field();
-    let nb = b.padded(band);
-    let near_box = Aabb::new(nb.min.max(sb.min), nb.max.min(sb.max));
-    let near = SampleSet::near_surface(rf, near_box, band, samples, seed + 2);
-    if near.points.is_empty() {
+    let cfg = ErrorConfig {
+        samples,
+        band_voxels,
+        seed,
+        gradient: true,
+    };
+    let ev = grid_error(grid.as_sdf(), spec, r, &cfg, None);
+    if ev.near.count == 0 {
         return Err(Error::InvalidArgument(format!(
             "{name}: no point within {band_voxels} voxels of the surface of {} lies in the grid; is it the grid of that shape?",
             r.name
         )));
     }
-    let diag = b.diagonal();
-    let uniform = SampleSet::uniform(b, samples, seed);
-    let surface = SampleSet::on_surface(rf, b, 0.01 * diag, samples, seed + 1, 1e-6 * diag);
-    let plain = CompareOptions::default();
-    let near_s = compare(
-        field,
-        rf,
-        &near.points,
-        &CompareOptions {
-            gradient_step: Some(0.1 * h),
-        },
-    );
     Ok(json!({
         "source": name,
         "reference": r.name,
         "reference_kind": r.kind,
         "dims": spec.dims.to_array(),
         "voxel_size": spec.voxel_size,
-        "band": band,
+        "band": ev.band,
         "band_voxels": band_voxels,
         "seed": seed,
-        "near": near_s,
-        "uniform": compare(field, rf, &uniform.points, &plain),
-        "surface": compare(field, rf, &surface.points, &plain),
+        "near": ev.near,
+        "uniform": ev.uniform,
+        "surface": ev.surface,
+        "near_sign_flips": ev.near_flips,
+        "uniform_sign_flips": ev.uniform_flips,
     }))
 }
