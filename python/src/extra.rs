@@ -37,8 +37,6 @@ pub(crate) fn mesh_info(
     m: &TriMesh,
     source: Option<&(String, LoadReport, f64)>,
 ) -> serde_json::Value {
-    let topo = Topology::compute(m);
-    let b = m.bounds();
     let array_report = LoadReport {
         format: "array".into(),
         primitives: m.num_triangles(),
@@ -48,37 +46,10 @@ pub(crate) fn mesh_info(
         notes: Vec::new(),
     };
     let (file, report, load_seconds) = match source {
-        Some((p, r, s)) => (Some(p.clone()), r, *s),
+        Some((p, r, s)) => (Some(p.as_str()), r, *s),
         None => (None, &array_report, 0.0),
     };
-    json!({
-        "file": file,
-        "format": report.format,
-        "triangles": m.num_triangles(),
-        "vertices": m.num_vertices(),
-        "welded_vertices": topo.welded_vertices,
-        "bbox_min": b.min.to_array(),
-        "bbox_max": b.max.to_array(),
-        "watertight": topo.watertight,
-        "boundary_edges": topo.boundary_edges,
-        "nonmanifold_edges": topo.nonmanifold_edges,
-        "misoriented_edges": topo.misoriented_edges,
-        "unbalanced_edges": topo.unbalanced_edges,
-        "components": topo.components,
-        "degenerate_triangles": topo.zero_area_triangles,
-        "degenerate_index_triangles": topo.degenerate_index_triangles,
-        "duplicate_triangles": topo.duplicate_triangles,
-        "euler_characteristic": topo.euler_characteristic,
-        "genus": topo.genus,
-        "signed_volume": m.signed_volume(),
-        "surface_area": m.surface_area(),
-        "primitives": report.primitives,
-        "instances": report.instances,
-        "polygons_triangulated": report.polygons_triangulated,
-        "skipped_primitives": report.skipped_primitives,
-        "notes": report.notes,
-        "load_seconds": load_seconds,
-    })
+    sdfbake::mesh::topology::info_json(m, &Topology::compute(m), file, report, load_seconds)
 }
 
 /// A standard normal variate by the Box-Muller transform (Box and Muller 1958), from two

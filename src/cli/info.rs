@@ -3,7 +3,6 @@
 use std::path::PathBuf;
 
 use anyhow::Result;
-use serde_json::json;
 
 use super::Outcome;
 use super::common::{check_report_output, emit_report};
@@ -36,34 +35,8 @@ pub fn run(args: Args) -> Result<Outcome> {
     let topo = Topology::compute(&m);
     let b = m.bounds();
     let volume = m.signed_volume();
-    let summary = json!({
-            "file": args.mesh.display().to_string(),
-            "format": report.format,
-            "triangles": m.num_triangles(),
-            "vertices": m.num_vertices(),
-            "welded_vertices": topo.welded_vertices,
-            "bbox_min": b.min.to_array(),
-            "bbox_max": b.max.to_array(),
-            "watertight": topo.watertight,
-            "boundary_edges": topo.boundary_edges,
-            "nonmanifold_edges": topo.nonmanifold_edges,
-            "misoriented_edges": topo.misoriented_edges,
-            "unbalanced_edges": topo.unbalanced_edges,
-            "components": topo.components,
-            "degenerate_triangles": topo.zero_area_triangles,
-            "degenerate_index_triangles": topo.degenerate_index_triangles,
-            "duplicate_triangles": topo.duplicate_triangles,
-            "euler_characteristic": topo.euler_characteristic,
-            "genus": topo.genus,
-            "signed_volume": volume,
-            "surface_area": m.surface_area(),
-            "primitives": report.primitives,
-            "instances": report.instances,
-            "polygons_triangulated": report.polygons_triangulated,
-            "skipped_primitives": report.skipped_primitives,
-            "notes": report.notes,
-            "load_seconds": load_seconds,
-    });
+    let file = args.mesh.display().to_string();
+    let summary = sdfbake::mesh::topology::info_json(&m, &topo, Some(&file), &report, load_seconds);
     if emit_report(&summary, args.json, args.output.as_deref())? {
         println!("{}", args.mesh.display());
         println!(

@@ -269,6 +269,49 @@ impl Topology {
     }
 }
 
+/// What `sdfbake info --json` reports about a mesh: size, bounds, `topology`, volume, area and
+/// what loading it did (`report`), with `file` (null for a mesh built from arrays) and the
+/// seconds loading took. One definition for the CLI and the Python package.
+#[must_use]
+pub fn info_json(
+    mesh: &TriMesh,
+    topology: &Topology,
+    file: Option<&str>,
+    report: &crate::mesh::LoadReport,
+    load_seconds: f64,
+) -> serde_json::Value {
+    let b = mesh.bounds();
+    let topo = topology;
+    serde_json::json!({
+        "file": file,
+        "format": report.format,
+        "triangles": mesh.num_triangles(),
+        "vertices": mesh.num_vertices(),
+        "welded_vertices": topo.welded_vertices,
+        "bbox_min": b.min.to_array(),
+        "bbox_max": b.max.to_array(),
+        "watertight": topo.watertight,
+        "boundary_edges": topo.boundary_edges,
+        "nonmanifold_edges": topo.nonmanifold_edges,
+        "misoriented_edges": topo.misoriented_edges,
+        "unbalanced_edges": topo.unbalanced_edges,
+        "components": topo.components,
+        "degenerate_triangles": topo.zero_area_triangles,
+        "degenerate_index_triangles": topo.degenerate_index_triangles,
+        "duplicate_triangles": topo.duplicate_triangles,
+        "euler_characteristic": topo.euler_characteristic,
+        "genus": topo.genus,
+        "signed_volume": mesh.signed_volume(),
+        "surface_area": mesh.surface_area(),
+        "primitives": report.primitives,
+        "instances": report.instances,
+        "polygons_triangulated": report.polygons_triangulated,
+        "skipped_primitives": report.skipped_primitives,
+        "notes": report.notes,
+        "load_seconds": load_seconds,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -12,19 +12,6 @@ use sdfbake::mesh::TriMesh;
 use sdfbake::mesh::shapes::icosphere;
 use sdfbake::query::{MeshSdf, SignMethod};
 
-fn winding_f64(m: &TriMesh, p: Vec3) -> f64 {
-    let q = p.as_dvec3();
-    let mut s = 0.0;
-    for t in 0..m.num_triangles() {
-        let [a, b, c] = m.triangle(t).map(|v| v.as_dvec3() - q);
-        let (la, lb, lc) = (a.length(), b.length(), c.length());
-        let det = a.dot(b.cross(c));
-        let den = la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb;
-        s += 2.0 * det.atan2(den);
-    }
-    s / (4.0 * std::f64::consts::PI)
-}
-
 /// Bakes `m` at `res` and checks every sample's sign against the per-sample fast winding number
 /// (where it is 0.02 or more from 1/2), and `exact` evenly spread samples against the exact
 /// winding number (same margin). Returns the number of samples checked against each.
@@ -63,7 +50,7 @@ fn check(name: &str, m: &TriMesh, res: u32, exact: usize) -> (usize, usize, Sign
             );
         }
         if s % every == 0 {
-            let we = winding_f64(sdf.mesh(), p);
+            let we = common::winding_f64(sdf.mesh(), p.as_dvec3());
             if (we - 0.5).abs() > 0.02 {
                 exact_checked += 1;
                 assert_eq!(

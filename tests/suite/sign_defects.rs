@@ -2,26 +2,13 @@
 //! misled by collinear slivers whose area rounds to a tiny non-zero value, and ray-parity signs
 //! that differed between `bake` and `query` at the same points of an open mesh.
 
+use crate::common;
 use glam::Vec3;
 use sdfbake::bake::bake_mesh;
 use sdfbake::grid::GridSpec;
 use sdfbake::mesh::TriMesh;
 use sdfbake::mesh::shapes::icosphere;
 use sdfbake::query::{MeshSdf, SignMethod};
-
-/// Exact winding number of `m` at `p` in f64 (Van Oosterom and Strackee), the oracle.
-fn winding_f64(m: &TriMesh, p: Vec3) -> f64 {
-    let q = p.as_dvec3();
-    let mut s = 0.0;
-    for t in 0..m.num_triangles() {
-        let [a, b, c] = m.triangle(t).map(|v| v.as_dvec3() - q);
-        let (la, lb, lc) = (a.length(), b.length(), c.length());
-        let det = a.dot(b.cross(c));
-        let den = la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb;
-        s += 2.0 * det.atan2(den);
-    }
-    s / (4.0 * std::f64::consts::PI)
-}
 
 /// An icosphere far from the origin mixed with collinear slivers: for every third triangle
 /// `(a, b, c)` the extra triangle `(a, b, m)`, `m` the midpoint of `ab` rounded to f32, so the
@@ -65,7 +52,7 @@ fn pseudo_normals_ignore_slivers_with_rounded_area() {
             let out = (on - centre).normalize();
             for off in [0.01f32, -0.01, 0.002, -0.002] {
                 let p = on + out * off;
-                let w = winding_f64(&m, p);
+                let w = common::winding_f64(&m, p.as_dvec3());
                 assert!((w - 0.5).abs() > 0.45, "{w}");
                 checked += 1;
                 if (sdf.signed_distance(p) < 0.0) != (w > 0.5) {
