@@ -123,6 +123,16 @@ impl Extraction {
         }
         TriMesh::new(self.positions.clone(), self.triangles.clone())
     }
+
+    /// [`Extraction::to_mesh`], keeping the buffers instead of copying them.
+    pub fn into_mesh(self) -> Result<TriMesh> {
+        if self.triangles.is_empty() {
+            return Err(Error::InvalidArgument(
+                "the grid has no surface at this iso value (every sample is on one side)".into(),
+            ));
+        }
+        TriMesh::new(self.positions, self.triangles)
+    }
 }
 
 /// Extracts the iso-surface of a dense grid.
@@ -166,13 +176,20 @@ pub struct ComponentTopology {
 
 /// Splits a mesh into vertex-connected components and gives each one's Euler characteristic
 /// and, when `closed` (every edge used twice), its genus. Components are ordered by triangle
-/// count, largest first, ties by first triangle.
+/// count, largest first, ties by first triangle. Triangles with a repeated corner index are left
+/// out, as [`crate::mesh::Topology`] leaves them out.
 #[must_use]
 pub fn component_topology(
     triangles: &[[u32; 3]],
     vertices: usize,
     closed: bool,
 ) -> ComponentTopology {
+    let live: Vec<[u32; 3]> = triangles
+        .iter()
+        .filter(|t| !crate::mesh::topology::is_degenerate(t))
+        .copied()
+        .collect();
+    let triangles = &live[..];
     let mut parent: Vec<u32> = (0..vertices as u32).collect();
     fn find(p: &mut [u32], mut x: u32) -> u32 {
         while p[x as usize] != x {
@@ -219,21 +236,12 @@ pub fn component_topology(
         }
     }
     let mut f_count = vec![0i64; ncomp];
-    let mut edges: Vec<(u64, u32)> = Vec::with_capacity(triangles.len() * 3);
     for t in triangles {
-        let c = label[find(&mut parent, t[0]) as usize];
-        f_count[c as usize] += 1;
-        for k in 0..3 {
-            let (a, b) = (t[k], t[(k + 1) % 3]);
-            let (lo, hi) = if a < b { (a, b) } else { (b, a) };
-            edges.push((((lo as u64) << 32) | hi as u64, c));
-        }
+        f_count[label[find(&mut parent, t[0]) as usize] as usize] += 1;
     }
-    edges.sort_unstable();
-    edges.dedup_by_key(|e| e.0);
     let mut e_count = vec![0i64; ncomp];
-    for &(_, c) in &edges {
-        e_count[c as usize] += 1;
+    for ((lo, _), _, _) in crate::mesh::topology::edge_uses(triangles) {
+        e_count[label[find(&mut parent, lo) as usize] as usize] += 1;
     }
     let mut order: Vec<usize> = (0..ncomp).collect();
     order.sort_by_key(|&c| (std::cmp::Reverse(f_count[c]), first_tri[c]));

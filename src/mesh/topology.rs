@@ -6,8 +6,10 @@
 //! The counts follow `../shared/meshes/README.md` so the corpus facts can be checked directly.
 
 use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
 
 use glam::DVec3;
+use rayon::prelude::*;
 
 use super::TriMesh;
 
@@ -48,15 +50,59 @@ pub struct Topology {
 /// same id; ids are dense, in order of first appearance.
 #[must_use]
 pub fn weld_exact(mesh: &TriMesh) -> (Vec<u32>, usize) {
-    let mut ids: HashMap<[u32; 3], u32> = HashMap::with_capacity(mesh.num_vertices());
+    let mut ids: HashMap<u128, u32, KeyHash> =
+        HashMap::with_capacity_and_hasher(mesh.num_vertices(), KeyHash::default());
     let mut out = Vec::with_capacity(mesh.num_vertices());
     for p in mesh.positions() {
-        let key = [p.x, p.y, p.z].map(|c| (c + 0.0).to_bits());
+        let [x, y, z] = [p.x, p.y, p.z].map(|c| (c + 0.0).to_bits() as u128);
+        let key = x | y << 32 | z << 64;
         let next = ids.len() as u32;
         out.push(*ids.entry(key).or_insert(next));
     }
     let n = ids.len();
     (out, n)
+}
+
+/// The hasher of the weld tables: keys are bit patterns of coordinates, not attacker-chosen,
+/// so a multiply-xorshift mix (murmur3's finaliser) serves, several times faster than SipHash.
+type KeyHash = BuildHasherDefault<KeyHasher>;
+
+#[derive(Default)]
+struct KeyHasher(u64);
+
+impl KeyHasher {
+    #[inline]
+    fn mix(&mut self, v: u64) {
+        let mut h = (self.0 ^ v).wrapping_mul(0xff51_afd7_ed55_8ccd);
+        h ^= h >> 33;
+        self.0 = h.wrapping_mul(0xc4ce_b9fe_1a85_ec53) ^ (h >> 29);
+    }
+}
+
+impl Hasher for KeyHasher {
+    fn write(&mut self, bytes: &[u8]) {
+        for c in bytes.chunks(8) {
+            let mut b = [0u8; 8];
+            b[..c.len()].copy_from_slice(c);
+            self.mix(u64::from_le_bytes(b));
+        }
+    }
+    #[inline]
+    fn write_u64(&mut self, v: u64) {
+        self.mix(v);
+    }
+    #[inline]
+    fn write_u128(&mut self, v: u128) {
+        self.mix(v as u64);
+        self.mix((v >> 64) as u64);
+    }
+    #[inline]
+    fn finish(&self) -> u64 {
+        let mut h = self.0;
+        h ^= h >> 33;
+        h = h.wrapping_mul(0xff51_afd7_ed55_8ccd);
+        h ^ (h >> 33)
+    }
 }
 
 /// Triangles over welded ids.
@@ -72,35 +118,162 @@ pub fn welded_triangles(mesh: &TriMesh, weld: &[u32]) -> Vec<[u32; 3]> {
 /// and how many run `b -> a`. Sorted by edge. Degenerate triangles are skipped.
 #[must_use]
 pub fn edge_uses(tris: &[[u32; 3]]) -> Vec<((u32, u32), u32, u32)> {
-    let mut half: Vec<(u64, bool)> = Vec::with_capacity(tris.len() * 3);
-    for t in tris {
-        if is_degenerate(t) {
-            continue;
+    let mut out = Vec::new();
+    for_each_edge_use(tris, |lo, hi, f, b| out.push(((lo, hi), f, b)));
+    out
+}
+
+/// [`edge_uses`] as a stream: `visit(lo, hi, forward, backward)` for every edge, in order.
+fn for_each_edge_use(tris: &[[u32; 3]], mut visit: impl FnMut(u32, u32, u32, u32)) {
+    // A counting sort by the lower end, then a small sort per vertex (its few neighbours):
+    // linear in the half-edges, where a comparison sort of them all was most of the cost.
+    let live = || tris.iter().filter(|t| !is_degenerate(t));
+    let nv = live().flatten().max().map_or(0, |&v| v as usize + 1);
+    let mut start = vec![0u32; nv + 1];
+    for t in live() {
+        for k in 0..3 {
+            start[t[k].min(t[(k + 1) % 3]) as usize + 1] += 1;
         }
+    }
+    for v in 0..nv {
+        start[v + 1] += start[v];
+    }
+    let mut fill = start.clone();
+    // Each half-edge as `hi << 1 | forward`: sorted, equal `hi` are adjacent.
+    let mut half = vec![0u64; start[nv] as usize];
+    for t in live() {
         for k in 0..3 {
             let (a, b) = (t[k], t[(k + 1) % 3]);
-            let fwd = a < b;
-            let (lo, hi) = if fwd { (a, b) } else { (b, a) };
-            half.push((((lo as u64) << 32) | hi as u64, fwd));
+            let lo = a.min(b) as usize;
+            half[fill[lo] as usize] = (a.max(b) as u64) << 1 | (a < b) as u64;
+            fill[lo] += 1;
         }
     }
-    half.sort_unstable();
-    let mut out = Vec::new();
-    let mut i = 0;
-    while i < half.len() {
-        let key = half[i].0;
-        let (mut f, mut b) = (0u32, 0u32);
-        while i < half.len() && half[i].0 == key {
-            if half[i].1 {
-                f += 1;
-            } else {
-                b += 1;
+    for lo in 0..nv {
+        let run = &mut half[start[lo] as usize..start[lo + 1] as usize];
+        run.sort_unstable();
+        let mut i = 0;
+        while i < run.len() {
+            let hi = run[i] >> 1;
+            let (mut f, mut b) = (0u32, 0u32);
+            while i < run.len() && run[i] >> 1 == hi {
+                if run[i] & 1 == 1 {
+                    f += 1;
+                } else {
+                    b += 1;
+                }
+                i += 1;
             }
-            i += 1;
+            visit(lo as u32, hi as u32, f, b);
         }
-        out.push((((key >> 32) as u32, key as u32), f, b));
     }
-    out
+}
+
+/// Vertex-connected components of `live` (no degenerate triangles) over `nweld` vertices: how
+/// many, how many vertices they use, and each vertex's root (union-find).
+fn components_of(live: &[[u32; 3]], nweld: usize) -> (usize, i64, Vec<u32>) {
+    let mut parent: Vec<u32> = (0..nweld as u32).collect();
+    fn find(parent: &mut [u32], mut x: u32) -> u32 {
+        while parent[x as usize] != x {
+            parent[x as usize] = parent[parent[x as usize] as usize];
+            x = parent[x as usize];
+        }
+        x
+    }
+    let mut used = vec![false; nweld];
+    for t in live {
+        for &v in t {
+            used[v as usize] = true;
+        }
+        let r0 = find(&mut parent, t[0]);
+        for &v in &t[1..] {
+            let r = find(&mut parent, v);
+            if r != r0 {
+                parent[r as usize] = r0;
+            }
+        }
+    }
+    let mut components = 0;
+    let mut used_vertices = 0i64;
+    for v in 0..nweld as u32 {
+        if used[v as usize] {
+            used_vertices += 1;
+            if find(&mut parent, v) == v {
+                components += 1;
+            }
+        }
+    }
+    for v in 0..nweld as u32 {
+        parent[v as usize] = find(&mut parent, v);
+    }
+    (components, used_vertices, parent)
+}
+
+/// Euler characteristic `V - E + F` of every component, ordered by triangle count (largest
+/// first), ties by first triangle. `root` is [`components_of`]'s; `edges_from[v]` counts the
+/// edges whose lower end is `v`.
+fn component_euler(live: &[[u32; 3]], root: &[u32], edges_from: &[u32]) -> Vec<i64> {
+    let mut label = vec![u32::MAX; root.len()];
+    let mut first_tri = Vec::new();
+    for (ti, t) in live.iter().enumerate() {
+        let r = root[t[0] as usize] as usize;
+        if label[r] == u32::MAX {
+            label[r] = first_tri.len() as u32;
+            first_tri.push(ti);
+        }
+    }
+    let n = first_tri.len();
+    let (mut v, mut e, mut f) = (vec![0i64; n], vec![0i64; n], vec![0i64; n]);
+    let mut used = vec![false; root.len()];
+    for t in live {
+        f[label[root[t[0] as usize] as usize] as usize] += 1;
+        for &c in t {
+            if !used[c as usize] {
+                used[c as usize] = true;
+                v[label[root[c as usize] as usize] as usize] += 1;
+            }
+        }
+    }
+    for (lo, &k) in edges_from.iter().enumerate() {
+        if k > 0 {
+            e[label[root[lo] as usize] as usize] += k as i64;
+        }
+    }
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by_key(|&c| (std::cmp::Reverse(f[c]), first_tri[c]));
+    order.iter().map(|&c| v[c] - e[c] + f[c]).collect()
+}
+
+/// Extra copies of a triangle with the same corners in any order, among `tris` (none
+/// degenerate): a counting sort by the lowest corner, then a small sort per vertex.
+fn duplicate_count(tris: &[[u32; 3]]) -> usize {
+    let sorted = |t: &[u32; 3]| {
+        let mut s = *t;
+        s.sort_unstable();
+        s
+    };
+    let nv = tris.iter().flatten().max().map_or(0, |&v| v as usize + 1);
+    let mut start = vec![0u32; nv + 1];
+    for t in tris {
+        start[*t.iter().min().unwrap_or(&0) as usize + 1] += 1;
+    }
+    for v in 0..nv {
+        start[v + 1] += start[v];
+    }
+    let mut fill = start.clone();
+    let mut rest = vec![(0u32, 0u32); tris.len()];
+    for t in tris {
+        let s = sorted(t);
+        rest[fill[s[0] as usize] as usize] = (s[1], s[2]);
+        fill[s[0] as usize] += 1;
+    }
+    let mut dup = 0;
+    for v in 0..nv {
+        let run = &mut rest[start[v] as usize..start[v + 1] as usize];
+        run.sort_unstable();
+        dup += run.windows(2).filter(|w| w[0] == w[1]).count();
+    }
+    dup
 }
 
 /// True when two corners of a welded triangle coincide.
@@ -127,7 +300,8 @@ pub fn has_no_area([a, b, c]: [glam::Vec3; 3]) -> bool {
 /// appearance.
 #[must_use]
 pub fn weld_exact_f64(positions: &[DVec3]) -> (Vec<u32>, usize) {
-    let mut ids: HashMap<[u64; 3], u32> = HashMap::with_capacity(positions.len());
+    let mut ids: HashMap<[u64; 3], u32, KeyHash> =
+        HashMap::with_capacity_and_hasher(positions.len(), KeyHash::default());
     let mut out = Vec::with_capacity(positions.len());
     for p in positions {
         let key = [p.x, p.y, p.z].map(|c| (c + 0.0).to_bits());
@@ -139,18 +313,43 @@ pub fn weld_exact_f64(positions: &[DVec3]) -> (Vec<u32>, usize) {
 }
 
 impl Topology {
-    /// Computes every fact. Cost: one hash weld and one sort of the half-edges.
+    /// Computes every fact. Cost: one hash weld and linear passes over the triangles and
+    /// half-edges (counting sorts), the independent ones run in parallel.
     #[must_use]
     pub fn compute(mesh: &TriMesh) -> Topology {
-        let (weld, nweld) = weld_exact(mesh);
-        let tris = welded_triangles(mesh, &weld);
-        let zero_area = (0..mesh.num_triangles())
-            .filter(|&t| {
-                let [a, b, c] = mesh.triangle(t).map(|p| p.as_dvec3());
-                (b - a).cross(c - a) == DVec3::ZERO
-            })
-            .count();
-        Self::from_welded(&tris, nweld, zero_area)
+        Self::compute_inner(mesh, false).0
+    }
+
+    /// [`Topology::compute`], and the Euler characteristic `V - E + F` of every vertex-connected
+    /// component (over welded vertices and non-degenerate triangles), ordered by triangle count,
+    /// largest first, ties by first triangle: one pass for both.
+    #[must_use]
+    pub fn compute_with_components(mesh: &TriMesh) -> (Topology, Vec<i64>) {
+        Self::compute_inner(mesh, true)
+    }
+
+    fn compute_inner(mesh: &TriMesh, per_component: bool) -> (Topology, Vec<i64>) {
+        let ((weld, nweld), zero_area) = rayon::join(
+            || weld_exact(mesh),
+            || {
+                (0..mesh.num_triangles())
+                    .into_par_iter()
+                    .filter(|&t| {
+                        let [a, b, c] = mesh.triangle(t).map(|p| p.as_dvec3());
+                        (b - a).cross(c - a) == DVec3::ZERO
+                    })
+                    .count()
+            },
+        );
+        // Most meshes that reach here are already welded (extraction output, indexed files):
+        // then the triangles are used as they are, not copied.
+        let identity = nweld == weld.len() && weld.iter().enumerate().all(|(i, &w)| w == i as u32);
+        let tris: std::borrow::Cow<[[u32; 3]]> = if identity {
+            mesh.triangles().into()
+        } else {
+            welded_triangles(mesh, &weld).into()
+        };
+        Self::from_welded(&tris, nweld, zero_area, per_component)
     }
 
     /// The same facts for `f64` positions (welded exactly in `f64`). Loaders that compute in
@@ -174,86 +373,88 @@ impl Topology {
                 (b - a).cross(c - a) == DVec3::ZERO
             })
             .count();
-        Self::from_welded(&tris, nweld, zero_area)
+        Self::from_welded(&tris, nweld, zero_area, false).0
     }
 
-    /// Counts everything from triangles over welded ids (`< nweld`).
-    fn from_welded(tris: &[[u32; 3]], nweld: usize, zero_area: usize) -> Topology {
+    /// Counts everything from triangles over welded ids (`< nweld`), and with `per_component`
+    /// each component's Euler characteristic (else an empty list).
+    fn from_welded(
+        tris: &[[u32; 3]],
+        nweld: usize,
+        zero_area: usize,
+        per_component: bool,
+    ) -> (Topology, Vec<i64>) {
         let degenerate = tris.iter().filter(|t| is_degenerate(t)).count();
 
-        let mut sorted: Vec<[u32; 3]> = tris
-            .iter()
-            .filter(|t| !is_degenerate(t))
-            .map(|t| {
-                let mut s = *t;
-                s.sort_unstable();
-                s
-            })
-            .collect();
-        sorted.sort_unstable();
-        let distinct = {
-            let mut d = sorted.clone();
-            d.dedup();
-            d.len()
+        let live: std::borrow::Cow<[[u32; 3]]> = if degenerate == 0 {
+            tris.into()
+        } else {
+            tris.iter()
+                .filter(|t| !is_degenerate(t))
+                .copied()
+                .collect::<Vec<_>>()
+                .into()
         };
-        let duplicate_triangles = sorted.len() - distinct;
-
-        let uses = edge_uses(tris);
-        let mut boundary = 0;
-        let mut nonmanifold = 0;
-        let mut misoriented = 0;
-        let mut unbalanced = 0;
-        for &(_, f, b) in &uses {
-            match f + b {
-                1 => boundary += 1,
-                2 if f != 1 => misoriented += 1,
-                n if n > 2 => nonmanifold += 1,
-                _ => {}
-            }
-            if f != b {
-                unbalanced += 1;
-            }
+        #[derive(Default)]
+        struct EdgeCounts {
+            edges: usize,
+            boundary: usize,
+            nonmanifold: usize,
+            misoriented: usize,
+            unbalanced: usize,
+            /// Per vertex, the edges whose lower end it is (with `per_component` only).
+            from: Vec<u32>,
         }
-
-        // Vertex-connected components over non-degenerate triangles (union-find).
-        let mut parent: Vec<u32> = (0..nweld as u32).collect();
-        fn find(parent: &mut [u32], mut x: u32) -> u32 {
-            while parent[x as usize] != x {
-                parent[x as usize] = parent[parent[x as usize] as usize];
-                x = parent[x as usize];
-            }
-            x
-        }
-        let mut used = vec![false; nweld];
-        for t in tris.iter().filter(|t| !is_degenerate(t)) {
-            for &v in t {
-                used[v as usize] = true;
-            }
-            let r0 = find(&mut parent, t[0]);
-            for &v in &t[1..] {
-                let r = find(&mut parent, v);
-                if r != r0 {
-                    parent[r as usize] = r0;
+        let count_edges = || {
+            let mut c = EdgeCounts {
+                from: if per_component {
+                    vec![0; nweld]
+                } else {
+                    Vec::new()
+                },
+                ..Default::default()
+            };
+            for_each_edge_use(&live, |lo, _, f, b| {
+                c.edges += 1;
+                match f + b {
+                    1 => c.boundary += 1,
+                    2 if f != 1 => c.misoriented += 1,
+                    n if n > 2 => c.nonmanifold += 1,
+                    _ => {}
                 }
-            }
-        }
-        let mut components = 0;
-        let mut used_vertices = 0i64;
-        for v in 0..nweld as u32 {
-            if used[v as usize] {
-                used_vertices += 1;
-                if find(&mut parent, v) == v {
-                    components += 1;
+                if f != b {
+                    c.unbalanced += 1;
                 }
-            }
-        }
+                if per_component {
+                    c.from[lo as usize] += 1;
+                }
+            });
+            c
+        };
+        let ((duplicate_triangles, ec), (components, used_vertices, root)) = rayon::join(
+            || rayon::join(|| duplicate_count(&live), count_edges),
+            || components_of(&live, nweld),
+        );
+        let EdgeCounts {
+            edges,
+            boundary,
+            nonmanifold,
+            misoriented,
+            unbalanced,
+            from,
+        } = ec;
 
         let faces = (tris.len() - degenerate) as i64;
-        let euler = used_vertices - uses.len() as i64 + faces;
+        let euler = used_vertices - edges as i64 + faces;
         let watertight = faces > 0 && boundary == 0 && nonmanifold == 0 && misoriented == 0;
-        Topology {
+        let chi = if per_component {
+            component_euler(&live, &root, &from)
+        } else {
+            Vec::new()
+        };
+        let topology = Topology {
             welded_vertices: nweld,
-            edges: uses.len(),
+            edges,
             boundary_edges: boundary,
             nonmanifold_edges: nonmanifold,
             misoriented_edges: misoriented,
@@ -265,7 +466,8 @@ impl Topology {
             watertight,
             euler_characteristic: euler,
             genus: (watertight && components == 1).then_some((2 - euler) / 2),
-        }
+        };
+        (topology, chi)
     }
 }
 
