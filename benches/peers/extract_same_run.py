@@ -9,7 +9,11 @@ Usage (from the checkout, after `cargo build --release --examples` and a venv wi
 scikit-image and numpy):
     python3 benches/peers/extract_same_run.py --python .venv-extract/bin/python \
         --mesh data/bunny.obj --res 256 --pairs 5
-Prints one line per pair and a summary with the median ratio (skimage time / sdfbake time).
+Prints one line per pair and two medians: the extraction step alone (the `marching_cubes` call
+against `extract_seconds` of `sdfbake mesh --json`, each tool's own timer around the same work:
+grid in memory to triangles in memory) and whole processes, as ratios skimage / sdfbake.
+`sdfbake mesh` also checks the topology of what it wrote (watertight, genus), in the whole
+process time; scikit-image checks nothing.
 """
 import argparse
 import json
@@ -77,6 +81,8 @@ def main():
     ap.add_argument("--res", type=int, default=256)
     ap.add_argument("--pairs", type=int, default=5)
     ap.add_argument("--samples", type=int, default=20000)
+    ap.add_argument("--threads", type=int, default=None,
+                    help="sdfbake's --threads (default: every core; scikit-image uses one)")
     a = ap.parse_args()
     d = tempfile.mkdtemp(prefix="extract-same-run-")
     grid = os.path.join(d, "grid.npy")
@@ -84,16 +90,19 @@ def main():
     runner = os.path.join(d, "skimage_mc.py")
     open(runner, "w").write(SKIMAGE_RUNNER)
     ours_cmd = [a.sdfbake, "mesh", grid, "-o", os.path.join(d, "ours.ply"), "--json"]
+    if a.threads:
+        ours_cmd += ["--threads", str(a.threads)]
     peer_cmd = [a.python, runner, grid, os.path.join(d, "skimage.ply")]
     wall(ours_cmd)  # warm the page cache for both
     wall(peer_cmd)
-    ratios, ours_t, peer_t = [], [], []
+    ratios, ours_t, peer_t, step_ratios = [], [], [], []
     for i in range(a.pairs):
         t_peer, out_peer = wall(peer_cmd)
         t_ours, out_ours = wall(ours_cmd)
         ours = json.loads(out_ours)
         peer = json.loads(out_peer)
         ratios.append(t_peer / t_ours)
+        step_ratios.append(peer["extract_s"] / ours["extract_seconds"])
         ours_t.append(t_ours)
         peer_t.append(t_peer)
         print("pair %d: skimage %.3f s (marching_cubes %.3f s, %d tris) | sdfbake %.3f s "
@@ -108,6 +117,9 @@ def main():
         e = json.loads(out)["surface_error"]
         print("%-8s surface error vs %s: Chamfer %.3e, Hausdorff %.3e, normal consistency %.5f"
               % (name, a.mesh, e["chamfer"], e["hausdorff"], e["normal_consistency"]))
+    print("median extraction step (marching_cubes call / sdfbake extract_seconds): ratio %.2f "
+          "(per-pair %s)" % (statistics.median(step_ratios),
+                             ", ".join("%.2f" % r for r in step_ratios)))
     print("median whole-process: skimage %.3f s, sdfbake %.3f s, ratio (skimage/sdfbake) %.2f "
           "(per-pair %s)" % (statistics.median(peer_t), statistics.median(ours_t),
                              statistics.median(ratios), ", ".join("%.2f" % r for r in ratios)))

@@ -14,7 +14,7 @@ use super::Outcome;
 use super::common::with_threads;
 use sdfbake::bake::{bake_field, bake_mesh, bake_mesh_sparse};
 use sdfbake::extract::{
-    ExtractOptions, Extraction, Method, component_topology, extract_dense, extract_sparse,
+    ComponentTopology, ExtractOptions, Extraction, Method, extract_dense, extract_sparse,
 };
 use sdfbake::grid::GridSpec;
 use sdfbake::grid::io::native::AnyGrid;
@@ -175,12 +175,24 @@ fn run_inner(args: Args) -> Result<Outcome> {
             args.iso
         )));
     }
-    let mesh = e.to_mesh()?;
-    let t = Instant::now();
-    save_as(&mesh, &args.output, format)?;
-    let write_seconds = t.elapsed().as_secs_f64();
-    let topo = Topology::compute(&mesh);
-    let comps = component_topology(mesh.triangles(), mesh.num_vertices(), topo.watertight);
+    let (cap_vertices, blocks_visited) = (e.cap_vertices, e.blocks_visited);
+    let mesh = e.into_mesh()?;
+    // Writing and the topology pass are independent: run them side by side.
+    let (written, (topo, chi)) = rayon::join(
+        || {
+            let t = Instant::now();
+            save_as(&mesh, &args.output, format).map(|()| t.elapsed().as_secs_f64())
+        },
+        || Topology::compute_with_components(&mesh),
+    );
+    let write_seconds = written?;
+    let comps = ComponentTopology {
+        components: chi.len(),
+        genus: topo
+            .watertight
+            .then(|| chi.iter().map(|x| (2 - x) / 2).collect()),
+        euler_characteristics: chi,
+    };
     let err = match (&reference, args.samples) {
         (Some(r), n) if n > 0 => {
             let t = Instant::now();
@@ -201,8 +213,8 @@ fn run_inner(args: Args) -> Result<Outcome> {
             "voxel_size": spec.voxel_size,
             "triangles": mesh.num_triangles(),
             "vertices": mesh.num_vertices(),
-            "cap_vertices": e.cap_vertices,
-            "blocks_visited": e.blocks_visited,
+            "cap_vertices": cap_vertices,
+            "blocks_visited": blocks_visited,
             "watertight": topo.watertight,
             "boundary_edges": topo.boundary_edges,
             "nonmanifold_edges": topo.nonmanifold_edges,
@@ -244,10 +256,10 @@ fn run_inner(args: Args) -> Result<Outcome> {
                 .as_ref()
                 .map_or("n/a".into(), |g| format!("{g:?}"))
         );
-        if e.cap_vertices > 0 {
+        if cap_vertices > 0 {
             println!(
                 "  {} vertices close the surface where the grid box cuts it (not on the zero set)",
-                e.cap_vertices
+                cap_vertices
             );
         }
         if let (Some((s, _)), Some(r)) = (err, &reference) {

@@ -20,6 +20,13 @@ pub(super) trait Lattice: Sync {
     /// Value of real sample `[i, j, k]` (in range). Its class (`< iso` or not) must be right;
     /// its magnitude only matters where a neighbour has the other class.
     fn value(&self, i: u32, j: u32, k: u32) -> f32;
+    /// Samples `[i0 + m, j, k]` for `m < out.len()` (all in range), as [`Lattice::value`].
+    #[inline]
+    fn row(&self, i0: u32, j: u32, k: u32, out: &mut [f32]) {
+        for (m, o) in out.iter_mut().enumerate() {
+            *o = self.value(i0 + m as u32, j, k);
+        }
+    }
     /// False only when no cell of padded block `b` can have a sign change.
     fn block_may_cross(&self, b: UVec3) -> bool;
 }
@@ -41,6 +48,19 @@ impl Lattice for DenseLattice<'_> {
     #[inline]
     fn value(&self, i: u32, j: u32, k: u32) -> f32 {
         self.grid.value_at_index(i, j, k)
+    }
+    #[inline]
+    fn row(&self, i0: u32, j: u32, k: u32, out: &mut [f32]) {
+        let at = self.grid.spec().index(i0, j, k);
+        let src = &self.grid.values()[at..at + out.len()];
+        // Rows are at most S long: a fixed-size copy where the row is whole, not a memmove call.
+        match (
+            <&mut [f32; S]>::try_from(&mut *out),
+            <&[f32; S]>::try_from(src),
+        ) {
+            (Ok(o), Ok(s)) => *o = *s,
+            _ => out.copy_from_slice(src),
+        }
     }
     fn block_may_cross(&self, _b: UVec3) -> bool {
         true
@@ -192,7 +212,21 @@ struct BlockOut {
     keys: Vec<u64>,
     positions: Vec<Vec3>,
     caps: Vec<bool>,
+    /// Flat index of the block that owns each vertex (see [`Ctx::owner`]).
+    owner: Vec<u32>,
+    /// Local indices of the vertices this block owns, by key.
+    owned: Vec<u32>,
     triangles: Vec<[u32; 3]>,
+}
+
+/// Index step in a block's sample array to cell corner `c` (`i + 2j + 4k`).
+const CORNER_STEP: [usize; 8] = [0, 1, S, 1 + S, S * S, 1 + S * S, S + S * S, 1 + S + S * S];
+
+/// A thread's vertex-id cache (see [`Ctx::block`]).
+#[derive(Default)]
+struct Cache {
+    slots: Vec<u64>,
+    stamp: u32,
 }
 
 struct Ctx<'a, L: Lattice> {
@@ -202,9 +236,21 @@ struct Ctx<'a, L: Lattice> {
     n: UVec3,
     origin: DVec3,
     h: f64,
+    /// Blocks per axis.
+    nb: UVec3,
 }
 
 impl<L: Lattice> Ctx<'_, L> {
+    /// The block that owns the vertex on an edge from padded sample `q`: the one holding cell
+    /// `min(q, n)`. That cell has the edge (cells run from 0 to n; where `q` is on the far
+    /// outside layer, `q = n + 1` on an axis the edge does not run along, and the cell one step
+    /// down has it), so the owner makes every vertex it owns, and two blocks making one
+    /// vertex agree on whose it is.
+    fn owner(&self, q: UVec3) -> u32 {
+        let c = q.min(self.n) / B;
+        c.x + self.nb.x * (c.y + self.nb.y * c.z)
+    }
+
     fn padded_key(&self, q: UVec3, d: u8) -> u64 {
         let (px, py) = (self.n.x as u64 + 2, self.n.y as u64 + 2);
         ((q.x as u64 + px * (q.y as u64 + py * q.z as u64)) << 3) | d as u64
@@ -214,7 +260,9 @@ impl<L: Lattice> Ctx<'_, L> {
         (self.origin + (q - DVec3::ONE) * self.h).as_vec3()
     }
 
-    fn block(&self, b: UVec3, cache: &mut Vec<u32>) -> BlockOut {
+    /// `cache` is the calling thread's: vertex ids by lattice-edge slot, tagged with the block
+    /// that made them (`stamp`, in the high half), so no block has to clear it.
+    fn block(&self, b: UVec3, cache: &mut Cache) -> BlockOut {
         let out = BlockOut::default();
         if !self.lattice.block_may_cross(b) {
             return out;
@@ -228,45 +276,80 @@ impl<L: Lattice> Ctx<'_, L> {
         let mut virt = [false; S * S * S];
         let outside = self.iso + self.h as f32;
         let (mut any_in, mut any_out) = (false, false);
+        // Padded sample q is virtual (the outside layer) where q = 0 or q > n on some axis; the
+        // real samples of a row are x in [x_lo, x_hi), read as one run.
+        let x_lo = (base.x == 0) as u32;
+        let x_hi = samples.x.min(n.x + 1 - base.x);
         for z in 0..samples.z {
+            let qz = base.z + z;
             for y in 0..samples.y {
-                for x in 0..samples.x {
-                    let q = base + UVec3::new(x, y, z);
-                    let li = x as usize + S * (y as usize + S * z as usize);
-                    let is_virtual = q.cmpeq(UVec3::ZERO).any() || q.cmpgt(n).any();
-                    let v = if is_virtual {
-                        outside
-                    } else {
-                        self.lattice.value(q.x - 1, q.y - 1, q.z - 1)
-                    };
-                    vals[li] = v;
-                    virt[li] = is_virtual;
-                    if v < self.iso {
-                        any_in = true;
-                    } else {
-                        any_out = true;
-                    }
+                let qy = base.y + y;
+                let li = S * (y as usize + S * z as usize);
+                let row = &mut vals[li..li + samples.x as usize];
+                let vrow = &mut virt[li..li + samples.x as usize];
+                if qy == 0 || qy > n.y || qz == 0 || qz > n.z || x_lo >= x_hi {
+                    row.fill(outside);
+                    vrow.fill(true);
+                } else {
+                    let (lo, hi) = (x_lo as usize, x_hi as usize);
+                    row[..lo].fill(outside);
+                    row[hi..].fill(outside);
+                    vrow[..lo].fill(true);
+                    vrow[lo..hi].fill(false);
+                    vrow[hi..].fill(true);
+                    self.lattice
+                        .row(base.x + x_lo - 1, qy - 1, qz - 1, &mut row[lo..hi]);
                 }
+                let inside = row.iter().filter(|&&v| v < self.iso).count();
+                any_in |= inside > 0;
+                any_out |= inside < row.len();
             }
         }
         if !(any_in && any_out) {
             return out;
         }
-        cache.clear();
-        cache.resize(S * S * S * 8, u32::MAX);
-        let (mut keys, mut positions, mut caps) = (Vec::new(), Vec::new(), Vec::new());
-        let mut triangles: Vec<[u32; 3]> = Vec::new();
+        if cache.slots.is_empty() {
+            cache.slots = vec![0; S * S * S * 8];
+        }
+        cache.stamp += 1;
+        let tag = (cache.stamp as u64) << 32;
+        let slots = &mut cache.slots;
+        // Inside bit of every sample, once (each is a corner of up to eight cells).
+        let mut ins_bits = [0u8; S * S * S];
+        for (bit, v) in ins_bits.iter_mut().zip(vals.iter()) {
+            *bit = (*v < self.iso) as u8;
+        }
         let lidx = |p: UVec3| p.x as usize + S * (p.y as usize + S * p.z as usize);
+        // Room for the output up front, from the cells the surface crosses (a few vertices and
+        // triangles each): growing the buffers by copying was a tenth of the time.
+        let mut crossing = 0usize;
+        for z in 0..cells.z {
+            for y in 0..cells.y {
+                for x in 0..cells.x {
+                    let at = lidx(UVec3::new(x, y, z));
+                    let k: u8 = CORNER_STEP.iter().map(|&o| ins_bits[at + o]).sum();
+                    crossing += (k != 0 && k != 8) as usize;
+                }
+            }
+        }
+        let (mut keys, mut positions, mut caps, mut owner) = (
+            Vec::with_capacity(4 * crossing),
+            Vec::with_capacity(4 * crossing),
+            Vec::with_capacity(4 * crossing),
+            Vec::with_capacity(4 * crossing),
+        );
+        let mut triangles: Vec<[u32; 3]> = Vec::with_capacity(6 * crossing);
         for z in 0..cells.z {
             for y in 0..cells.y {
                 for x in 0..cells.x {
                     let l = UVec3::new(x, y, z);
                     let mut inside = [false; 8];
                     let mut mask = 0u8;
+                    let at = lidx(l);
                     for (c, ins) in inside.iter_mut().enumerate() {
-                        let o = corner_offset(c as u8).as_uvec3();
-                        *ins = vals[lidx(l + o)] < self.iso;
-                        mask |= (*ins as u8) << c;
+                        let bit = ins_bits[at + CORNER_STEP[c]];
+                        *ins = bit != 0;
+                        mask |= bit << c;
                     }
                     if mask == 0 || mask == 255 {
                         continue;
@@ -282,14 +365,15 @@ impl<L: Lattice> Ctx<'_, L> {
                             let d = lo ^ hi;
                             let lo_local = l + corner_offset(lo).as_uvec3();
                             let slot = lidx(lo_local) * 8 + d as usize;
-                            if cache[slot] == u32::MAX {
+                            if slots[slot] >> 32 != tag >> 32 {
                                 let (p, cap) = self.vertex(&vals, &virt, lo_local, d, base);
-                                cache[slot] = positions.len() as u32;
+                                slots[slot] = tag | positions.len() as u64;
                                 keys.push(self.padded_key(base + lo_local, d));
+                                owner.push(self.owner(base + lo_local));
                                 positions.push(p);
                                 caps.push(cap);
                             }
-                            cache[slot]
+                            slots[slot] as u32
                         };
                         if count == 1 || count == 3 {
                             // The corner on its own side: a triangle around it.
@@ -338,10 +422,17 @@ impl<L: Lattice> Ctx<'_, L> {
                 }
             }
         }
+        let me = self.owner(base);
+        let mut owned: Vec<u32> = (0..keys.len() as u32)
+            .filter(|&li| owner[li as usize] == me)
+            .collect();
+        owned.sort_unstable_by_key(|&li| keys[li as usize]);
         BlockOut {
             keys,
             positions,
             caps,
+            owner,
+            owned,
             triangles,
         }
     }
@@ -426,7 +517,34 @@ impl<L: Lattice> Ctx<'_, L> {
             let (mut t0, mut t1) = (0.0f64, 1.0f64);
             let (a64, b64) = (a as f64, bv as f64);
             let mut t = ((iso - a64) / (b64 - a64)).clamp(0.0, 1.0);
-            for _ in 0..100 {
+            if k == 2 {
+                // A quadratic, A t^2 + B t + C, with f(0) = C and f(1) on opposite sides: one
+                // root in [0, 1], from the cancellation-free form of the formula.
+                let (qa, qb, qc) = (sm[0] - sm[1] + sm[2], sm[1] - 2.0 * sm[0], sm[0] - iso);
+                let disc = (qb * qb - 4.0 * qa * qc).max(0.0);
+                let q = -0.5 * (qb + disc.sqrt().copysign(qb));
+                let r = [qc / q, q / qa]
+                    .into_iter()
+                    .filter(|r| r.is_finite())
+                    .min_by(|x, y| {
+                        let off = |r: f64| (r - r.clamp(0.0, 1.0)).abs();
+                        off(*x).total_cmp(&off(*y))
+                    });
+                if let Some(r) = r {
+                    t = r.clamp(0.0, 1.0);
+                }
+                // One Newton step polishes the rounding of the formula.
+                let (v, dv) = f(t);
+                let next = t - v / dv;
+                if v != 0.0 && next.is_finite() && (0.0..=1.0).contains(&next) {
+                    t = next;
+                }
+                t0 = t;
+                t1 = t;
+            }
+            // Newton from the linear guess (only the cubic gets here with an open bracket);
+            // 1e-12 in t is far below an f32 step of the position.
+            for _ in 0..if t1 > t0 { 100 } else { 0 } {
                 let (v, dv) = f(t);
                 if v == 0.0 {
                     break;
@@ -442,7 +560,7 @@ impl<L: Lattice> Ctx<'_, L> {
                 } else {
                     0.5 * (t0 + t1)
                 };
-                if (next - t).abs() <= 1e-15 || t1 - t0 <= 1e-15 {
+                if (next - t).abs() <= 1e-12 || t1 - t0 <= 1e-12 {
                     t = next;
                     break;
                 }
@@ -477,12 +595,13 @@ pub(super) fn extract<L: Lattice>(lattice: &L, iso: f32) -> Extraction {
         n: spec.dims,
         origin: spec.origin.as_dvec3(),
         h: spec.voxel_size as f64,
+        nb: (spec.dims + UVec3::ONE).map(|c| c.div_ceil(B)),
     };
-    let nb = (spec.dims + UVec3::ONE).map(|c| c.div_ceil(B));
+    let nb = ctx.nb;
     let total = nb.x as usize * nb.y as usize * nb.z as usize;
     let blocks: Vec<BlockOut> = (0..total)
         .into_par_iter()
-        .map_init(Vec::new, |cache, i| {
+        .map_init(Cache::default, |cache, i| {
             let b = UVec3::new(
                 (i % nb.x as usize) as u32,
                 ((i / nb.x as usize) % nb.y as usize) as u32,
@@ -501,32 +620,53 @@ pub(super) fn extract<L: Lattice>(lattice: &L, iso: f32) -> Extraction {
             lattice.block_may_cross(b)
         })
         .count();
-    // Merge: one id per edge key, in key order (independent of scheduling).
-    let mut entries: Vec<(u64, u32, u32)> = Vec::new();
-    for (bi, b) in blocks.iter().enumerate() {
-        for (li, &k) in b.keys.iter().enumerate() {
-            entries.push((k, bi as u32, li as u32));
-        }
+    // Merge: every vertex gets its owner block's id for it. Ids run block by block, by key
+    // within a block, so they depend on the grid alone, not on scheduling.
+    let mut first_id = Vec::with_capacity(blocks.len() + 1);
+    first_id.push(0u32);
+    for b in &blocks {
+        first_id.push(first_id.last().copied().unwrap_or(0) + b.owned.len() as u32);
     }
-    entries.par_sort_unstable_by_key(|e| e.0);
-    let mut remap: Vec<Vec<u32>> = blocks.iter().map(|b| vec![0; b.keys.len()]).collect();
-    let mut positions = Vec::new();
-    let mut cap_vertices = 0;
-    let mut last = None;
-    for &(k, bi, li) in &entries {
-        if last != Some(k) {
-            last = Some(k);
-            let b = &blocks[bi as usize];
-            positions.push(b.positions[li as usize]);
-            cap_vertices += b.caps[li as usize] as usize;
-        }
-        remap[bi as usize][li as usize] = positions.len() as u32 - 1;
+    // Both outputs are filled in place, block by block (their sizes are known).
+    let mut positions = vec![Vec3::ZERO; first_id[blocks.len()] as usize];
+    let mut tri_start = Vec::with_capacity(blocks.len() + 1);
+    tri_start.push(0usize);
+    for b in &blocks {
+        tri_start.push(tri_start.last().copied().unwrap_or(0) + b.triangles.len());
     }
-    let triangles: Vec<[u32; 3]> = blocks
+    let mut triangles = vec![[0u32; 3]; tri_start[blocks.len()]];
+    let vert_start: Vec<usize> = first_id.iter().map(|&i| i as usize).collect();
+    let cap_vertices: usize = blocks
         .par_iter()
-        .zip(remap.par_iter())
-        .flat_map_iter(|(b, r)| b.triangles.iter().map(move |t| t.map(|v| r[v as usize])))
-        .collect();
+        .zip(split_at_starts(&mut positions, &vert_start))
+        .map(|(b, out)| {
+            for (o, &li) in out.iter_mut().zip(&b.owned) {
+                *o = b.positions[li as usize];
+            }
+            b.owned.iter().filter(|&&li| b.caps[li as usize]).count()
+        })
+        .sum();
+    blocks
+        .par_iter()
+        .zip(split_at_starts(&mut triangles, &tri_start))
+        .for_each(|(b, out)| {
+            let ids: Vec<u32> = b
+                .keys
+                .iter()
+                .zip(&b.owner)
+                .map(|(&k, &o)| {
+                    let owner = &blocks[o as usize];
+                    let at = owner
+                        .owned
+                        .binary_search_by_key(&k, |&li| owner.keys[li as usize])
+                        .expect("the owner block makes every vertex it owns");
+                    first_id[o as usize] + at as u32
+                })
+                .collect();
+            for (o, t) in out.iter_mut().zip(&b.triangles) {
+                *o = t.map(|v| ids[v as usize]);
+            }
+        });
     repair_zero_area(&mut positions, &triangles);
     Extraction {
         positions,
@@ -534,6 +674,17 @@ pub(super) fn extract<L: Lattice>(lattice: &L, iso: f32) -> Extraction {
         cap_vertices,
         blocks_visited,
     }
+}
+
+/// `rest` cut at `starts` (ascending, from 0): part `i` is `starts[i]..starts[i + 1]`.
+fn split_at_starts<'a, T>(mut rest: &'a mut [T], starts: &[usize]) -> Vec<&'a mut [T]> {
+    let mut parts = Vec::with_capacity(starts.len());
+    for w in starts.windows(2) {
+        let (part, tail) = std::mem::take(&mut rest).split_at_mut(w[1] - w[0]);
+        parts.push(part);
+        rest = tail;
+    }
+    parts
 }
 
 /// Exactly zero area in `f64` (the test [`crate::mesh::Topology`] counts).

@@ -72,9 +72,13 @@ pub fn save(mesh: &TriMesh, path: impl AsRef<Path>) -> Result<()> {
 /// Writes `mesh` to `path` in `format`.
 pub fn save_as(mesh: &TriMesh, path: impl AsRef<Path>, format: MeshFormat) -> Result<()> {
     let path = path.as_ref();
-    let bytes = encode(mesh, format);
     write_atomic(path, |w| {
-        w.write_all(&bytes).map_err(|e| Error::io(path, e))
+        let written = match format {
+            // Binary PLY is streamed: the largest outputs skip a second copy in memory.
+            MeshFormat::Ply => write_ply(mesh, w),
+            _ => w.write_all(&encode(mesh, format)),
+        };
+        written.map_err(|e| Error::io(path, e))
     })
 }
 
@@ -102,28 +106,42 @@ fn obj(mesh: &TriMesh) -> Vec<u8> {
 }
 
 fn ply(mesh: &TriMesh) -> Vec<u8> {
-    let header = format!(
-        "ply\nformat binary_little_endian 1.0\ncomment written by sdfbake\nelement vertex {}\nproperty float x\nproperty float y\nproperty float z\nelement face {}\nproperty list uchar int vertex_indices\nend_header\n",
-        mesh.num_vertices(),
-        mesh.num_triangles()
-    );
-    let mut out = header.into_bytes();
-    out.reserve(mesh.num_vertices() * 12 + mesh.num_triangles() * 13);
-    for p in mesh.positions() {
-        for c in p.to_array() {
-            out.extend_from_slice(&c.to_le_bytes());
-        }
-    }
-    for t in mesh.triangles() {
-        out.push(3);
-        for &v in t {
-            out.extend_from_slice(&(v as i32).to_le_bytes());
-        }
-    }
+    let mut out = Vec::with_capacity(300 + mesh.num_vertices() * 12 + mesh.num_triangles() * 13);
+    write_ply(mesh, &mut out).expect("writing to a Vec cannot fail");
     out
 }
 
-/// Unit normal of a triangle, zero when it has no area.
+/// Binary little-endian PLY: `float` x, y, z per vertex, a `uchar`-counted `int` list per face.
+fn write_ply(mesh: &TriMesh, w: &mut impl Write) -> std::io::Result<()> {
+    write!(
+        w,
+        "ply\nformat binary_little_endian 1.0\ncomment written by sdfbake\nelement vertex {}\nproperty float x\nproperty float y\nproperty float z\nelement face {}\nproperty list uchar int vertex_indices\nend_header\n",
+        mesh.num_vertices(),
+        mesh.num_triangles()
+    )?;
+    let mut buf = Vec::with_capacity(1 << 16);
+    for chunk in mesh.positions().chunks(4096) {
+        buf.clear();
+        for p in chunk {
+            for c in p.to_array() {
+                buf.extend_from_slice(&c.to_le_bytes());
+            }
+        }
+        w.write_all(&buf)?;
+    }
+    for chunk in mesh.triangles().chunks(4096) {
+        buf.clear();
+        for t in chunk {
+            buf.push(3);
+            for &v in t {
+                buf.extend_from_slice(&(v as i32).to_le_bytes());
+            }
+        }
+        w.write_all(&buf)?;
+    }
+    Ok(())
+}
+
 fn face_normal([a, b, c]: [Vec3; 3]) -> Vec3 {
     (b - a).cross(c - a).normalize_or_zero()
 }
