@@ -62,6 +62,37 @@ print(json.dumps({"triangles": int(len(faces)), "vertices": int(len(world)),
                   "load_s": t1 - t0, "extract_s": t2 - t1, "write_s": t3 - t2}))
 '''
 
+# OpenVDB (Debian's python3-openvdb): the same samples as a .vdb (`sdfbake convert`, every
+# sample an active voxel, voxel centres on the samples), volumeToMesh at iso 0, adaptivity 0.
+OPENVDB_RUNNER = r'''
+import json, sys, time
+import numpy as np
+import pyopenvdb as vdb
+t0 = time.perf_counter()
+src, out = sys.argv[1], sys.argv[2]
+grid = vdb.read(src, vdb.readAllGridMetadata(src)[0].name)
+t1 = time.perf_counter()
+points, tris, quads = grid.convertToPolygons(isovalue=0.0, adaptivity=0.0)
+t2 = time.perf_counter()
+faces = np.concatenate([tris.reshape(-1, 3),
+                        quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]]).astype(np.int32)
+points = points.astype("<f4")
+with open(out, "wb") as f:
+    f.write(("ply\nformat binary_little_endian 1.0\nelement vertex %d\nproperty float x\n"
+             "property float y\nproperty float z\nelement face %d\n"
+             "property list uchar int vertex_indices\nend_header\n"
+             % (len(points), len(faces))).encode())
+    f.write(points.tobytes())
+    rec = np.empty(len(faces), dtype=[("n", "u1"), ("v", "<i4", 3)])
+    rec["n"] = 3
+    rec["v"] = faces
+    f.write(rec.tobytes())
+t3 = time.perf_counter()
+print(json.dumps({"triangles": int(len(faces)), "quads": int(len(quads)),
+                  "vertices": int(len(points)), "load_s": t1 - t0, "extract_s": t2 - t1,
+                  "write_s": t3 - t2}))
+'''
+
 
 def wall(cmd):
     t = time.perf_counter()
@@ -81,6 +112,9 @@ def main():
     ap.add_argument("--res", type=int, default=256)
     ap.add_argument("--pairs", type=int, default=5)
     ap.add_argument("--samples", type=int, default=20000)
+    ap.add_argument("--openvdb-python", default=None,
+                    help="a python with pyopenvdb (Debian: /usr/bin/python3 after apt-get "
+                         "install python3-openvdb): adds OpenVDB's convertToPolygons")
     ap.add_argument("--threads", type=int, default=None,
                     help="sdfbake's --threads (default: every core; scikit-image uses one)")
     a = ap.parse_args()
@@ -117,6 +151,34 @@ def main():
         e = json.loads(out)["surface_error"]
         print("%-8s surface error vs %s: Chamfer %.3e, Hausdorff %.3e, normal consistency %.5f"
               % (name, a.mesh, e["chamfer"], e["hausdorff"], e["normal_consistency"]))
+    if a.openvdb_python:
+        vdb_grid = os.path.join(d, "grid.vdb")
+        wall([a.sdfbake, "convert", grid, "-o", vdb_grid])
+        vrunner = os.path.join(d, "openvdb_mesh.py")
+        open(vrunner, "w").write(OPENVDB_RUNNER)
+        vdb_cmd = [a.openvdb_python, vrunner, vdb_grid, os.path.join(d, "openvdb.ply")]
+        wall(vdb_cmd)
+        v_ratios, v_step, v_t, o_t = [], [], [], []
+        for i in range(a.pairs):
+            t_v, out_v = wall(vdb_cmd)
+            t_o, out_o = wall(ours_cmd)
+            v, o = json.loads(out_v), json.loads(out_o)
+            v_ratios.append(t_v / t_o)
+            v_step.append(v["extract_s"] / o["extract_seconds"])
+            v_t.append(t_v)
+            o_t.append(t_o)
+            print("pair %d: OpenVDB %.3f s (convertToPolygons %.3f s, %d tris from %d quads) | "
+                  "sdfbake %.3f s (extract %.3f s) | ratio %.2f"
+                  % (i + 1, t_v, v["extract_s"], v["triangles"], v["quads"], t_o,
+                     o["extract_seconds"], t_v / t_o))
+        _, out = wall([a.example, os.path.join(d, "openvdb.ply"), a.mesh, str(a.samples)])
+        e = json.loads(out)["surface_error"]
+        print("%-8s surface error vs %s: Chamfer %.3e, Hausdorff %.3e, normal consistency %.5f"
+              % ("openvdb", a.mesh, e["chamfer"], e["hausdorff"], e["normal_consistency"]))
+        print("OpenVDB median extraction step (convertToPolygons / extract_seconds): ratio %.2f; "
+              "whole process: OpenVDB %.3f s, sdfbake %.3f s, ratio %.2f"
+              % (statistics.median(v_step), statistics.median(v_t), statistics.median(o_t),
+                 statistics.median(v_ratios)))
     print("median extraction step (marching_cubes call / sdfbake extract_seconds): ratio %.2f "
           "(per-pair %s)" % (statistics.median(step_ratios),
                              ", ".join("%.2f" % r for r in step_ratios)))

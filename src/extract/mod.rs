@@ -37,8 +37,10 @@
 //!   so a band grid gives the same triangles as the dense grid of the same samples and never a
 //!   crack at a brick border.
 //! - **Deterministic.** Blocks run in parallel (rayon); each vertex is keyed by its lattice
-//!   edge and is a pure function of that edge's samples, vertex ids are given in key order and
-//!   triangles in block order, so the output is bit-identical for any thread count.
+//!   edge and is a pure function of that edge's samples. The block holding cell `min(lo, n)` of
+//!   an edge from padded sample `lo` owns its vertex (that cell has the edge, so the owner
+//!   always makes it); ids run block by block, by key within a block, and triangles in block
+//!   order, so the output is bit-identical for any thread count.
 
 mod tetra;
 
