@@ -70,8 +70,13 @@ const CORNER_MARGIN: f64 = 0.1;
 const FREE_MARGIN: f32 = 1e-4;
 /// Bricks per edge of a bound group.
 const GROUP: u32 = 4;
-/// Empty bricks within this many bricks of a dense one get an exact centre distance.
-const NEAR: u32 = 2;
+/// Empty bricks within this many bricks of a dense one get an exact centre distance: 32
+/// voxels, as far as a renderer's occlusion samples reach at 256 (0.13 of the scene) and
+/// beyond the width of its penumbrae. Shading reads these distances
+/// ([`SparseGrid::sample_and_estimate`]); with 2 bricks a tenth of the bunny's shaded pixels
+/// at 256 differed from the dense grid's, with 4 none do, at no measurable cost to the bake
+/// (armadillo 512³: the exact queries are few against the band's samples).
+const NEAR: u32 = 4;
 
 /// A region inside the band without empty space in it: (its root, its representative sample,
 /// and a neighbour sample in known space with that neighbour's root, if one was found).

@@ -36,6 +36,13 @@
 //! - Outside the sample box, like the dense grid: the distance to the box plus a lower bound
 //!   of the distance from the box to the surface.
 //!
+//! - **Shading reads an estimate, never a bound.** Soft shadows and ambient occlusion measure
+//!   how near a surface passes, so a lower bound there (the floor, where a dense grid reads
+//!   the real distance) would darken everything. [`SparseGrid::sample_and_estimate`] gives
+//!   them, outside the stored cells, the bricks' centre distances interpolated (exact within
+//!   a few bricks of the band) and never below the bound; marchers still step and stop by the
+//!   bound alone ([`Sdf::distance_and_estimate`]).
+//!
 //! Where all eight corners of `p`'s cell are stored (everywhere within the band) sampling is
 //! the dense grid's trilinear interpolant, bit for bit. The value is 1-Lipschitz between
 //! samples outside the band and `sqrt 3`-Lipschitz in it, like the dense grid.
@@ -389,6 +396,94 @@ impl SparseGrid {
         self.bound_at(p, base)
     }
 
+    /// [`SparseGrid::sample`] and the best estimate of the signed distance at `p`, for shading
+    /// (soft shadows, ambient occlusion). In the band both are the trilinear interpolant.
+    /// Elsewhere the sample is a lower bound that says nothing of how far the surface is,
+    /// while a dense grid would read the distance itself; the estimate interpolates the
+    /// bricks' centre distances instead (exact for the empty bricks near the band, the centre
+    /// sample for stored ones; a lower bound farther out), never below the lower bound. It may
+    /// overestimate (interpolated distances are not distances), so nothing steps by it.
+    #[must_use]
+    pub fn sample_and_estimate(&self, p: Vec3) -> (f32, f32) {
+        let b = self.spec.sample_bounds();
+        if !b.contains(p) {
+            let v = b.distance(p) + self.outside_floor;
+            return (v, v);
+        }
+        let d = self.spec.dims;
+        let x = self
+            .spec
+            .to_index_space(p)
+            .clamp(Vec3::ZERO, (d - UVec3::ONE).as_vec3());
+        let base = x.floor().as_uvec3().min(d - UVec3::splat(2));
+        if let Some(c) = self.cell_corners(base) {
+            let v = trilinear_corners(&c, x - base.as_vec3());
+            return (v, v);
+        }
+        let lower = self.bound_at(p, base);
+        // The interpolated centres, measured on the lower bound's side of the surface (they can
+        // cross it near the band), never below the bound.
+        let c = self.centre_lattice(x);
+        let coarse = if lower.is_sign_negative() { -c } else { c };
+        (lower, coarse.max(lower.abs()).copysign(lower))
+    }
+
+    /// Signed distance at brick centre `bc`: the stored centre bound of an empty brick (exact
+    /// near the band), the interpolated samples of a stored one. (Signed, so that interpolating
+    /// between centres on both sides of the surface does not fold it into a V.)
+    fn centre_distance(&self, bc: UVec3) -> f32 {
+        let e = self.table[self.brick_index(bc)];
+        if e & EMPTY != 0 {
+            return self.empty[(e & !EMPTY) as usize];
+        }
+        let (lo, hi) = brick_region(self.spec.dims, bc);
+        let c = (lo + hi).as_vec3() * 0.5;
+        let base = c.floor().as_uvec3().min(self.spec.dims - UVec3::splat(2));
+        self.cell_corners(base)
+            .map_or(0.0, |k| trilinear_corners(&k, c - base.as_vec3()))
+    }
+
+    /// The signed brick-centre distances interpolated trilinearly at index-space point `x` (centres
+    /// are 8 samples apart, less for a last, shorter brick; extrapolated past the outer
+    /// centres).
+    fn centre_lattice(&self, x: Vec3) -> f32 {
+        let bd = brick_dims(self.spec.dims);
+        let n = self.spec.dims;
+        let mut b0 = [0u32; 3];
+        let mut b1 = [0u32; 3];
+        let mut t = [0f32; 3];
+        for a in 0..3 {
+            let centre = |b: u32| {
+                let lo = (b * BRICK) as f32;
+                let hi = ((b + 1) * BRICK).min(n[a] - 1) as f32;
+                0.5 * (lo + hi)
+            };
+            // The two bricks whose centres bracket x (the first or last two past the ends,
+            // extrapolating: a distance is close to linear half a brick out).
+            if bd[a] < 2 {
+                (b0[a], b1[a], t[a]) = (0, 0, 0.0);
+                continue;
+            }
+            let mut lo = ((x[a] - 0.5 * BRICK as f32) / BRICK as f32)
+                .floor()
+                .clamp(0.0, (bd[a] - 2) as f32) as u32;
+            if lo > 0 && centre(lo) > x[a] {
+                lo -= 1;
+            } else if lo + 2 < bd[a] && centre(lo + 1) < x[a] {
+                lo += 1;
+            }
+            let (c0, c1) = (centre(lo), centre(lo + 1));
+            (b0[a], b1[a]) = (lo, lo + 1);
+            t[a] = ((x[a] - c0) / (c1 - c0)).clamp(-1.0, 2.0);
+        }
+        let mut k = [0f32; 8];
+        for (m, v) in k.iter_mut().enumerate() {
+            let pick = |a: usize| if (m >> a) & 1 == 1 { b1[a] } else { b0[a] };
+            *v = self.centre_distance(UVec3::new(pick(0), pick(1), pick(2)));
+        }
+        trilinear_corners(&k, Vec3::from(t))
+    }
+
     /// The lower-bound value at `p` in cell `base`, which has at least one empty corner: the
     /// largest of the corners' bounds (each corner's value less its distance from `p`, and
     /// each empty corner's centre bound less the centre's distance), with the empty corners'
@@ -540,6 +635,10 @@ impl Sdf for SparseGrid {
         self.sample(p)
     }
 
+    fn distance_and_estimate(&self, p: Vec3) -> (f32, f32) {
+        self.sample_and_estimate(p)
+    }
+
     fn bounds(&self) -> Option<Aabb> {
         Some(self.spec.sample_bounds())
     }
@@ -564,6 +663,49 @@ mod tests {
             })
             .collect();
         DenseGrid::new(spec, v).unwrap()
+    }
+
+    #[test]
+    fn shading_estimate_is_near_the_distance_where_the_sample_is_only_a_bound() {
+        let g = sphere_grid(81);
+        let s = SparseGrid::from_dense(&g, 3.0).unwrap();
+        let h = g.spec().voxel_size;
+        let (mut n, mut err_lower, mut err_estimate) = (0, 0.0f64, 0.0f64);
+        for m in 0..20_000 {
+            let p = Vec3::new(
+                ((m * 37) % 101) as f32 / 100.0 * 2.9 - 1.45,
+                ((m * 53) % 97) as f32 / 96.0 * 2.9 - 1.45,
+                ((m * 71) % 89) as f32 / 88.0 * 2.9 - 1.45,
+            );
+            let truth = p.length() - 1.0;
+            let (lower, estimate) = s.sample_and_estimate(p);
+            assert_eq!(lower, s.sample(p), "the marching value is the sample");
+            if truth.abs() < 4.0 * h {
+                // In (or next to) the band: both are the interpolant where the cell is stored.
+                continue;
+            }
+            n += 1;
+            // (Trilinear interpolation of a convex distance overshoots by at most h^2 / (4 r).)
+            assert!(lower.abs() <= truth.abs() + h * h, "lower bound at {p}");
+            assert!(estimate.abs() >= lower.abs() && estimate.signum() == truth.signum());
+            if truth < 0.0 {
+                // Inside, the sphere's centre is a kink of the distance that interpolation
+                // over bricks rounds off; shading looks outside only.
+                continue;
+            }
+            assert!(
+                (estimate - truth).abs() <= h,
+                "estimate at {p}: {estimate} vs {truth} (h {h})"
+            );
+            err_lower += f64::from((lower - truth).abs());
+            err_estimate += f64::from((estimate - truth).abs());
+        }
+        assert!(n > 3000, "{n} points outside the band");
+        // The bound is far below the distance away from the band; the estimate is not.
+        assert!(
+            err_estimate * 10.0 < err_lower,
+            "{err_estimate} vs {err_lower}"
+        );
     }
 
     #[test]

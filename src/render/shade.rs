@@ -158,10 +158,13 @@ fn soft_shadow(
         if t > t_max {
             break;
         }
-        let d = field.distance(ray.at(t)) * inv_l;
-        if d < march.eps {
+        // March by the lower bound; measure the closest approach by the estimate (the same
+        // number except outside a narrow band, see `Sdf::distance_and_estimate`).
+        let (lower, estimate) = field.distance_and_estimate(ray.at(t));
+        if lower * inv_l < march.eps {
             return 0.0;
         }
+        let d = estimate * inv_l;
         // Closest approach between this sample and the previous one: the spheres of radius
         // `prev` (a step `step` back) and `d` meet in a circle `y` back from t, of radius dd.
         // (Quilez's form y = d^2 / 2 prev assumes the step equals prev; ours is clamped.) Only
@@ -179,7 +182,7 @@ fn soft_shadow(
         };
         res = res.min(k * dd / (t - y).max(1e-6));
         prev = d;
-        step = d.clamp(0.005 * scale, 0.5 * scale);
+        step = (lower * inv_l).clamp(0.005 * scale, 0.5 * scale);
         t += step;
         if res < 1e-3 {
             break;
@@ -196,7 +199,7 @@ pub fn ambient_occlusion(field: &dyn Sdf, p: Vec3, n: Vec3, scale: f32) -> f32 {
     let mut weight = 1.0;
     for i in 0..5 {
         let h = scale * (0.01 + 0.12 * i as f32 / 4.0);
-        let d = field.distance(p + n * h);
+        let (_, d) = field.distance_and_estimate(p + n * h);
         occ += (h - d) * weight;
         weight *= 0.95;
     }

@@ -46,6 +46,17 @@ pub trait Sdf: Send + Sync {
     fn lipschitz(&self) -> f32 {
         1.0
     }
+
+    /// The value to march by and the best estimate of the distance, for shading: `(lower,
+    /// estimate)`. Marchers step and stop by `lower` ([`Sdf::distance`]); soft shadows and
+    /// ambient occlusion measure how near a surface passes by `estimate`. They differ only
+    /// for fields that store bounds instead of distances somewhere (a narrow-band grid
+    /// outside its band, where the lower bound says nothing of how far the surface really
+    /// is).
+    fn distance_and_estimate(&self, p: Vec3) -> (f32, f32) {
+        let d = self.distance(p);
+        (d, d)
+    }
 }
 
 impl<T: Sdf + ?Sized> Sdf for &T {
@@ -60,6 +71,9 @@ impl<T: Sdf + ?Sized> Sdf for &T {
     }
     fn lipschitz(&self) -> f32 {
         (**self).lipschitz()
+    }
+    fn distance_and_estimate(&self, p: Vec3) -> (f32, f32) {
+        (**self).distance_and_estimate(p)
     }
 }
 
@@ -76,6 +90,9 @@ impl<T: Sdf + ?Sized> Sdf for Box<T> {
     fn lipschitz(&self) -> f32 {
         (**self).lipschitz()
     }
+    fn distance_and_estimate(&self, p: Vec3) -> (f32, f32) {
+        (**self).distance_and_estimate(p)
+    }
 }
 
 impl<T: Sdf + ?Sized> Sdf for std::sync::Arc<T> {
@@ -90,5 +107,8 @@ impl<T: Sdf + ?Sized> Sdf for std::sync::Arc<T> {
     }
     fn lipschitz(&self) -> f32 {
         (**self).lipschitz()
+    }
+    fn distance_and_estimate(&self, p: Vec3) -> (f32, f32) {
+        (**self).distance_and_estimate(p)
     }
 }

@@ -1,9 +1,11 @@
 //! The band contract: a narrow-band grid never reports a surface the dense grid of the same
 //! spec does not have. Band and dense are rendered with every marcher (sphere, enhanced, DDA),
 //! shaded (shadow and occlusion rays), from the default camera, and compared pixel by pixel:
-//! no false hits (a band hit where the dense render misses, or more than two voxels in front of
-//! it) and almost no shading differences. Also: no sample read outside the band falls below
-//! the band half-width.
+//! no false hits and almost no shading differences. A band hit the dense render misses, or
+//! has more than two voxels farther, is a *false hit* when the dense grid has no surface there
+//! (its own field at the band's hit point is not below the marcher's hit threshold), and
+//! *depth off* when it has (the dense march met the same surface elsewhere, or stepped past it
+//! on a grazing ray). Also: no sample read outside the band falls below the band half-width.
 //!
 //! CI runs small resolutions on the meshes that broke (open scans, thin sheets, multi-part CAD,
 //! sparse band bricks); `corpus_at_256_band_3` (ignored by default, run with
@@ -27,7 +29,13 @@ use sdfbake::sdf::Sdf;
 struct Diff {
     dense_hits: u64,
     band_hits: u64,
+    /// Band hits where the dense grid has no surface: its own field, at the band's hit point,
+    /// is not below the marcher's hit threshold there.
     false_hits: u64,
+    /// Band hits the dense render misses or has more than two voxels farther, at a point where
+    /// the dense grid's field is below the hit threshold too: the same surface, met by a
+    /// different step sequence (grazing rays; the sign jump across an open mesh's hole).
+    depth_off: u64,
     missed: u64,
     shade_off: u64,
 }
@@ -48,15 +56,24 @@ fn compare_renders(dense: DenseGrid, sparse: SparseGrid, size: u32) -> Vec<(Meth
     [Method::Sphere, Method::Enhanced, Method::Dda]
         .into_iter()
         .map(|method| {
-            let (a, _) = render_view(&df, view, size, size, method, true).unwrap();
+            let (a, camera) = render_view(&df, view, size, size, method, true).unwrap();
             let (b, _) = render_view(&bf, view, size, size, method, true).unwrap();
+            let march = df.march_config(view.eye);
+            let lipschitz = df.sdf().lipschitz();
             let mut d = Diff::default();
             for n in 0..a.traces.len() {
                 let (ta, tb) = (a.traces[n], b.traces[n]);
                 d.dense_hits += u64::from(ta.is_hit());
                 d.band_hits += u64::from(tb.is_hit());
                 if tb.is_hit() && (!ta.is_hit() || tb.t < ta.t - 2.0 * h) {
-                    d.false_hits += 1;
+                    let (i, j) = (n as u32 % size, n as u32 / size);
+                    let p = camera.pixel_ray(i, j, size, size).at(tb.t);
+                    // Where the band stopped, would a dense marcher stop too?
+                    if df.sdf().distance(p) / lipschitz < march.eps_at(tb.t) {
+                        d.depth_off += 1;
+                    } else {
+                        d.false_hits += 1;
+                    }
                 }
                 if ta.is_hit() && !tb.is_hit() {
                     d.missed += 1;
@@ -142,9 +159,9 @@ fn check_mesh(name: &str, res: u32, size: u32) -> Vec<(Method, Diff)> {
 fn assert_bar(name: &str, res: u32, diffs: &[(Method, Diff)], shade_permille: u64) {
     for (method, d) in diffs {
         assert_eq!(
-            (d.false_hits, d.missed),
-            (0, 0),
-            "{name} at {res}, {method:?}: false or lost hits {d:?}"
+            (d.false_hits, d.depth_off, d.missed),
+            (0, 0, 0),
+            "{name} at {res}, {method:?}: false, displaced or lost hits {d:?}"
         );
         assert!(
             d.shade_off * 1000 <= d.dense_hits.max(1) * shade_permille,
@@ -170,7 +187,7 @@ fn band_renders_like_dense_on_the_meshes_that_broke() {
     ] {
         let diffs = check_mesh(name, res, 128);
         eprintln!("{name} at {res}: {diffs:?}");
-        assert_bar(name, res, &diffs, 150);
+        assert_bar(name, res, &diffs, 5);
     }
 }
 
@@ -191,7 +208,7 @@ fn a_thin_sheet_has_no_ghost_surfaces() {
     let (dense, sparse) = bake_both(&m, 64, 3.0);
     check_floor("sheet", &dense, &sparse);
     let diffs = compare_renders(dense, sparse, 128);
-    assert_bar("sheet", 64, &diffs, 150);
+    assert_bar("sheet", 64, &diffs, 5);
 }
 
 /// The bar on the whole corpus at 256 (band 3), for every method: asserts 0 false
@@ -219,9 +236,9 @@ fn corpus_at_256_band_3() {
     }
     let mut failures = Vec::new();
     eprintln!(
-        "| mesh | method | dense hits | band hits | false hits | missed | shaded off > 0.05 |"
+        "| mesh | method | dense hits | band hits | false hits | depth off | missed | shaded off > 0.05 |"
     );
-    eprintln!("|---|---|---:|---:|---:|---:|---:|");
+    eprintln!("|---|---|---:|---:|---:|---:|---:|---:|");
     for name in &names {
         let Ok((m, _)) = sdfbake::mesh::load(dir.join(name)) else {
             continue;
@@ -230,10 +247,11 @@ fn corpus_at_256_band_3() {
         let diffs = compare_renders(dense, sparse, 256);
         for (method, d) in &diffs {
             eprintln!(
-                "| {name} | {method:?} | {} | {} | {} | {} | {} ({:.3}%) |",
+                "| {name} | {method:?} | {} | {} | {} | {} | {} | {} ({:.3}%) |",
                 d.dense_hits,
                 d.band_hits,
                 d.false_hits,
+                d.depth_off,
                 d.missed,
                 d.shade_off,
                 100.0 * d.shade_off as f64 / d.dense_hits.max(1) as f64
