@@ -156,6 +156,13 @@ def main():
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--bake-res", type=int, default=64, help="dense bake: samples along the longest axis")
     ap.add_argument("--json", help="also write the results here")
+    ap.add_argument("--peers", help="comma-separated substrings: time only the peers whose name "
+                    "contains one (e.g. 'fast-winding,Open3D,pysdf')")
+    ap.add_argument("--queries-only", action="store_true",
+                    help="skip the dense-bake and sample-generation rows")
+    ap.add_argument("--no-truth", action="store_true",
+                    help="skip the exact winding numbers (minutes on open meshes: O(points x "
+                         "triangles)); the wrong-signs column is then empty")
     args = ap.parse_args()
     results = []
     for name in args.meshes:
@@ -168,10 +175,13 @@ def main():
         F = m0.triangles.astype(np.int64)
         mesh = sdfbake.Mesh(V, F)
         P, diag = points_for(V, F, args.points, seed=1)
-        truth = sdfbake.query(mesh, P, "winding")
+        truth = None if args.no_truth else sdfbake.query(mesh, P, "winding")
         # mesh_to_sdf-style near-surface samples use the float32 mesh every peer sees.
-        counted = np.abs(truth) > 1e-6 * diag
+        counted = None if truth is None else np.abs(truth) > 1e-6 * diag
         fns = peers(V, F, mesh)
+        if args.peers:
+            keep = args.peers.split(",")
+            fns = {k: f for k, f in fns.items() if any(w in k for w in keep)}
         best = {k: float("inf") for k in fns}
         wrong = {}
         for rnd in range(args.rounds):
@@ -186,13 +196,16 @@ def main():
                     continue
                 best[k] = min(best[k], s)
                 d = np.asarray(d, dtype=np.float64).reshape(-1)
-                wrong[k] = int(np.sum((np.signbit(d) != np.signbit(truth)) & counted))
+                if truth is not None:
+                    wrong[k] = int(np.sum((np.signbit(d) != np.signbit(truth)) & counted))
         info = m0.info()  # topology of the file as loaded
         for k in fns:
             results.append({"mesh": path.name, "triangles": info["triangles"], "watertight": info["watertight"],
                             "boundary_edges": info["boundary_edges"], "peer": k, "points": len(P),
                             "seconds": best[k], "points_per_second": len(P) / best[k],
                             "wrong_signs": wrong.get(k)})
+        if args.queries_only:
+            continue
         # A dense bake: sdfbake.bake against peers asked for the very same grid positions.
         grid = sdfbake.bake(mesh, res=args.bake_res)
         nx, ny, nz = grid.dims
@@ -243,7 +256,8 @@ def main():
     print("|---|---|---:|---:|---:|---:|")
     for r in results:
         print(f"| {r['mesh']} ({r['triangles']} tris{', closed' if r['watertight'] else ', open'}) | {r['peer']} | "
-              f"{r['points']} | {r['seconds']:.3f} | {r['points_per_second'] / 1e6:.3f} | {r['wrong_signs']} |")
+              f"{r['points']} | {r['seconds']:.3f} | {r['points_per_second'] / 1e6:.3f} | "
+              f"{'-' if r['wrong_signs'] is None else r['wrong_signs']} |")
     if args.json:
         pathlib.Path(args.json).write_text(json.dumps(results, indent=1))
 
