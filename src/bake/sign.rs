@@ -467,14 +467,14 @@ enum CapRegion {
 }
 
 /// Largest share of bricks near the caps for which the capped path is used.
-const CAP_MAX_NEAR: f64 = 0.12;
+pub(super) const CAP_MAX_NEAR: f64 = 0.12;
 
 /// Brick edge, in samples, of the grid of cap bounds.
 const CAP_BRICK: u32 = 8;
 /// Samples decide by `k` alone where `|w_caps|` is bounded below `0.5 - CAP_MARGIN`, and by
 /// `k - w_caps` where that is farther than `CAP_MARGIN` from 0.5 (the fast winding numbers'
 /// error is below 0.02); elsewhere the mesh's winding number is evaluated.
-const CAP_MARGIN: f64 = 0.05;
+pub(super) const CAP_MARGIN: f64 = 0.05;
 
 /// The open-mesh path of the fast winding method: regions of mesh plus caps (see
 /// [`super::caps`]). Distances to the caps enter the free-space test only within two voxels of

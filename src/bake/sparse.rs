@@ -11,7 +11,7 @@
 //! 2. **Distances** of the dense bricks' samples, exactly as the dense bake computes them
 //!    (16-lane packets), so band values equal a dense bake's bit for bit.
 //! 3. **Bounds of the empty bricks**: the exact distance at the region's centre for empty
-//!    bricks within two bricks of the band (renderers' shadow and occlusion samples land there),
+//!    bricks within four bricks of the band (renderers' shadow and occlusion samples land there),
 //!    and farther out the exact distance at the centre of the group of 4x4x4 bricks less the
 //!    distance between the centres (a lower bound by the 1-Lipschitz property); never below what
 //!    activation guarantees (the band plus the radius of the ball inscribed in the region).
@@ -20,8 +20,13 @@
 //!    edge from a band sample to an empty brick's sample is always free, since the latter is at
 //!    least `band >= 2` voxels from the surface); dense bricks are labelled inside and joined
 //!    across their faces. One winding number per region, at its point farthest from the
-//!    surface. Open meshes: empty bricks take the sign their agreeing corners gave, band samples
-//!    are evaluated one by one.
+//!    surface. Open meshes: empty bricks take the sign their agreeing corners gave. Band samples
+//!    (fast winding) go through caps over the holes ([`super::caps`]): one winding number of
+//!    mesh plus caps per free-space region of a brick gives the integer `k`, and a sample is
+//!    inside by `k` alone where the caps' winding number is bounded small over its brick, by
+//!    `k - w_caps` where that is clear of 1/2, and by its own winding number elsewhere. Where the
+//!    caps reach nearly every band brick (a hole as large as the mesh), or with exact winding
+//!    numbers, band samples are evaluated one by one.
 //!
 //! Nothing touches all N³ samples: the work is the band's samples plus one number per brick.
 
@@ -31,6 +36,8 @@ use glam::{UVec3, Vec3};
 use rayon::prelude::*;
 
 use super::Progress;
+use super::caps::Caps;
+use super::sign::CAP_MARGIN;
 use super::sign::{find, union};
 use super::unsigned::{UnsignedScratch, unsigned_box};
 use crate::aabb::Aabb;
@@ -565,6 +572,25 @@ pub fn bake_mesh_sparse(
                 // Labels are done with: free them before the grid is assembled.
                 d.labels = Vec::new();
             });
+    } else if let Some(n) = (method == SignMethod::FastWinding)
+        .then(|| Caps::build(sdf.mesh()))
+        .flatten()
+        .and_then(|caps| {
+            sign_band_capped(
+                sdf,
+                spec,
+                &caps,
+                &mut band_values,
+                &dense,
+                &slot_of,
+                bdims,
+                &free,
+            )
+        })
+    {
+        empty_inside = corner_inside;
+        evaluations += n;
+        fix_padding(&mut band_values, &dense, dims);
     } else {
         empty_inside = corner_inside;
         let counts: Vec<u64> = band_values
@@ -592,21 +618,7 @@ pub fn bake_mesh_sparse(
             })
             .collect();
         evaluations += counts.iter().sum::<u64>();
-        // Padding slots past the grid's end copy their clamped neighbour, sign included.
-        band_values
-            .par_chunks_mut(BRICK_SAMPLES)
-            .zip(dense.par_iter())
-            .for_each(|(values, d)| {
-                let lo = d.coords * BRICK;
-                let size = (((d.coords + UVec3::ONE) * BRICK).min(dims)) - lo;
-                for l in 0..BRICK_SAMPLES as u32 {
-                    let o = UVec3::new(l % BRICK, (l / BRICK) % BRICK, l / (BRICK * BRICK));
-                    let c = o.min(size - UVec3::ONE);
-                    if c != o {
-                        values[l as usize] = values[(c.x + BRICK * (c.y + BRICK * c.z)) as usize];
-                    }
-                }
-            });
+        fix_padding(&mut band_values, &dense, dims);
     }
     let sign_seconds = t2.elapsed().as_secs_f64();
     report(3);
@@ -658,6 +670,184 @@ pub fn bake_mesh_sparse(
             inside_band_cells,
         },
     ))
+}
+
+/// Above this fraction of the dense bricks near the caps, [`sign_band_capped`] leaves the signs
+/// to the per-sample path. Measured at 512³, band 3: teapot (50% of its band bricks near its
+/// caps) signs 5.7x faster capped, suzanne (24%) 13x, the bunny (6%) 17x; beetle (100%: its
+/// hole is as large as the mesh) 1.6x slower.
+const CAP_NEAR_DIRECT: f64 = 0.9;
+
+/// Padding slots past the grid's end copy their clamped neighbour, sign included.
+fn fix_padding(band_values: &mut [f32], dense: &[DenseBrick], dims: UVec3) {
+    band_values
+        .par_chunks_mut(BRICK_SAMPLES)
+        .zip(dense.par_iter())
+        .for_each(|(values, d)| {
+            let lo = d.coords * BRICK;
+            let size = (((d.coords + UVec3::ONE) * BRICK).min(dims)) - lo;
+            for l in 0..BRICK_SAMPLES as u32 {
+                let o = UVec3::new(l % BRICK, (l / BRICK) % BRICK, l / (BRICK * BRICK));
+                let c = o.min(size - UVec3::ONE);
+                if c != o {
+                    values[l as usize] = values[(c.x + BRICK * (c.y + BRICK * c.z)) as usize];
+                }
+            }
+        });
+}
+
+/// Signs the band samples of an open mesh (fast winding numbers) with caps over its holes
+/// ([`super::caps`]): `w = k - w_caps`, where `k`, the winding number of mesh plus caps, is an
+/// integer constant over each free-space region of both. Per dense brick, the regions of its
+/// samples (edges whose ends are farther apart than their distances to mesh and caps allow
+/// a crossing) get one winding number each at their sample farthest from both; a sample then
+/// takes `k >= 1` where the caps' winding number is bounded small over its brick, `k - w_caps`
+/// where that is clear of 1/2, and its own winding number only where neither decides, the
+/// rules of the dense capped path ([`super::sign`]). Returns the winding numbers evaluated, or
+/// `None` (values untouched) where the caps reach more than [`CAP_NEAR_DIRECT`] of the dense
+/// bricks. `band_values` holds unsigned distances on entry; padding slots are fixed up
+/// afterwards by the caller.
+#[allow(clippy::too_many_arguments)]
+fn sign_band_capped(
+    sdf: &MeshSdf,
+    spec: &GridSpec,
+    caps: &Caps,
+    band_values: &mut [f32],
+    dense: &[DenseBrick],
+    slot_of: &[u32],
+    bdims: UVec3,
+    free: &(dyn Fn(f32, f32) -> bool + Sync),
+) -> Option<u64> {
+    let dims = spec.dims;
+    let h = spec.voxel_size;
+    // Distances to the caps matter only where they could let an edge cross them.
+    let reach = 2.0 * h;
+    let cm = caps.mesh();
+    let cap_tris: Vec<[Vec3; 3]> = (0..cm.num_triangles()).map(|t| cm.triangle(t)).collect();
+    // Cap triangles per dense brick, by their boxes grown by `reach`.
+    let mut bins: Vec<Vec<u32>> = vec![Vec::new(); dense.len()];
+    let inv = 1.0 / h;
+    let brick_of = |x: f32, a: usize| -> i64 {
+        (((x - spec.origin[a]) * inv).floor() as i64 / BRICK as i64).clamp(0, bdims[a] as i64 - 1)
+    };
+    for (t, tri) in cap_tris.iter().enumerate() {
+        let lo = tri[0].min(tri[1]).min(tri[2]) - Vec3::splat(reach + h);
+        let hi = tri[0].max(tri[1]).max(tri[2]) + Vec3::splat(reach + h);
+        for bz in brick_of(lo.z, 2)..=brick_of(hi.z, 2) {
+            for by in brick_of(lo.y, 1)..=brick_of(hi.y, 1) {
+                for bx in brick_of(lo.x, 0)..=brick_of(hi.x, 0) {
+                    let b = bx as usize
+                        + bdims.x as usize * (by as usize + bdims.y as usize * bz as usize);
+                    if slot_of[b] != u32::MAX {
+                        bins[slot_of[b] as usize].push(t as u32);
+                    }
+                }
+            }
+        }
+    }
+    // The caps' winding number bounded over each dense brick. Where the caps reach many of
+    // the band's bricks (a hole as large as the mesh), evaluating them costs more than it
+    // saves: leave the signs to the caller's per-sample path, as the dense bake leaves them to
+    // its lattice path.
+    let bounds: Vec<f64> = dense
+        .par_iter()
+        .map(|d| {
+            let lo = d.coords * BRICK;
+            let hi = ((d.coords + UVec3::ONE) * BRICK).min(dims) - UVec3::ONE;
+            caps.bound_in_box(
+                spec.position(lo.x, lo.y, lo.z),
+                spec.position(hi.x, hi.y, hi.z),
+                0.5 - CAP_MARGIN,
+            )
+        })
+        .collect();
+    let near = bounds.iter().filter(|&&b| b >= 0.5 - CAP_MARGIN).count();
+    if near as f64 > CAP_NEAR_DIRECT * bounds.len() as f64 {
+        return None;
+    }
+    let counts: Vec<u64> = band_values
+        .par_chunks_mut(BRICK_SAMPLES)
+        .zip(dense.par_iter().zip(bins.par_iter().zip(bounds.par_iter())))
+        .map_init(Vec::new, |stack, (values, (d, (bin, &bound)))| {
+            let lo = d.coords * BRICK;
+            let size = (((d.coords + UVec3::ONE) * BRICK).min(dims)) - lo;
+            let slot_pos = |l: usize| {
+                let o = UVec3::new(
+                    l as u32 % BRICK,
+                    (l as u32 / BRICK) % BRICK,
+                    l as u32 / (BRICK * BRICK),
+                );
+                (o, lo + o)
+            };
+            // Distance to mesh or caps, clamped at `reach` (clamping keeps free edges free).
+            let mut u = [0.0f32; BRICK_SAMPLES];
+            for (l, x) in u.iter_mut().enumerate() {
+                let (o, s) = slot_pos(l);
+                if o.cmpge(size).any() {
+                    continue;
+                }
+                let mut v = values[l].min(reach);
+                if !bin.is_empty() {
+                    let p = spec.position(s.x, s.y, s.z);
+                    for &t in bin {
+                        let [a, b, c] = cap_tris[t as usize];
+                        v = v.min(closest_point_triangle(p, a, b, c).distance_squared.sqrt());
+                    }
+                }
+                *x = v;
+            }
+            let (labels, best) = local_labels(&u, size, free);
+            let mut n = 0u64;
+            // Per region: Some(k) where its far sample fixes k, None where it is too near.
+            let ks: Vec<Option<i64>> = best
+                .iter()
+                .map(|&(slot, far)| {
+                    if far <= 0.0 {
+                        return None;
+                    }
+                    let (_, s) = slot_pos(slot as usize);
+                    let p = spec.position(s.x, s.y, s.z);
+                    n += 1;
+                    let w = sdf.winding_number(p, stack) + caps.winding_number(p, stack);
+                    let k = w.round();
+                    ((w - k).abs() <= 0.25).then_some(k as i64)
+                })
+                .collect();
+            for (l, v) in values.iter_mut().enumerate() {
+                let (o, s) = slot_pos(l);
+                if o.cmpge(size).any() || *v == 0.0 {
+                    continue;
+                }
+                let p = spec.position(s.x, s.y, s.z);
+                let k = labels
+                    .get(l)
+                    .filter(|&&lab| lab != u16::MAX)
+                    .and_then(|&lab| ks[lab as usize]);
+                let inside = match k {
+                    Some(k) if bound < 0.5 - CAP_MARGIN => k >= 1,
+                    Some(k) => {
+                        n += 1;
+                        let w = k as f64 - caps.winding_number(p, stack);
+                        if (w - 0.5).abs() > CAP_MARGIN {
+                            w > 0.5
+                        } else {
+                            n += 1;
+                            sdf.winding_number(p, stack) > 0.5
+                        }
+                    }
+                    None => {
+                        n += 1;
+                        sdf.winding_number(p, stack) > 0.5
+                    }
+                };
+                if inside {
+                    *v = -*v;
+                }
+            }
+            n
+        })
+        .collect();
+    Some(counts.iter().sum())
 }
 
 fn winding(sdf: &MeshSdf, method: SignMethod, p: Vec3, stack: &mut Vec<u32>) -> f64 {

@@ -97,6 +97,55 @@ fn sparse_bake_matches_dense_on_corpus_meshes_open_ones_included() {
     }
 }
 
+/// An open mesh's band signed through caps over its holes (one winding number per free-space
+/// region of a brick instead of one per sample) against the slow twin: the f64 exact winding
+/// number of every band sample where it is clear of 1/2, and the dense bake bit for bit.
+#[test]
+fn open_band_signs_through_caps_equal_the_exact_winding_number() {
+    let (m, _) = sdfbake::mesh::load(common::data_dir().join("bunny.obj")).unwrap();
+    // Cut a hole in the top: drop the triangles whose centroid is in the upper tenth.
+    let b = m.bounds();
+    let cut = b.max.y - 0.1 * b.size().y;
+    let tris: Vec<[u32; 3]> = (0..m.num_triangles())
+        .filter(|&t| m.triangle(t).iter().map(|p| p.y).sum::<f32>() / 3.0 < cut)
+        .map(|t| m.triangles()[t])
+        .collect();
+    assert!(tris.len() < m.num_triangles());
+    let open = TriMesh::new(m.positions().to_vec(), tris).unwrap();
+    let (sparse, band_samples) = compare("bunny with a hole", &open, 40, 3.0);
+    let sdf = MeshSdf::new(&open, SignMethod::FastWinding);
+    let spec = *sparse.spec();
+    let (_, stats) = bake_mesh_sparse(&sdf, &spec, 3.0, None).unwrap();
+    assert!(
+        stats.winding_evaluations * 4 < band_samples,
+        "{} winding numbers for {band_samples} band samples: the capped path did not run",
+        stats.winding_evaluations
+    );
+    let d = spec.dims;
+    let mut checked = 0;
+    for k in 0..d.z {
+        for j in 0..d.y {
+            for i in 0..d.x {
+                let Some(v) = sparse.stored(i, j, k) else {
+                    continue;
+                };
+                if v == 0.0 {
+                    continue;
+                }
+                let w = common::winding_f64(&open, spec.position(i, j, k).as_dvec3());
+                if (w - 0.5).abs() > 0.02 {
+                    assert_eq!(v < 0.0, w > 0.5, "[{i},{j},{k}]: {v} against w = {w}");
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert!(
+        checked > band_samples / 2,
+        "{checked} of {band_samples} checked"
+    );
+}
+
 #[test]
 fn sampling_outside_the_band_never_overestimates_and_keeps_the_sign() {
     let (m, _) = sdfbake::mesh::load(common::data_dir().join("bunny.obj")).unwrap();
