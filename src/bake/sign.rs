@@ -458,7 +458,7 @@ fn sign_lattice(
 
 /// What a region of mesh plus caps tells about its samples.
 #[derive(Clone, Copy)]
-enum CapRegion {
+pub(super) enum CapRegion {
     /// The integer winding number `k` of mesh plus caps: `w = k - w_caps` in the region.
     K(i64),
     /// No reliable `k` (the representative lies on the caps, or its winding number was not
@@ -466,15 +466,68 @@ enum CapRegion {
     Direct,
 }
 
+impl CapRegion {
+    /// The region whose sample farthest from mesh and caps is `p`, `far` from them (0: on
+    /// them). One winding number of mesh plus caps, rounded where it is near an integer.
+    pub(super) fn at(sdf: &MeshSdf, caps: &Caps, p: Vec3, far: f32, stack: &mut Vec<u32>) -> Self {
+        if far <= 0.0 {
+            return CapRegion::Direct;
+        }
+        let w = sdf.winding_number(p, stack) + caps.winding_number(p, stack);
+        let k = w.round();
+        if (w - k).abs() > 0.25 {
+            CapRegion::Direct
+        } else {
+            CapRegion::K(k as i64)
+        }
+    }
+
+    /// Whether sample `p` of this region is inside, with `bound` the caps' winding number
+    /// bounded over the sample's brick ([`Caps::bound_in_box`]): by `k` alone where that bound
+    /// is small, by `k - w_caps` where that is clear of 1/2, else by the mesh's own winding
+    /// number. Counts the winding numbers evaluated in `evals`.
+    pub(super) fn inside(
+        self,
+        sdf: &MeshSdf,
+        caps: &Caps,
+        bound: f64,
+        p: Vec3,
+        stack: &mut Vec<u32>,
+        evals: &mut u64,
+    ) -> bool {
+        match self {
+            CapRegion::Direct => {
+                *evals += 1;
+                sdf.winding_number(p, stack) > 0.5
+            }
+            CapRegion::K(k) if bound < CAP_BOUND => k >= 1,
+            CapRegion::K(k) => {
+                *evals += 1;
+                let w = k as f64 - caps.winding_number(p, stack);
+                if (w - 0.5).abs() > CAP_MARGIN {
+                    w > 0.5
+                } else {
+                    *evals += 1;
+                    sdf.winding_number(p, stack) > 0.5
+                }
+            }
+        }
+    }
+}
+
+/// The bound on `|w_caps|` below which a sample's sign is `k`'s (the `limit` to pass to
+/// [`Caps::bound_in_box`]).
+pub(super) const CAP_BOUND: f64 = 0.5 - CAP_MARGIN;
+
 /// Largest share of bricks near the caps for which the capped path is used.
-pub(super) const CAP_MAX_NEAR: f64 = 0.12;
+const CAP_MAX_NEAR: f64 = 0.12;
 
 /// Brick edge, in samples, of the grid of cap bounds.
 const CAP_BRICK: u32 = 8;
 /// Samples decide by `k` alone where `|w_caps|` is bounded below `0.5 - CAP_MARGIN`, and by
 /// `k - w_caps` where that is farther than `CAP_MARGIN` from 0.5 (the fast winding numbers'
 /// error is below 0.02); elsewhere the mesh's winding number is evaluated.
-pub(super) const CAP_MARGIN: f64 = 0.05;
+const CAP_MARGIN: f64 = 0.05;
 
 /// The open-mesh path of the fast winding method: regions of mesh plus caps (see
 /// [`super::caps`]). Distances to the caps enter the free-space test only within two voxels of
@@ -499,7 +552,7 @@ fn sign_capped(
             caps.bound_in_box(
                 spec.position(lo.x, lo.y, lo.z),
                 spec.position(hi.x, hi.y, hi.z),
-                0.5 - CAP_MARGIN,
+                CAP_BOUND,
             )
         })
         .collect();
@@ -507,7 +560,7 @@ fn sign_capped(
     // assembly), evaluating them there costs more than the lattice path: measured on the
     // corpus at 128^3, beetle (half the bricks near its caps) and 2CylinderEngine (nearly all)
     // were 2 to 5 times slower capped, the bunny (3%) and suzanne (9%) 4 to 12 times faster.
-    let near = bounds.iter().filter(|&&b| b >= 0.5 - CAP_MARGIN).count();
+    let near = bounds.iter().filter(|&&b| b >= CAP_BOUND).count();
     if !always && near as f64 > CAP_MAX_NEAR * bounds.len() as f64 {
         return sign_lattice(sdf, spec, values, SignMethod::FastWinding);
     }
@@ -569,17 +622,7 @@ fn sign_capped(
         .reps
         .par_iter()
         .map_init(Vec::new, |stack, &(ur, s)| {
-            if ur == 0.0 {
-                return CapRegion::Direct;
-            }
-            let p = position(s);
-            let w = sdf.winding_number(p, stack) + caps.winding_number(p, stack);
-            let k = w.round();
-            if (w - k).abs() > 0.25 {
-                CapRegion::Direct
-            } else {
-                CapRegion::K(k as i64)
-            }
+            CapRegion::at(sdf, caps, position(s), ur, stack)
         })
         .collect();
     let evals = AtomicU64::new(0);
@@ -597,28 +640,8 @@ fn sign_capped(
                         continue;
                     }
                     let p = spec.position(i as u32, j, k);
-                    let inside = match st {
-                        CapRegion::Direct => {
-                            e += 1;
-                            sdf.winding_number(p, stack) > 0.5
-                        }
-                        CapRegion::K(kk) => {
-                            let bound = bounds[(brick_row + i as u32 / CAP_BRICK) as usize];
-                            if bound < 0.5 - CAP_MARGIN {
-                                kk >= 1
-                            } else {
-                                e += 1;
-                                let w = kk as f64 - caps.winding_number(p, stack);
-                                if (w - 0.5).abs() > CAP_MARGIN {
-                                    w > 0.5
-                                } else {
-                                    e += 1;
-                                    sdf.winding_number(p, stack) > 0.5
-                                }
-                            }
-                        }
-                    };
-                    if inside {
+                    let bound = bounds[(brick_row + i as u32 / CAP_BRICK) as usize];
+                    if st.inside(sdf, caps, bound, p, stack, &mut e) {
                         row[i] = -row[i];
                     }
                 }

@@ -37,7 +37,7 @@ use rayon::prelude::*;
 
 use super::Progress;
 use super::caps::Caps;
-use super::sign::CAP_MARGIN;
+use super::sign::{CAP_BOUND, CapRegion};
 use super::sign::{find, union};
 use super::unsigned::{UnsignedScratch, unsigned_box};
 use crate::aabb::Aabb;
@@ -703,7 +703,7 @@ fn fix_padding(band_values: &mut [f32], dense: &[DenseBrick], dims: UVec3) {
 /// a crossing) get one winding number each at their sample farthest from both; a sample then
 /// takes `k >= 1` where the caps' winding number is bounded small over its brick, `k - w_caps`
 /// where that is clear of 1/2, and its own winding number only where neither decides, the
-/// rules of the dense capped path ([`super::sign`]). Returns the winding numbers evaluated, or
+/// rules of the dense capped path ([`CapRegion::inside`]). Returns the winding numbers evaluated, or
 /// `None` (values untouched) where the caps reach more than [`CAP_NEAR_DIRECT`] of the dense
 /// bricks. `band_values` holds unsigned distances on entry; padding slots are fixed up
 /// afterwards by the caller.
@@ -720,6 +720,26 @@ fn sign_band_capped(
 ) -> Option<u64> {
     let dims = spec.dims;
     let h = spec.voxel_size;
+    // The caps' winding number bounded over each dense brick. Where the caps reach many of
+    // the band's bricks (a hole as large as the mesh), evaluating them costs more than it
+    // saves: leave the signs to the caller's per-sample path, as the dense bake leaves them to
+    // its lattice path.
+    let bounds: Vec<f64> = dense
+        .par_iter()
+        .map(|d| {
+            let lo = d.coords * BRICK;
+            let hi = ((d.coords + UVec3::ONE) * BRICK).min(dims) - UVec3::ONE;
+            caps.bound_in_box(
+                spec.position(lo.x, lo.y, lo.z),
+                spec.position(hi.x, hi.y, hi.z),
+                CAP_BOUND,
+            )
+        })
+        .collect();
+    let near = bounds.iter().filter(|&&b| b >= CAP_BOUND).count();
+    if near as f64 > CAP_NEAR_DIRECT * bounds.len() as f64 {
+        return None;
+    }
     // Distances to the caps matter only where they could let an edge cross them.
     let reach = 2.0 * h;
     let cm = caps.mesh();
@@ -744,26 +764,6 @@ fn sign_band_capped(
                 }
             }
         }
-    }
-    // The caps' winding number bounded over each dense brick. Where the caps reach many of
-    // the band's bricks (a hole as large as the mesh), evaluating them costs more than it
-    // saves: leave the signs to the caller's per-sample path, as the dense bake leaves them to
-    // its lattice path.
-    let bounds: Vec<f64> = dense
-        .par_iter()
-        .map(|d| {
-            let lo = d.coords * BRICK;
-            let hi = ((d.coords + UVec3::ONE) * BRICK).min(dims) - UVec3::ONE;
-            caps.bound_in_box(
-                spec.position(lo.x, lo.y, lo.z),
-                spec.position(hi.x, hi.y, hi.z),
-                0.5 - CAP_MARGIN,
-            )
-        })
-        .collect();
-    let near = bounds.iter().filter(|&&b| b >= 0.5 - CAP_MARGIN).count();
-    if near as f64 > CAP_NEAR_DIRECT * bounds.len() as f64 {
-        return None;
     }
     let counts: Vec<u64> = band_values
         .par_chunks_mut(BRICK_SAMPLES)
@@ -798,19 +798,12 @@ fn sign_band_capped(
             }
             let (labels, best) = local_labels(&u, size, free);
             let mut n = 0u64;
-            // Per region: Some(k) where its far sample fixes k, None where it is too near.
-            let ks: Vec<Option<i64>> = best
+            let regions: Vec<CapRegion> = best
                 .iter()
                 .map(|&(slot, far)| {
-                    if far <= 0.0 {
-                        return None;
-                    }
                     let (_, s) = slot_pos(slot as usize);
-                    let p = spec.position(s.x, s.y, s.z);
-                    n += 1;
-                    let w = sdf.winding_number(p, stack) + caps.winding_number(p, stack);
-                    let k = w.round();
-                    ((w - k).abs() <= 0.25).then_some(k as i64)
+                    n += u64::from(far > 0.0);
+                    CapRegion::at(sdf, caps, spec.position(s.x, s.y, s.z), far, stack)
                 })
                 .collect();
             for (l, v) in values.iter_mut().enumerate() {
@@ -818,28 +811,12 @@ fn sign_band_capped(
                 if o.cmpge(size).any() || *v == 0.0 {
                     continue;
                 }
-                let p = spec.position(s.x, s.y, s.z);
-                let k = labels
-                    .get(l)
-                    .filter(|&&lab| lab != u16::MAX)
-                    .and_then(|&lab| ks[lab as usize]);
-                let inside = match k {
-                    Some(k) if bound < 0.5 - CAP_MARGIN => k >= 1,
-                    Some(k) => {
-                        n += 1;
-                        let w = k as f64 - caps.winding_number(p, stack);
-                        if (w - 0.5).abs() > CAP_MARGIN {
-                            w > 0.5
-                        } else {
-                            n += 1;
-                            sdf.winding_number(p, stack) > 0.5
-                        }
-                    }
-                    None => {
-                        n += 1;
-                        sdf.winding_number(p, stack) > 0.5
-                    }
+                let region = match labels[l] {
+                    u16::MAX => CapRegion::Direct,
+                    lab => regions[lab as usize],
                 };
+                let p = spec.position(s.x, s.y, s.z);
+                let inside = region.inside(sdf, caps, bound, p, stack, &mut n);
                 if inside {
                     *v = -*v;
                 }

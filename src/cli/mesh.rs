@@ -186,13 +186,7 @@ fn run_inner(args: Args) -> Result<Outcome> {
         || Topology::compute_with_components(&mesh),
     );
     let write_seconds = written?;
-    let comps = ComponentTopology {
-        components: chi.len(),
-        genus: topo
-            .watertight
-            .then(|| chi.iter().map(|x| (2 - x) / 2).collect()),
-        euler_characteristics: chi,
-    };
+    let comps = ComponentTopology::from_euler(chi, topo.watertight);
     let err = match (&reference, args.samples) {
         (Some(r), n) if n > 0 => {
             let t = Instant::now();

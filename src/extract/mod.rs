@@ -176,6 +176,19 @@ pub struct ComponentTopology {
     pub genus: Option<Vec<i64>>,
 }
 
+impl ComponentTopology {
+    /// From each component's Euler characteristic (largest component first); the genus when
+    /// `closed` (every edge used twice).
+    #[must_use]
+    pub fn from_euler(euler_characteristics: Vec<i64>, closed: bool) -> Self {
+        ComponentTopology {
+            components: euler_characteristics.len(),
+            genus: closed.then(|| euler_characteristics.iter().map(|x| (2 - x) / 2).collect()),
+            euler_characteristics,
+        }
+    }
+}
+
 /// Splits a mesh into vertex-connected components and gives each one's Euler characteristic
 /// and, when `closed` (every edge used twice), its genus. Components are ordered by triangle
 /// count, largest first, ties by first triangle. Triangles with a repeated corner index are left
@@ -186,77 +199,10 @@ pub fn component_topology(
     vertices: usize,
     closed: bool,
 ) -> ComponentTopology {
-    let live: Vec<[u32; 3]> = triangles
-        .iter()
-        .filter(|t| !crate::mesh::topology::is_degenerate(t))
-        .copied()
-        .collect();
-    let triangles = &live[..];
-    let mut parent: Vec<u32> = (0..vertices as u32).collect();
-    fn find(p: &mut [u32], mut x: u32) -> u32 {
-        while p[x as usize] != x {
-            p[x as usize] = p[p[x as usize] as usize];
-            x = p[x as usize];
-        }
-        x
-    }
-    for t in triangles {
-        let a = find(&mut parent, t[0]);
-        for &v in &t[1..] {
-            let b = find(&mut parent, v);
-            if a != b {
-                let (lo, hi) = if a < b { (a, b) } else { (b, a) };
-                parent[hi as usize] = lo;
-            }
-        }
-    }
-    let used: Vec<bool> = {
-        let mut u = vec![false; vertices];
-        for t in triangles {
-            for &v in t {
-                u[v as usize] = true;
-            }
-        }
-        u
-    };
-    let mut label = vec![u32::MAX; vertices];
-    let mut ncomp = 0usize;
-    let mut first_tri = Vec::new();
-    for (ti, t) in triangles.iter().enumerate() {
-        let r = find(&mut parent, t[0]) as usize;
-        if label[r] == u32::MAX {
-            label[r] = ncomp as u32;
-            ncomp += 1;
-            first_tri.push(ti);
-        }
-    }
-    let mut v_count = vec![0i64; ncomp];
-    for (v, &u) in used.iter().enumerate() {
-        if u {
-            let r = find(&mut parent, v as u32) as usize;
-            v_count[label[r] as usize] += 1;
-        }
-    }
-    let mut f_count = vec![0i64; ncomp];
-    for t in triangles {
-        f_count[label[find(&mut parent, t[0]) as usize] as usize] += 1;
-    }
-    let mut e_count = vec![0i64; ncomp];
-    for ((lo, _), _, _) in crate::mesh::topology::edge_uses(triangles) {
-        e_count[label[find(&mut parent, lo) as usize] as usize] += 1;
-    }
-    let mut order: Vec<usize> = (0..ncomp).collect();
-    order.sort_by_key(|&c| (std::cmp::Reverse(f_count[c]), first_tri[c]));
-    let chi: Vec<i64> = order
-        .iter()
-        .map(|&c| v_count[c] - e_count[c] + f_count[c])
-        .collect();
-    let genus = closed.then(|| chi.iter().map(|x| (2 - x) / 2).collect());
-    ComponentTopology {
-        components: ncomp,
-        euler_characteristics: chi,
-        genus,
-    }
+    ComponentTopology::from_euler(
+        crate::mesh::topology::component_euler_characteristics(triangles, vertices),
+        closed,
+    )
 }
 
 #[cfg(test)]

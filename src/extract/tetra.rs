@@ -622,23 +622,14 @@ pub(super) fn extract<L: Lattice>(lattice: &L, iso: f32) -> Extraction {
         .count();
     // Merge: every vertex gets its owner block's id for it. Ids run block by block, by key
     // within a block, so they depend on the grid alone, not on scheduling.
-    let mut first_id = Vec::with_capacity(blocks.len() + 1);
-    first_id.push(0u32);
-    for b in &blocks {
-        first_id.push(first_id.last().copied().unwrap_or(0) + b.owned.len() as u32);
-    }
     // Both outputs are filled in place, block by block (their sizes are known).
-    let mut positions = vec![Vec3::ZERO; first_id[blocks.len()] as usize];
-    let mut tri_start = Vec::with_capacity(blocks.len() + 1);
-    tri_start.push(0usize);
-    for b in &blocks {
-        tri_start.push(tri_start.last().copied().unwrap_or(0) + b.triangles.len());
-    }
+    let first_id = prefix_sums(blocks.iter().map(|b| b.owned.len()));
+    let mut positions = vec![Vec3::ZERO; first_id[blocks.len()]];
+    let tri_start = prefix_sums(blocks.iter().map(|b| b.triangles.len()));
     let mut triangles = vec![[0u32; 3]; tri_start[blocks.len()]];
-    let vert_start: Vec<usize> = first_id.iter().map(|&i| i as usize).collect();
     let cap_vertices: usize = blocks
         .par_iter()
-        .zip(split_at_starts(&mut positions, &vert_start))
+        .zip(split_at_starts(&mut positions, &first_id))
         .map(|(b, out)| {
             for (o, &li) in out.iter_mut().zip(&b.owned) {
                 *o = b.positions[li as usize];
@@ -660,7 +651,7 @@ pub(super) fn extract<L: Lattice>(lattice: &L, iso: f32) -> Extraction {
                         .owned
                         .binary_search_by_key(&k, |&li| owner.keys[li as usize])
                         .expect("the owner block makes every vertex it owns");
-                    first_id[o as usize] + at as u32
+                    (first_id[o as usize] + at) as u32
                 })
                 .collect();
             for (o, t) in out.iter_mut().zip(&b.triangles) {
@@ -674,6 +665,15 @@ pub(super) fn extract<L: Lattice>(lattice: &L, iso: f32) -> Extraction {
         cap_vertices,
         blocks_visited,
     }
+}
+
+/// `0` and the running sums of `counts`: where each part starts, and the total last.
+fn prefix_sums(counts: impl Iterator<Item = usize>) -> Vec<usize> {
+    let mut out = vec![0];
+    for c in counts {
+        out.push(out[out.len() - 1] + c);
+    }
+    out
 }
 
 /// `rest` cut at `starts` (ascending, from 0): part `i` is `starts[i]..starts[i + 1]`.

@@ -66,6 +66,14 @@ pub const MIN_BAND: f32 = 2.0;
 pub const EMPTY_FLAG: u32 = 1 << 31;
 const EMPTY: u32 = EMPTY_FLAG;
 
+/// What [`SparseGrid::locate`] found at a point.
+enum Located {
+    /// The field's value there (outside the box, or in a stored cell).
+    Value(f32),
+    /// Index-space position `x` in cell `base`, which has an empty corner.
+    Bound { x: Vec3, base: UVec3 },
+}
+
 /// A narrow-band grid (see the module docs).
 #[derive(Clone, Debug)]
 pub struct SparseGrid {
@@ -380,9 +388,19 @@ impl SparseGrid {
     /// World-space sample (see the module docs for what it returns where).
     #[must_use]
     pub fn sample(&self, p: Vec3) -> f32 {
+        match self.locate(p) {
+            Located::Value(v) => v,
+            Located::Bound { base, .. } => self.bound_at(p, base),
+        }
+    }
+
+    /// Where `p` falls: outside the box or in a stored cell, its value; else its index-space
+    /// position and cell, whose value is a bound ([`SparseGrid::bound_at`]).
+    #[inline]
+    fn locate(&self, p: Vec3) -> Located {
         let b = self.spec.sample_bounds();
         if !b.contains(p) {
-            return b.distance(p) + self.outside_floor;
+            return Located::Value(b.distance(p) + self.outside_floor);
         }
         let d = self.spec.dims;
         let x = self
@@ -390,10 +408,10 @@ impl SparseGrid {
             .to_index_space(p)
             .clamp(Vec3::ZERO, (d - UVec3::ONE).as_vec3());
         let base = x.floor().as_uvec3().min(d - UVec3::splat(2));
-        if let Some(c) = self.cell_corners(base) {
-            return trilinear_corners(&c, x - base.as_vec3());
+        match self.cell_corners(base) {
+            Some(c) => Located::Value(trilinear_corners(&c, x - base.as_vec3())),
+            None => Located::Bound { x, base },
         }
-        self.bound_at(p, base)
     }
 
     /// [`SparseGrid::sample`] and the best estimate of the signed distance at `p`, for shading
@@ -405,21 +423,10 @@ impl SparseGrid {
     /// overestimate (interpolated distances are not distances), so nothing steps by it.
     #[must_use]
     pub fn sample_and_estimate(&self, p: Vec3) -> (f32, f32) {
-        let b = self.spec.sample_bounds();
-        if !b.contains(p) {
-            let v = b.distance(p) + self.outside_floor;
-            return (v, v);
-        }
-        let d = self.spec.dims;
-        let x = self
-            .spec
-            .to_index_space(p)
-            .clamp(Vec3::ZERO, (d - UVec3::ONE).as_vec3());
-        let base = x.floor().as_uvec3().min(d - UVec3::splat(2));
-        if let Some(c) = self.cell_corners(base) {
-            let v = trilinear_corners(&c, x - base.as_vec3());
-            return (v, v);
-        }
+        let (x, base) = match self.locate(p) {
+            Located::Value(v) => return (v, v),
+            Located::Bound { x, base } => (x, base),
+        };
         let lower = self.bound_at(p, base);
         // The interpolated centres, measured on the lower bound's side of the surface (they can
         // cross it near the band), never below the bound.

@@ -209,6 +209,22 @@ fn components_of(live: &[[u32; 3]], nweld: usize) -> (usize, i64, Vec<u32>) {
     (components, used_vertices, parent)
 }
 
+/// Euler characteristic `V - E + F` of every vertex-connected component of `triangles` over
+/// vertex ids below `vertices`, as given (no weld), leaving out triangles with a repeated
+/// corner; ordered by triangle count, largest first, ties by first triangle.
+#[must_use]
+pub fn component_euler_characteristics(triangles: &[[u32; 3]], vertices: usize) -> Vec<i64> {
+    let live: Vec<[u32; 3]> = triangles
+        .iter()
+        .filter(|t| !is_degenerate(t))
+        .copied()
+        .collect();
+    let (_, _, root) = components_of(&live, vertices);
+    let mut from = vec![0u32; vertices];
+    for_each_edge_use(&live, |lo, _, _, _| from[lo as usize] += 1);
+    component_euler(&live, &root, &from)
+}
+
 /// Euler characteristic `V - E + F` of every component, ordered by triangle count (largest
 /// first), ties by first triangle. `root` is [`components_of`]'s; `edges_from[v]` counts the
 /// edges whose lower end is `v`.
