@@ -22,34 +22,12 @@ r = subprocess.run([sdfbake, 'bake', mesh, '--dims', f'{n},{n},{n}', '-o', out, 
 wall = time.perf_counter() - t
 if r.returncode: sys.exit('sdfbake failed: ' + r.stderr[-300:])
 rep = json.loads(r.stdout)
-child = r'''
-import json, sys, time, numpy as np, pysdf
-mesh, out = sys.argv[1], sys.argv[2]
-spec = json.load(open(out + '.json')); nx, ny, nz = spec['dims']
-o = np.array(spec['origin'], np.float32); h = np.float32(spec['voxel_size'])
-vs, fs = [], []
-for l in open(mesh, 'rb'):
-    t = l.split()
-    if not t: continue
-    if t[0] == b'v': vs.append([float(x) for x in t[1:4]])
-    elif t[0] == b'f':
-        idx = [int(x.split(b'/')[0]) for x in t[1:]]
-        idx = [i - 1 if i > 0 else len(vs) + i for i in idx]
-        fs += [[idx[0], idx[k], idx[k + 1]] for k in range(1, len(idx) - 1)]
-v = np.array(vs, np.float32); f = np.array(fs, np.uint32)
-k, j, i = np.meshgrid(np.arange(nz), np.arange(ny), np.arange(nx), indexing='ij')
-p = (o + h * np.stack([i, j, k], -1).reshape(-1, 3).astype(np.float32)).astype(np.float32)
-t0 = time.perf_counter(); s = pysdf.SDF(v, f); t1 = time.perf_counter(); d = s(p); t2 = time.perf_counter()
-ours = np.load(out).reshape(-1)
-# pysdf: positive inside; sdfbake: negative inside
-far = np.abs(ours) > 1e-3 * float(h)
-dis = int(np.sum((np.sign(-d) != np.sign(ours)) & far))
-print(json.dumps({'construct_s': t1 - t0, 'query_s': t2 - t1, 'sign_disagree': dis, 'cells': int(p.shape[0])}))
-'''
+# The child is pysdf_grid.py beside this file (construct + query at the grid's samples).
+child = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'pysdf_grid.py')
 t = time.perf_counter()
-c = subprocess.run([py, '-c', child, mesh, out], capture_output=True, text=True)
+c = subprocess.run([py, child, mesh, out], capture_output=True, text=True)
 if c.returncode: sys.exit('pysdf failed: ' + c.stderr[-300:])
-p = json.loads(c.stdout)
+p = json.loads(c.stdout.strip().splitlines()[-1])
 cells = n ** 3
 ps = p['construct_s'] + p['query_s']
 print(json.dumps({'mesh': os.path.basename(mesh), 'n': n, 'sdfbake_wall_s': round(wall, 3),
