@@ -17,7 +17,7 @@
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 
-use super::bvh::MeshBvh;
+use super::bvh::{LEAF, MeshBvh};
 use crate::mesh::TriMesh;
 
 const INV_4PI: f64 = 1.0 / (4.0 * std::f64::consts::PI);
@@ -41,6 +41,94 @@ pub fn solid_angle(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> f64 {
     2.0 * det.atan2(den)
 }
 
+/// Half the solid angle of triangle `(a, b, c)` seen from `q`, as the complex number whose
+/// argument it is: `(den, det)` of Van Oosterom and Strackee's formula ([`solid_angle`] is
+/// `2 * atan2(det, den)`), unnormalised.
+#[inline(always)]
+fn solid_angle_half(q: DVec3, [a, b, c]: [Vec3; 3]) -> (f64, f64) {
+    let (a, b, c) = (a.as_dvec3() - q, b.as_dvec3() - q, c.as_dvec3() - q);
+    let (la, lb, lc) = (a.length(), b.length(), c.length());
+    let det = a.dot(b.cross(c));
+    let den = la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb;
+    (den, det)
+}
+
+/// Which half of the complex plane an argument lies in: 1 for `(0, pi]` (the negative real
+/// axis included), 0 for exactly 0 (the positive real axis, and 0 itself), -1 for `(-pi, 0)`.
+#[inline(always)]
+fn half(re: f64, im: f64) -> i8 {
+    let upper = im > 0.0 || (im == 0.0 && re < 0.0);
+    i8::from(upper) - i8::from(im < 0.0)
+}
+
+/// A sum of arguments of complex numbers kept as their product and a count of whole turns:
+/// the sum of many triangles' solid angles with one `atan2` at the end instead of one per
+/// triangle (`atan2` was a third of the fast winding number's time on CAD meshes).
+///
+/// Multiplying by `z` adds `arg z` in `(-pi, pi]` to the running argument, which lands in
+/// `(-2 pi, 2 pi]`; the turn count takes the wrap. It is read off the half planes of the two
+/// factors and of the *computed* product, so it agrees with whatever side of the real axis
+/// rounding put the product on: two upper factors wrap (+1) when their product is not upper,
+/// two lower ones (-1) when it is not lower, and mixed factors never do (their sum is inside
+/// `(-pi, pi)`, and near the negative axis both terms of the product's imaginary part have
+/// the sign that keeps it on the right side). The product is rescaled by its size when that
+/// leaves `[1e-150, 1e150]`, so it neither overflows nor loses precision.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct AngleSum {
+    re: f64,
+    im: f64,
+    turns: i64,
+}
+
+impl Default for AngleSum {
+    fn default() -> Self {
+        AngleSum {
+            re: 1.0,
+            im: 0.0,
+            turns: 0,
+        }
+    }
+}
+
+impl AngleSum {
+    /// Adds `arg(re + i im)`; `0` (a degenerate triangle, or a point on one's corner) adds
+    /// nothing. Branch-free but for the rare rescale: the half planes of solid angles are
+    /// unpredictable.
+    #[inline(always)]
+    pub(crate) fn push(&mut self, (re, im): (f64, f64)) {
+        // 0 would zero the product: make it 1 (no angle, like every positive real).
+        let re = if re == 0.0 && im == 0.0 { 1.0 } else { re };
+        let hz = half(re, im);
+        let hu = half(self.re, self.im);
+        let pr = self.re * re - self.im * im;
+        let pi = self.re * im + self.im * re;
+        let hp = half(pr, pi);
+        // Two upper factors wrap (+1) unless the product is upper, two lower ones (-1) unless
+        // it is lower; `hu` is that wrap's sign, and a zero factor never wraps.
+        self.turns += i64::from((hu == hz) & (hp != hu)) * hu as i64;
+        let m = pr.abs() + pi.abs();
+        if (1e-150..=1e150).contains(&m) || m == 0.0 {
+            self.re = pr;
+            self.im = pi;
+        } else {
+            self.re = pr / m;
+            self.im = pi / m;
+        }
+    }
+
+    /// The sum of the arguments, in turns (radians over 2 pi): with arguments that are half
+    /// solid angles, the winding number.
+    #[inline]
+    pub(crate) fn turns(&self) -> f64 {
+        let arg = if self.im == 0.0 && self.re < 0.0 {
+            std::f64::consts::PI
+        } else {
+            self.im.atan2(self.re)
+        };
+        self.turns as f64 + arg * (0.5 * std::f64::consts::FRAC_1_PI)
+    }
+}
+
 /// Exact winding number of `mesh` at `p`: the sum of all solid angles over 4 pi. Cost O(triangles);
 /// the oracle for [`FastWinding`].
 #[must_use]
@@ -53,27 +141,48 @@ pub fn winding_number_exact(mesh: &TriMesh, p: Vec3) -> f64 {
     s * INV_4PI
 }
 
-/// Far-field data of one BVH node.
+/// The part of a BVH node the traversal reads at every visit, 32 bytes: where the node's
+/// expansion is centred, how far it reaches, and the node's links.
 #[derive(Clone, Copy, Debug)]
-struct NodeMoments {
-    /// Area-weighted centroid of the node's triangles.
-    center: DVec3,
-    /// Radius around `center` holding every corner.
-    radius: f64,
-    /// Order 0: sum of area-weighted normals `sum a_t n_t`.
-    n: DVec3,
-    /// Order 1: `sum_t a_t n_t (c_t - center)^T`, row i = normal component i.
-    m1: [DVec3; 3],
-    /// Order 2: `sum_t n_t,i * integral over t of (x - center)(x - center)^T`, symmetric 3x3
-    /// per normal component, stored as (xx, yy, zz, xy, xz, yz).
-    m2: [[f64; 6]; 3],
+#[repr(C, align(32))]
+struct Far {
+    /// Area-weighted centroid of the node's triangles, rounded to f32 (the moments are taken
+    /// about the rounded point, so the rounding loses nothing).
+    center: Vec3,
+    /// Squared radius around `center` holding every corner (rounded up).
+    radius2: f32,
+    /// Right child, or `LEAF`.
+    right: u32,
+    /// The node's triangles in tree order.
+    start: u32,
+    end: u32,
+}
+
+/// The node's far-field expansion, read only where it is used: the moments of the node's
+/// triangles about `center` reduced to the polynomial in `r = center - q` that the expansion
+/// contracts them with. In f32: the expansion's own error (order 3 in `radius / distance`)
+/// is far larger than the rounding.
+#[derive(Clone, Copy, Debug)]
+struct Coefficients {
+    /// Order 0: `N = sum_t a_t n_t`, the area-weighted normal.
+    n: [f32; 3],
+    /// Order 1: the first moment `M1_ij = sum_t a_t n_t,i (c_t - center)_j` as the quadratic
+    /// form `r^T M1 r` (xx, yy, zz, xy, xz, yz; its trace is the sum of the first three).
+    q: [f32; 6],
+    /// Order 2, linear part: `v_k = 2 sum_i M2_i,ik + tr M2_k` with
+    /// `M2_i = sum_t n_t,i * integral over t of (x - center)(x - center)^T dA`.
+    v: [f32; 3],
+    /// Order 2, cubic part: `sum_ijk M2_i,jk r_i r_j r_k` as a cubic polynomial (xxx, yyy, zzz,
+    /// xxy, xxz, yyx, yyz, zzx, zzy, xyz).
+    c: [f32; 10],
 }
 
 /// The hierarchical approximation of the winding number (Barill et al. 2018) over a
 /// [`MeshBvh`].
 #[derive(Clone, Debug)]
 pub struct FastWinding {
-    moments: Vec<NodeMoments>,
+    far: Vec<Far>,
+    coefficients: Vec<Coefficients>,
     /// Accuracy parameter: a node is expanded when the query is farther than `beta * radius`.
     pub beta: f64,
     /// Expansion order, 0 to 2.
@@ -87,13 +196,25 @@ impl FastWinding {
     /// Per-node moments for `bvh` (computed in parallel, in f64).
     #[must_use]
     pub fn build(bvh: &MeshBvh) -> FastWinding {
-        let moments = bvh
+        let (far, coefficients) = bvh
             .nodes
             .par_iter()
-            .map(|n| node_moments(&bvh.tris[n.start as usize..n.end as usize]))
-            .collect();
+            .map(|n| {
+                let (center, radius2, c) =
+                    node_moments(&bvh.tris[n.start as usize..n.end as usize]);
+                let far = Far {
+                    center,
+                    radius2,
+                    right: n.right,
+                    start: n.start,
+                    end: n.end,
+                };
+                (far, c)
+            })
+            .unzip();
         FastWinding {
-            moments,
+            far,
+            coefficients,
             beta: DEFAULT_BETA,
             order: 2,
         }
@@ -101,75 +222,75 @@ impl FastWinding {
 
     /// Approximate winding number at `p`. Exact (up to rounding) where every node near `p` is
     /// opened down to its triangles, i.e. within `beta * radius` of every leaf centroid.
+    ///
+    /// The exact near field is summed as one [`AngleSum`] (one `atan2` per query), the far
+    /// field as the nodes' expansions.
     #[must_use]
     pub fn winding_number(&self, bvh: &MeshBvh, p: Vec3, stack: &mut Vec<u32>) -> f64 {
         let q = p.as_dvec3();
+        let beta2 = self.beta * self.beta;
         let mut sum = 0.0;
+        let mut near = AngleSum::default();
         stack.clear();
         stack.push(0);
         while let Some(n) = stack.pop() {
-            let m = &self.moments[n as usize];
-            let r = m.center - q;
+            let f = &self.far[n as usize];
+            let r = f.center.as_dvec3() - q;
             let d2 = r.length_squared();
-            if d2 > (self.beta * m.radius).powi(2) {
-                sum += self.expansion(m, r, d2);
+            if d2 > beta2 * f64::from(f.radius2) {
+                sum += self.expansion(&self.coefficients[n as usize], r, d2);
                 continue;
             }
-            let node = bvh.nodes[n as usize];
-            if node.is_leaf() {
-                for t in node.start..node.end {
-                    let [a, b, c] = bvh.tris[t as usize];
-                    sum += solid_angle(p, a, b, c) * INV_4PI;
+            if f.right == LEAF {
+                for &t in &bvh.tris[f.start as usize..f.end as usize] {
+                    near.push(solid_angle_half(q, t));
                 }
             } else {
-                stack.push(node.right);
+                stack.push(f.right);
                 stack.push(n + 1);
             }
         }
-        sum
+        sum * INV_4PI + near.turns()
     }
 
     /// Taylor expansion of `sum_t integral_t F(x - q) . n_t dA` about the node centre, with
-    /// `F(r) = r / (4 pi |r|^3)` and `r = center - q`.
+    /// `F(r) = r / (4 pi |r|^3)` and `r = center - q`, without the `1 / (4 pi)`:
+    /// - order 0, `F(r) . N`;
+    /// - order 1, `J : M1` with `J_ij = (delta_ij - 3 r_i r_j / |r|^2) / |r|^3`;
+    /// - order 2, `1/2 H : M2` with
+    ///   `H_ijk = -3 (d_ij r_k + d_ik r_j + d_jk r_i) / |r|^5 + 15 r_i r_j r_k / |r|^7`.
     #[inline]
-    fn expansion(&self, m: &NodeMoments, r: DVec3, d2: f64) -> f64 {
+    fn expansion(&self, m: &Coefficients, r: DVec3, d2: f64) -> f64 {
         let inv = 1.0 / d2.sqrt();
         let inv2 = inv * inv;
         let inv3 = inv2 * inv;
-        // Order 0: F(r) . N.
-        let mut w = r.dot(m.n) * inv3;
+        let f = |a: f32| f64::from(a);
+        let (x, y, z) = (r.x, r.y, r.z);
+        let mut w = x * f(m.n[0]) + y * f(m.n[1]) + z * f(m.n[2]);
         if self.order >= 1 {
-            // Order 1: J : M1 with J_ij = (delta_ij - 3 r_i r_j / |r|^2) / |r|^3.
-            let mut s = 0.0;
-            for i in 0..3 {
-                s += m.m1[i][i];
-                s -= 3.0 * r[i] * r.dot(m.m1[i]) * inv2;
-            }
-            w += s * inv3;
+            let q = &m.q;
+            let trace = f(q[0]) + f(q[1]) + f(q[2]);
+            let form = x * (x * f(q[0]) + y * f(q[3]) + z * f(q[4]))
+                + y * (y * f(q[1]) + z * f(q[5]))
+                + z * z * f(q[2]);
+            w += trace - 3.0 * form * inv2;
         }
         if self.order >= 2 {
-            // Order 2: 1/2 H : M2 with
-            // H_ijk = -3 (d_ij r_k + d_ik r_j + d_jk r_i) / |r|^5 + 15 r_i r_j r_k / |r|^7.
-            let inv5 = inv3 * inv2;
-            let mut lin = 0.0; // sum_i [2 (M2_i r)_i + r_i tr(M2_i)]
-            let mut cub = 0.0; // sum_i r_i r^T M2_i r
-            for i in 0..3 {
-                let s = &m.m2[i];
-                let mr = DVec3::new(
-                    s[0] * r.x + s[3] * r.y + s[4] * r.z,
-                    s[3] * r.x + s[1] * r.y + s[5] * r.z,
-                    s[4] * r.x + s[5] * r.y + s[2] * r.z,
-                );
-                lin += 2.0 * mr[i] + r[i] * (s[0] + s[1] + s[2]);
-                cub += r[i] * r.dot(mr);
-            }
-            w += 0.5 * (-3.0 * lin * inv5 + 15.0 * cub * inv5 * inv2);
+            let c = &m.c;
+            let lin = x * f(m.v[0]) + y * f(m.v[1]) + z * f(m.v[2]);
+            let cub = x * x * (x * f(c[0]) + y * f(c[3]) + z * f(c[4]))
+                + y * y * (y * f(c[1]) + x * f(c[5]) + z * f(c[6]))
+                + z * z * (z * f(c[2]) + x * f(c[7]) + y * f(c[8]))
+                + x * y * z * f(c[9]);
+            w += inv2 * (-1.5 * lin + 7.5 * cub * inv2);
         }
-        w * INV_4PI
+        w * inv3
     }
 }
 
-fn node_moments(tris: &[[Vec3; 3]]) -> NodeMoments {
+/// The expansion centre (rounded to f32), the squared radius (rounded up) and the expansion
+/// coefficients of a node's triangles, computed in f64.
+fn node_moments(tris: &[[Vec3; 3]]) -> (Vec3, f32, Coefficients) {
     let mut area_sum = 0.0;
     let mut centroid = DVec3::ZERO;
     let mut n = DVec3::ZERO;
@@ -182,17 +303,22 @@ fn node_moments(tris: &[[Vec3; 3]]) -> NodeMoments {
         n += an;
     }
     let center = if area_sum > 0.0 {
-        centroid / area_sum
+        (centroid / area_sum).as_vec3()
     } else {
         // All degenerate: any point of the set works; the moments are all zero.
-        tris[0][0].as_dvec3()
+        tris[0][0]
     };
-    let mut radius: f64 = 0.0;
+    let cd = center.as_dvec3();
+    let mut radius2: f64 = 0.0;
     let mut m1 = [DVec3::ZERO; 3];
+    // M2_i as (xx, yy, zz, xy, xz, yz).
     let mut m2 = [[0.0f64; 6]; 3];
     for t in tris {
-        let [a, b, c] = t.map(|v| v.as_dvec3() - center);
-        radius = radius.max(a.length()).max(b.length()).max(c.length());
+        let [a, b, c] = t.map(|v| v.as_dvec3() - cd);
+        radius2 = radius2
+            .max(a.length_squared())
+            .max(b.length_squared())
+            .max(c.length_squared());
         let an = 0.5 * (b - a).cross(c - a);
         let area = an.length();
         if area == 0.0 {
@@ -223,13 +349,58 @@ fn node_moments(tris: &[[Vec3; 3]]) -> NodeMoments {
             }
         }
     }
-    NodeMoments {
-        center,
-        radius,
-        n,
-        m1,
-        m2,
-    }
+    // Full 3x3 of M2_i from its six stored entries.
+    let e = |i: usize, j: usize, k: usize| {
+        let s = &m2[i];
+        match (j.min(k), j.max(k)) {
+            (0, 0) => s[0],
+            (1, 1) => s[1],
+            (2, 2) => s[2],
+            (0, 1) => s[3],
+            (0, 2) => s[4],
+            _ => s[5],
+        }
+    };
+    let v: [f64; 3] = std::array::from_fn(|k| {
+        2.0 * (0..3).map(|i| e(i, i, k)).sum::<f64>() + e(k, 0, 0) + e(k, 1, 1) + e(k, 2, 2)
+    });
+    // Coefficient of r_a^2 r_b (a != b): the three orderings of (a, a, b).
+    let aab = |a: usize, b: usize| e(a, a, b) + e(a, b, a) + e(b, a, a);
+    let c = [
+        e(0, 0, 0),
+        e(1, 1, 1),
+        e(2, 2, 2),
+        aab(0, 1),
+        aab(0, 2),
+        aab(1, 0),
+        aab(1, 2),
+        aab(2, 0),
+        aab(2, 1),
+        2.0 * (e(0, 1, 2) + e(1, 0, 2) + e(2, 0, 1)),
+    ];
+    let q = [
+        m1[0].x,
+        m1[1].y,
+        m1[2].z,
+        m1[0].y + m1[1].x,
+        m1[0].z + m1[2].x,
+        m1[1].z + m1[2].y,
+    ];
+    let f = |x: f64| x as f32;
+    let coefficients = Coefficients {
+        n: n.to_array().map(f),
+        q: q.map(f),
+        v: v.map(f),
+        c: c.map(f),
+    };
+    // Rounded up, so the opening test never trusts an expansion the f64 radius would not.
+    let r2 = radius2 as f32;
+    let r2 = if f64::from(r2) < radius2 {
+        r2.next_up()
+    } else {
+        r2
+    };
+    (center, r2, coefficients)
 }
 
 #[cfg(test)]
