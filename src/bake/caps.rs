@@ -167,7 +167,7 @@ impl Caps {
     /// Fast winding number of the caps at `p` (Barill et al. 2018, as for the mesh).
     #[must_use]
     pub fn winding_number(&self, p: Vec3, stack: &mut Vec<u32>) -> f64 {
-        self.fast.winding_number(&self.bvh, p, stack)
+        self.fast.winding_number(p, stack)
     }
 
     /// Exact winding number of the caps at `p`.

@@ -102,66 +102,10 @@ impl MeshBvh {
     /// winding-number moments must not see).
     #[must_use]
     pub fn build(mesh: &TriMesh) -> MeshBvh {
-        let tris: Vec<obvhs::triangle::Triangle> = (0..mesh.num_triangles())
-            .map(|t| {
-                let [a, b, c] = mesh.triangle(t);
-                obvhs::triangle::Triangle {
-                    v0: a.into(),
-                    v1: b.into(),
-                    v2: c.into(),
-                }
-            })
+        let corners: Vec<[Vec3; 3]> = (0..mesh.num_triangles())
+            .map(|t| mesh.triangle(t))
             .collect();
-        let mut params = obvhs::BvhBuildParams::fast_build();
-        params.max_prims_per_leaf = 4;
-        params.pre_split = false;
-        let mut t = std::time::Duration::ZERO;
-        let bvh2 = obvhs::bvh2::builder::build_bvh2_from_tris(&tris, params, &mut t);
-
-        // Depth-first relayout with an explicit stack: degenerate inputs can make trees
-        // hundreds of levels deep.
-        let mut nodes: Vec<Node> = Vec::with_capacity(bvh2.nodes.len());
-        let mut order: Vec<u32> = Vec::with_capacity(mesh.num_triangles());
-        // (obvhs node, parent slot to patch with our index as right child, or none)
-        enum Step {
-            Enter(usize, Option<usize>),
-            Close(usize),
-        }
-        let mut stack = vec![Step::Enter(0, None)];
-        while let Some(step) = stack.pop() {
-            match step {
-                Step::Enter(src, patch) => {
-                    let n = &bvh2.nodes[src];
-                    let me = nodes.len();
-                    if let Some(parent) = patch {
-                        nodes[parent].right = me as u32;
-                    }
-                    nodes.push(Node {
-                        min: n.aabb.min.into(),
-                        max: n.aabb.max.into(),
-                        right: LEAF,
-                        start: order.len() as u32,
-                        end: 0,
-                    });
-                    if n.prim_count > 0 {
-                        let f = n.first_index as usize;
-                        order.extend_from_slice(
-                            &bvh2.primitive_indices[f..f + n.prim_count as usize],
-                        );
-                        nodes[me].end = order.len() as u32;
-                    } else {
-                        let l = n.first_index as usize;
-                        // Mark inner (patched to the real index when the right child is entered).
-                        nodes[me].right = 0;
-                        stack.push(Step::Close(me));
-                        stack.push(Step::Enter(l + 1, Some(me)));
-                        stack.push(Step::Enter(l, None));
-                    }
-                }
-                Step::Close(me) => nodes[me].end = order.len() as u32,
-            }
-        }
-
+        let (nodes, order) = tree_over(&corners);
         let tri_corners: Vec<[Vec3; 3]> =
             order.iter().map(|&t| mesh.triangle(t as usize)).collect();
         let obbs = nodes
@@ -224,6 +168,68 @@ impl MeshBvh {
         }
         Ok(())
     }
+}
+
+/// The tree topology over `tris` (obvhs `fast_build` preset with up to 4 triangles per leaf,
+/// no spatial splits) laid out depth first: the nodes, and the triangle indices in tree order.
+pub(crate) fn tree_over(corners: &[[Vec3; 3]]) -> (Vec<Node>, Vec<u32>) {
+    let tris: Vec<obvhs::triangle::Triangle> = corners
+        .iter()
+        .map(|&[a, b, c]| obvhs::triangle::Triangle {
+            v0: a.into(),
+            v1: b.into(),
+            v2: c.into(),
+        })
+        .collect();
+    let mut params = obvhs::BvhBuildParams::fast_build();
+    params.max_prims_per_leaf = 4;
+    params.pre_split = false;
+    let mut t = std::time::Duration::ZERO;
+    let bvh2 = obvhs::bvh2::builder::build_bvh2_from_tris(&tris, params, &mut t);
+
+    // Depth-first relayout with an explicit stack: degenerate inputs can make trees
+    // hundreds of levels deep.
+    let mut nodes: Vec<Node> = Vec::with_capacity(bvh2.nodes.len());
+    let mut order: Vec<u32> = Vec::with_capacity(corners.len());
+    // (obvhs node, parent slot to patch with our index as right child, or none)
+    enum Step {
+        Enter(usize, Option<usize>),
+        Close(usize),
+    }
+    let mut stack = vec![Step::Enter(0, None)];
+    while let Some(step) = stack.pop() {
+        match step {
+            Step::Enter(src, patch) => {
+                let n = &bvh2.nodes[src];
+                let me = nodes.len();
+                if let Some(parent) = patch {
+                    nodes[parent].right = me as u32;
+                }
+                nodes.push(Node {
+                    min: n.aabb.min.into(),
+                    max: n.aabb.max.into(),
+                    right: LEAF,
+                    start: order.len() as u32,
+                    end: 0,
+                });
+                if n.prim_count > 0 {
+                    let f = n.first_index as usize;
+                    order.extend_from_slice(&bvh2.primitive_indices[f..f + n.prim_count as usize]);
+                    nodes[me].end = order.len() as u32;
+                } else {
+                    let l = n.first_index as usize;
+                    // Mark inner (patched to the real index when the right child is entered).
+                    nodes[me].right = 0;
+                    stack.push(Step::Close(me));
+                    stack.push(Step::Enter(l + 1, Some(me)));
+                    stack.push(Step::Enter(l, None));
+                }
+            }
+            Step::Close(me) => nodes[me].end = order.len() as u32,
+        }
+    }
+
+    (nodes, order)
 }
 
 /// Oriented box of a set of triangles: axes are the eigenvectors of the covariance of their

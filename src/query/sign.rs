@@ -361,7 +361,7 @@ impl MeshSdf {
     /// Fast winding number at `p` (exact near the surface).
     #[must_use]
     pub fn winding_number(&self, p: Vec3, stack: &mut Vec<u32>) -> f64 {
-        self.fast.winding_number(&self.bvh, p, stack)
+        self.fast.winding_number(p, stack)
     }
 
     /// Exact winding number at `p` (O(triangles)).

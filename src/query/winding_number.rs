@@ -17,7 +17,7 @@
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 
-use super::bvh::{LEAF, MeshBvh};
+use super::bvh::{LEAF, MeshBvh, Node, tree_over};
 use crate::mesh::TriMesh;
 
 const INV_4PI: f64 = 1.0 / (4.0 * std::f64::consts::PI);
@@ -45,8 +45,8 @@ pub fn solid_angle(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> f64 {
 /// argument it is: `(den, det)` of Van Oosterom and Strackee's formula ([`solid_angle`] is
 /// `2 * atan2(det, den)`), unnormalised.
 #[inline(always)]
-fn solid_angle_half(q: DVec3, [a, b, c]: [Vec3; 3]) -> (f64, f64) {
-    let (a, b, c) = (a.as_dvec3() - q, b.as_dvec3() - q, c.as_dvec3() - q);
+fn solid_angle_half(q: DVec3, [a, b, c]: [DVec3; 3]) -> (f64, f64) {
+    let (a, b, c) = (a - q, b - q, c - q);
     let (la, lb, lc) = (a.length(), b.length(), c.length());
     let det = a.dot(b.cross(c));
     let den = la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb;
@@ -153,9 +153,25 @@ struct Far {
     radius2: f32,
     /// Right child, or `LEAF`.
     right: u32,
-    /// The node's triangles in tree order.
+    /// A leaf's triangles: `start..end` of [`FastWinding`]'s `tris`, or of its `pieces` when
+    /// `pieces` is 1.
     start: u32,
     end: u32,
+    pieces: u32,
+}
+
+impl Far {
+    /// The links of tree node `n` (centre and radius come with the moments).
+    fn of(n: &Node, pieces: u32) -> Far {
+        Far {
+            center: Vec3::ZERO,
+            radius2: 0.0,
+            right: n.right,
+            start: n.start,
+            end: n.end,
+            pieces,
+        }
+    }
 }
 
 /// The node's far-field expansion, read only where it is used: the moments of the node's
@@ -183,6 +199,10 @@ struct Coefficients {
 pub struct FastWinding {
     far: Vec<Far>,
     coefficients: Vec<Coefficients>,
+    /// The mesh's triangles in the tree's order, where a leaf keeps them whole.
+    tris: Vec<[Vec3; 3]>,
+    /// Pieces of the long triangles, in f64 so that they tile their triangle exactly.
+    pieces: Vec<[DVec3; 3]>,
     /// Accuracy parameter: a node is expanded when the query is farther than `beta * radius`.
     pub beta: f64,
     /// Expansion order, 0 to 2.
@@ -193,31 +213,70 @@ pub struct FastWinding {
 pub const DEFAULT_BETA: f64 = 2.0;
 
 impl FastWinding {
-    /// Per-node moments for `bvh` (computed in parallel, in f64).
+    /// The tree of `bvh` with its long triangles cut into pieces, and per-node moments
+    /// (computed in parallel, in f64).
+    ///
+    /// A node's expansion is only good beyond `beta` times its radius, and a leaf holding one
+    /// long triangle has the radius of that triangle: every query within twice its length
+    /// sums it exactly, with its leaf mates. CAD meshes are full of such slivers (cylinders
+    /// of full-length strips): on 2CylinderEngine.glb a query summed 789 triangles exactly.
+    /// Triangles longer than [`CUT_FACTOR`] times the mesh's median longest edge are
+    /// therefore cut by longest-edge bisection, and their leaf becomes a small tree over the
+    /// pieces, so far pieces are expanded like any other node. The pieces' corners are exact
+    /// midpoints in f64 (sums of two f32 or of two earlier midpoints), so they tile the
+    /// triangle and the winding number is the same sum of solid angles.
     #[must_use]
     pub fn build(bvh: &MeshBvh) -> FastWinding {
-        let (far, coefficients) = bvh
-            .nodes
+        let limit2 = cut_length(&bvh.tris).powi(2);
+        let long = |t: &[Vec3; 3]| longest_edge2(&t.map(Vec3::as_dvec3)) > limit2;
+        let (mut far, ranges, tris, pieces): (Vec<Far>, Vec<[u32; 4]>, _, _) =
+            if bvh.tris.iter().any(long) {
+                // Everything goes into one soup with its own tree, so that pieces of different
+                // long triangles near each other share nodes.
+                let mut soup = Vec::with_capacity(bvh.tris.len() * 2);
+                for t in &bvh.tris {
+                    cut_triangle(t.map(Vec3::as_dvec3), limit2, &mut soup);
+                }
+                let rounded: Vec<[Vec3; 3]> = soup.iter().map(|t| t.map(DVec3::as_vec3)).collect();
+                let (nodes, order) = tree_over(&rounded);
+                let pieces: Vec<[DVec3; 3]> = order.iter().map(|&i| soup[i as usize]).collect();
+                let far = nodes.iter().map(|n| Far::of(n, 1)).collect();
+                let ranges = nodes.iter().map(|n| [0, 0, n.start, n.end]).collect();
+                (far, ranges, Vec::new(), pieces)
+            } else {
+                let far = bvh.nodes.iter().map(|n| Far::of(n, 0)).collect();
+                let ranges = bvh.nodes.iter().map(|n| [n.start, n.end, 0, 0]).collect();
+                (far, ranges, bvh.tris.clone(), Vec::new())
+            };
+        let moments: Vec<(Vec3, f32, Coefficients)> = ranges
             .par_iter()
-            .map(|n| {
-                let (center, radius2, c) =
-                    node_moments(&bvh.tris[n.start as usize..n.end as usize]);
-                let far = Far {
-                    center,
-                    radius2,
-                    right: n.right,
-                    start: n.start,
-                    end: n.end,
-                };
-                (far, c)
+            .map(|&[s, e, ps, pe]: &[u32; 4]| {
+                node_moments(
+                    &tris[s as usize..e as usize],
+                    &pieces[ps as usize..pe as usize],
+                )
             })
-            .unzip();
+            .collect();
+        let mut coefficients = Vec::with_capacity(moments.len());
+        for (f, (center, radius2, c)) in far.iter_mut().zip(moments) {
+            f.center = center;
+            f.radius2 = radius2;
+            coefficients.push(c);
+        }
         FastWinding {
             far,
             coefficients,
+            tris,
+            pieces,
             beta: DEFAULT_BETA,
             order: 2,
         }
+    }
+
+    /// Triangles whole and cut (the second count includes each cut triangle's pieces).
+    #[must_use]
+    pub fn triangle_counts(&self) -> (usize, usize) {
+        (self.tris.len(), self.pieces.len())
     }
 
     /// Approximate winding number at `p`. Exact (up to rounding) where every node near `p` is
@@ -226,7 +285,7 @@ impl FastWinding {
     /// The exact near field is summed as one [`AngleSum`] (one `atan2` per query), the far
     /// field as the nodes' expansions.
     #[must_use]
-    pub fn winding_number(&self, bvh: &MeshBvh, p: Vec3, stack: &mut Vec<u32>) -> f64 {
+    pub fn winding_number(&self, p: Vec3, stack: &mut Vec<u32>) -> f64 {
         let q = p.as_dvec3();
         let beta2 = self.beta * self.beta;
         let mut sum = 0.0;
@@ -242,8 +301,15 @@ impl FastWinding {
                 continue;
             }
             if f.right == LEAF {
-                for &t in &bvh.tris[f.start as usize..f.end as usize] {
-                    near.push(solid_angle_half(q, t));
+                let range = f.start as usize..f.end as usize;
+                if f.pieces == 0 {
+                    for &t in &self.tris[range] {
+                        near.push(solid_angle_half(q, t.map(Vec3::as_dvec3)));
+                    }
+                } else {
+                    for &t in &self.pieces[range] {
+                        near.push(solid_angle_half(q, t));
+                    }
                 }
             } else {
                 stack.push(f.right);
@@ -288,14 +354,81 @@ impl FastWinding {
     }
 }
 
+/// Triangles longer than this many times the mesh's median longest edge are cut into pieces
+/// for the winding tree.
+pub const CUT_FACTOR: f64 = 4.0;
+
+/// Most bisection levels per triangle (at most `2^MAX_CUT_DEPTH` pieces).
+const MAX_CUT_DEPTH: u32 = 8;
+
+/// The longest edge beyond which a triangle is cut: [`CUT_FACTOR`] times the median longest
+/// edge (infinite for an empty mesh).
+fn cut_length(tris: &[[Vec3; 3]]) -> f64 {
+    let mut longest: Vec<f64> = tris
+        .iter()
+        .map(|t| longest_edge2(&t.map(Vec3::as_dvec3)))
+        .collect();
+    if longest.is_empty() {
+        return f64::INFINITY;
+    }
+    let mid = longest.len() / 2;
+    let (_, median2, _) = longest.select_nth_unstable_by(mid, f64::total_cmp);
+    CUT_FACTOR * median2.sqrt()
+}
+
+/// Squared length of a triangle's longest edge.
+fn longest_edge2([a, b, c]: &[DVec3; 3]) -> f64 {
+    (a - b)
+        .length_squared()
+        .max((b - c).length_squared())
+        .max((c - a).length_squared())
+}
+
+/// Cuts a triangle by longest-edge bisection until no edge is longer than `limit2.sqrt()`
+/// (or [`MAX_CUT_DEPTH`] levels), appending the pieces. Every new corner is the midpoint of
+/// an edge, so the pieces tile the triangle and keep its orientation.
+fn cut_triangle(t: [DVec3; 3], limit2: f64, out: &mut Vec<[DVec3; 3]>) {
+    let mut stack = vec![(t, 0u32)];
+    while let Some(([a, b, c], depth)) = stack.pop() {
+        let (ab, bc, ca) = (
+            (a - b).length_squared(),
+            (b - c).length_squared(),
+            (c - a).length_squared(),
+        );
+        let l = ab.max(bc).max(ca);
+        if l <= limit2 || depth >= MAX_CUT_DEPTH {
+            out.push([a, b, c]);
+            continue;
+        }
+        let d = depth + 1;
+        if ab == l {
+            let m = (a + b) * 0.5;
+            stack.push(([a, m, c], d));
+            stack.push(([m, b, c], d));
+        } else if bc == l {
+            let m = (b + c) * 0.5;
+            stack.push(([a, b, m], d));
+            stack.push(([a, m, c], d));
+        } else {
+            let m = (c + a) * 0.5;
+            stack.push(([a, b, m], d));
+            stack.push(([m, b, c], d));
+        }
+    }
+}
+
 /// The expansion centre (rounded to f32), the squared radius (rounded up) and the expansion
 /// coefficients of a node's triangles, computed in f64.
-fn node_moments(tris: &[[Vec3; 3]]) -> (Vec3, f32, Coefficients) {
+fn node_moments(tris: &[[Vec3; 3]], pieces: &[[DVec3; 3]]) -> (Vec3, f32, Coefficients) {
+    let all = || {
+        tris.iter()
+            .map(|t| t.map(Vec3::as_dvec3))
+            .chain(pieces.iter().copied())
+    };
     let mut area_sum = 0.0;
     let mut centroid = DVec3::ZERO;
     let mut n = DVec3::ZERO;
-    for t in tris {
-        let [a, b, c] = t.map(|v| v.as_dvec3());
+    for [a, b, c] in all() {
         let an = 0.5 * (b - a).cross(c - a); // area-weighted normal
         let area = an.length();
         area_sum += area;
@@ -306,15 +439,15 @@ fn node_moments(tris: &[[Vec3; 3]]) -> (Vec3, f32, Coefficients) {
         (centroid / area_sum).as_vec3()
     } else {
         // All degenerate: any point of the set works; the moments are all zero.
-        tris[0][0]
+        all().next().map_or(Vec3::ZERO, |t| t[0].as_vec3())
     };
     let cd = center.as_dvec3();
     let mut radius2: f64 = 0.0;
     let mut m1 = [DVec3::ZERO; 3];
     // M2_i as (xx, yy, zz, xy, xz, yz).
     let mut m2 = [[0.0f64; 6]; 3];
-    for t in tris {
-        let [a, b, c] = t.map(|v| v.as_dvec3() - cd);
+    for t in all() {
+        let [a, b, c] = t.map(|v| v - cd);
         radius2 = radius2
             .max(a.length_squared())
             .max(b.length_squared())
@@ -431,5 +564,146 @@ mod tests {
             (s.abs() - 4.0 * std::f64::consts::PI / 6.0).abs() < 1e-12,
             "{s}"
         );
+    }
+
+    /// A unit cube whose top face is a fine 32 x 32 grid and whose other faces are two
+    /// triangles each: five faces of triangles far longer than the median, as in CAD files.
+    fn cube_with_a_fine_top() -> TriMesh {
+        let k = 32u32;
+        let mut pos = Vec::new();
+        let mut tris = Vec::new();
+        for j in 0..=k {
+            for i in 0..=k {
+                pos.push(Vec3::new(i as f32 / k as f32, j as f32 / k as f32, 1.0));
+            }
+        }
+        let at = |i: u32, j: u32| j * (k + 1) + i;
+        for j in 0..k {
+            for i in 0..k {
+                tris.push([at(i, j), at(i + 1, j), at(i + 1, j + 1)]);
+                tris.push([at(i, j), at(i + 1, j + 1), at(i, j + 1)]);
+            }
+        }
+        // The top's four corners, then the bottom's.
+        let top = [at(0, 0), at(k, 0), at(k, k), at(0, k)];
+        let b = pos.len() as u32;
+        for &t in &top {
+            let p = pos[t as usize];
+            pos.push(Vec3::new(p.x, p.y, 0.0));
+        }
+        let bot = [b, b + 1, b + 2, b + 3];
+        tris.push([bot[0], bot[2], bot[1]]);
+        tris.push([bot[0], bot[3], bot[2]]);
+        for s in 0..4 {
+            let (u, v) = (s, (s + 1) % 4);
+            // Side s: bottom u, bottom v, top v, top u (outward by the right-hand rule).
+            tris.push([bot[u], bot[v], top[v]]);
+            tris.push([bot[u], top[v], top[u]]);
+        }
+        // The top edges also belong to the fine grid, whose boundary vertices are all on them:
+        // the sides see T-junctions there, which leave the winding number unchanged.
+        TriMesh::new(pos, tris).unwrap()
+    }
+
+    #[test]
+    fn pieces_tile_their_triangle_exactly() {
+        let t = [
+            DVec3::new(0.0, 0.0, 0.0),
+            DVec3::new(10.0, 0.1, 0.3),
+            DVec3::new(9.5, 0.7, -0.2),
+        ];
+        let mut pieces = Vec::new();
+        cut_triangle(t, 0.5f64.powi(2), &mut pieces);
+        assert!(pieces.len() > 16, "{}", pieces.len());
+        let area = |[a, b, c]: [DVec3; 3]| 0.5 * (b - a).cross(c - a);
+        let total: DVec3 = pieces.iter().map(|&p| area(p)).sum();
+        assert!((total - area(t)).length() < 1e-12 * area(t).length());
+        for q in [
+            DVec3::new(5.0, 0.3, 0.05),
+            DVec3::new(2.0, -1.0, 0.7),
+            DVec3::new(9.0, 0.5, 1e-4),
+        ] {
+            let mut sum = AngleSum::default();
+            for &p in &pieces {
+                sum.push(solid_angle_half(q, p));
+            }
+            let whole = {
+                let mut s = AngleSum::default();
+                s.push(solid_angle_half(q, t));
+                s.turns()
+            };
+            assert!(
+                (sum.turns() - whole).abs() < 1e-12,
+                "{q}: {} vs {whole}",
+                sum.turns()
+            );
+        }
+    }
+
+    #[test]
+    fn fast_winding_over_cut_long_triangles_matches_the_exact_sum() {
+        let m = cube_with_a_fine_top();
+        let bvh = MeshBvh::build(&m);
+        let fast = FastWinding::build(&bvh);
+        let (whole, pieces) = fast.triangle_counts();
+        assert_eq!(whole, 0, "a cut mesh goes whole into the soup");
+        assert!(pieces > m.num_triangles() + 100, "{pieces} pieces");
+        let mut stack = Vec::new();
+        let mut worst: f64 = 0.0;
+        let mut x = 0x9e3779b97f4a7c15u64;
+        let mut r = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f32 / (1u64 << 53) as f32
+        };
+        for i in 0..4000 {
+            let p = if i % 2 == 0 {
+                Vec3::new(r(), r(), r()) * 2.0 - 0.5
+            } else {
+                // Just off a long side face, on either side.
+                let h = (r() - 0.5) * 2e-3;
+                Vec3::new(r(), h, r())
+            };
+            let f = fast.winding_number(p, &mut stack);
+            let e = winding_number_exact(&m, p);
+            worst = worst.max((f - e).abs());
+            assert!((f - e).abs() < 0.015, "{p}: fast {f} exact {e}");
+        }
+        // Measured: 0.011 (0.003 uncut); the sign guarantee needs under 0.02.
+        assert!(worst < 0.015, "{worst}");
+    }
+
+    #[test]
+    fn angle_sums_keep_whole_turns() {
+        // Eight eighths of a turn, then their reverses: the count must go up to 1 and back.
+        let mut s = AngleSum::default();
+        let z = (
+            std::f64::consts::FRAC_PI_4.cos(),
+            std::f64::consts::FRAC_PI_4.sin(),
+        );
+        for k in 1..=8 {
+            s.push(z);
+            assert!(
+                (s.turns() - k as f64 / 8.0).abs() < 1e-12,
+                "{k}: {}",
+                s.turns()
+            );
+        }
+        for k in (0..8).rev() {
+            s.push((z.0, -z.1));
+            assert!(
+                (s.turns() - k as f64 / 8.0).abs() < 1e-12,
+                "{k}: {}",
+                s.turns()
+            );
+        }
+        // Half turns exactly on the negative axis, either sign of zero, and tiny and huge sizes.
+        let mut h = AngleSum::default();
+        h.push((-1e-200, 0.0));
+        h.push((-1e200, -0.0));
+        assert!((h.turns() - 1.0).abs() < 1e-12, "{}", h.turns());
+        h.push((0.0, 0.0));
+        assert!((h.turns() - 1.0).abs() < 1e-12, "{}", h.turns());
     }
 }
