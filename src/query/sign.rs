@@ -289,9 +289,17 @@ impl MeshSdf {
         } else {
             (mesh.clone(), OrientReport::default())
         };
-        let bvh = MeshBvh::build(&mesh);
+        // The winding tree of a mesh with long triangles is its own (cut) tree: built beside
+        // the mesh tree. Otherwise it is the mesh tree's.
+        let corners: Vec<[Vec3; 3]> = (0..mesh.num_triangles())
+            .map(|t| mesh.triangle(t))
+            .collect();
+        let (bvh, cut) = rayon::join(
+            || MeshBvh::build(&mesh),
+            || FastWinding::build_cut(&corners),
+        );
         let packed = bvh.packed_triangles();
-        let fast = FastWinding::build(&bvh);
+        let fast = cut.unwrap_or_else(|| FastWinding::over_mesh_tree(&bvh));
         let pseudo =
             (options.method == SignMethod::PseudoNormal).then(|| PseudoNormals::build(&mesh));
         let topology = Topology::compute(&mesh);

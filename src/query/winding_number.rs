@@ -227,42 +227,80 @@ impl FastWinding {
     /// triangle and the winding number is the same sum of solid angles.
     #[must_use]
     pub fn build(bvh: &MeshBvh) -> FastWinding {
-        let limit2 = cut_length(&bvh.tris).powi(2);
+        FastWinding::build_cut(&bvh.tris).unwrap_or_else(|| FastWinding::over_mesh_tree(bvh))
+    }
+
+    /// The fast winding number over the mesh tree as it is, nothing cut.
+    pub(crate) fn over_mesh_tree(bvh: &MeshBvh) -> FastWinding {
+        let far = bvh.nodes.iter().map(|n| Far::of(n, 0)).collect();
+        let ranges = bvh.nodes.iter().map(|n| [n.start, n.end, 0, 0]).collect();
+        FastWinding::finish(far, ranges, bvh.tris.clone(), Vec::new())
+    }
+
+    /// [`FastWinding::build`] for triangles with some to cut, from the triangles alone (so it
+    /// can run beside the mesh tree's build); `None` when nothing is long enough to cut, and
+    /// the mesh tree serves as it is.
+    #[must_use]
+    pub fn build_cut(triangles: &[[Vec3; 3]]) -> Option<FastWinding> {
+        let limit2 = cut_length(triangles).powi(2);
         let long = |t: &[Vec3; 3]| longest_edge2(&t.map(Vec3::as_dvec3)) > limit2;
-        let (mut far, ranges, tris, pieces): (Vec<Far>, Vec<[u32; 4]>, _, _) =
-            if bvh.tris.iter().any(long) {
-                // Everything goes into one soup with its own tree, so that pieces of different
-                // long triangles near each other share nodes.
-                let mut soup = Vec::with_capacity(bvh.tris.len() * 2);
-                for t in &bvh.tris {
-                    cut_triangle(t.map(Vec3::as_dvec3), limit2, &mut soup);
-                }
-                let rounded: Vec<[Vec3; 3]> = soup.iter().map(|t| t.map(DVec3::as_vec3)).collect();
-                let (nodes, order) = tree_over(&rounded);
-                let pieces: Vec<[DVec3; 3]> = order.iter().map(|&i| soup[i as usize]).collect();
-                let far = nodes.iter().map(|n| Far::of(n, 1)).collect();
-                let ranges = nodes.iter().map(|n| [0, 0, n.start, n.end]).collect();
-                (far, ranges, Vec::new(), pieces)
-            } else {
-                let far = bvh.nodes.iter().map(|n| Far::of(n, 0)).collect();
-                let ranges = bvh.nodes.iter().map(|n| [n.start, n.end, 0, 0]).collect();
-                (far, ranges, bvh.tris.clone(), Vec::new())
-            };
-        let moments: Vec<(Vec3, f32, Coefficients)> = ranges
+        if !triangles.iter().any(long) {
+            return None;
+        }
+        // Everything goes into one soup with its own tree, so that pieces of different long
+        // triangles near each other share nodes.
+        let mut soup = Vec::with_capacity(triangles.len() * 2);
+        for t in triangles {
+            cut_triangle(t.map(Vec3::as_dvec3), limit2, &mut soup);
+        }
+        let rounded: Vec<[Vec3; 3]> = soup.iter().map(|t| t.map(DVec3::as_vec3)).collect();
+        let (nodes, order) = tree_over(&rounded);
+        let pieces: Vec<[DVec3; 3]> = order.iter().map(|&i| soup[i as usize]).collect();
+        let far = nodes.iter().map(|n| Far::of(n, 1)).collect();
+        let ranges = nodes.iter().map(|n| [0, 0, n.start, n.end]).collect();
+        Some(FastWinding::finish(far, ranges, Vec::new(), pieces))
+    }
+
+    /// Moments of every node (in parallel, in f64) for a laid-out tree.
+    fn finish(
+        mut far: Vec<Far>,
+        ranges: Vec<[u32; 4]>,
+        tris: Vec<[Vec3; 3]>,
+        pieces: Vec<[DVec3; 3]>,
+    ) -> FastWinding {
+        // Leaves directly, in parallel; inner nodes from their children, children first
+        // (depth-first order puts them after their parent).
+        let mut moments: Vec<Moments> = far
             .par_iter()
-            .map(|&[s, e, ps, pe]: &[u32; 4]| {
-                node_moments(
-                    &tris[s as usize..e as usize],
-                    &pieces[ps as usize..pe as usize],
-                )
+            .zip(ranges.par_iter())
+            .map(|(f, &[s, e, ps, pe])| {
+                if f.right == LEAF {
+                    leaf_moments(
+                        &tris[s as usize..e as usize],
+                        &pieces[ps as usize..pe as usize],
+                    )
+                } else {
+                    Moments::default()
+                }
             })
             .collect();
-        let mut coefficients = Vec::with_capacity(moments.len());
-        for (f, (center, radius2, c)) in far.iter_mut().zip(moments) {
-            f.center = center;
-            f.radius2 = radius2;
-            coefficients.push(c);
+        for i in (0..far.len()).rev() {
+            if far[i].right != LEAF {
+                moments[i] = merge_moments(&moments[i + 1], &moments[far[i].right as usize]);
+            }
         }
+        let coefficients: Vec<Coefficients> = moments.par_iter().map(reduce).collect();
+        far.par_iter_mut()
+            .zip(ranges.par_iter())
+            .zip(moments.par_iter())
+            .for_each(|((f, &[s, e, ps, pe]), m)| {
+                f.center = m.center;
+                f.radius2 = radius2(
+                    m.center,
+                    &tris[s as usize..e as usize],
+                    &pieces[ps as usize..pe as usize],
+                );
+            });
         FastWinding {
             far,
             coefficients,
@@ -282,7 +320,7 @@ impl FastWinding {
     /// Approximate winding number at `p`. Exact (up to rounding) where every node near `p` is
     /// opened down to its triangles, i.e. within `beta * radius` of every leaf centroid.
     ///
-    /// The exact near field is summed as one [`AngleSum`] (one `atan2` per query), the far
+    /// The exact near field is summed as one complex product (one `atan2` per query), the far
     /// field as the nodes' expansions.
     #[must_use]
     pub fn winding_number(&self, p: Vec3, stack: &mut Vec<u32>) -> f64 {
@@ -417,71 +455,140 @@ fn cut_triangle(t: [DVec3; 3], limit2: f64, out: &mut Vec<[DVec3; 3]>) {
     }
 }
 
-/// The expansion centre (rounded to f32), the squared radius (rounded up) and the expansion
-/// coefficients of a node's triangles, computed in f64.
-fn node_moments(tris: &[[Vec3; 3]], pieces: &[[DVec3; 3]]) -> (Vec3, f32, Coefficients) {
+/// A node's moments in f64 about its own centre, before reduction: what a parent adds up.
+#[derive(Clone, Copy, Debug, Default)]
+struct Moments {
+    area: f64,
+    /// `sum_t a_t c_t` (area-weighted centroids).
+    weighted: DVec3,
+    /// The expansion centre: the area centroid rounded to f32.
+    center: Vec3,
+    /// Order 0: `sum_t a_t n_t`.
+    n: DVec3,
+    /// Order 1: row i is `sum_t a_t n_t,i (c_t - center)`.
+    m1: [DVec3; 3],
+    /// Order 2: `M2_i = sum_t n_t,i * integral over t of (x - center)(x - center)^T dA`, as
+    /// (xx, yy, zz, xy, xz, yz).
+    m2: [[f64; 6]; 3],
+}
+
+/// The moments of a leaf's triangles, directly.
+fn leaf_moments(tris: &[[Vec3; 3]], pieces: &[[DVec3; 3]]) -> Moments {
     let all = || {
         tris.iter()
             .map(|t| t.map(Vec3::as_dvec3))
             .chain(pieces.iter().copied())
     };
-    let mut area_sum = 0.0;
-    let mut centroid = DVec3::ZERO;
-    let mut n = DVec3::ZERO;
+    let mut m = Moments::default();
     for [a, b, c] in all() {
         let an = 0.5 * (b - a).cross(c - a); // area-weighted normal
         let area = an.length();
-        area_sum += area;
-        centroid += area * (a + b + c) / 3.0;
-        n += an;
+        m.area += area;
+        m.weighted += area * (a + b + c) / 3.0;
+        m.n += an;
     }
-    let center = if area_sum > 0.0 {
-        (centroid / area_sum).as_vec3()
+    m.center = if m.area > 0.0 {
+        (m.weighted / m.area).as_vec3()
     } else {
         // All degenerate: any point of the set works; the moments are all zero.
         all().next().map_or(Vec3::ZERO, |t| t[0].as_vec3())
     };
-    let cd = center.as_dvec3();
-    let mut radius2: f64 = 0.0;
-    let mut m1 = [DVec3::ZERO; 3];
-    // M2_i as (xx, yy, zz, xy, xz, yz).
-    let mut m2 = [[0.0f64; 6]; 3];
+    let cd = m.center.as_dvec3();
     for t in all() {
         let [a, b, c] = t.map(|v| v - cd);
-        radius2 = radius2
-            .max(a.length_squared())
-            .max(b.length_squared())
-            .max(c.length_squared());
         let an = 0.5 * (b - a).cross(c - a);
-        let area = an.length();
-        if area == 0.0 {
+        if an.length() == 0.0 {
             continue;
         }
         let ct = (a + b + c) / 3.0;
         // integral over the triangle of x x^T = area / 12 * (sum_v v v^T + 9 c c^T).
-        let outer = |u: DVec3| {
-            [
-                u.x * u.x,
-                u.y * u.y,
-                u.z * u.z,
-                u.x * u.y,
-                u.x * u.z,
-                u.y * u.z,
-            ]
-        };
         let (oa, ob, oc, occ) = (outer(a), outer(b), outer(c), outer(ct));
-        let mut sxx = [0.0; 6];
-        for k in 0..6 {
-            sxx[k] = (oa[k] + ob[k] + oc[k] + 9.0 * occ[k]) / 12.0;
-        }
         for i in 0..3 {
-            m1[i] += an[i] * ct;
+            m.m1[i] += an[i] * ct;
             for k in 0..6 {
                 // an[i] = area * n_i, and the integral carries the area factor.
-                m2[i][k] += an[i] * sxx[k];
+                m.m2[i][k] += an[i] * (oa[k] + ob[k] + oc[k] + 9.0 * occ[k]) / 12.0;
             }
         }
     }
+    m
+}
+
+/// `u u^T` as (xx, yy, zz, xy, xz, yz).
+#[inline]
+fn outer(u: DVec3) -> [f64; 6] {
+    [
+        u.x * u.x,
+        u.y * u.y,
+        u.z * u.z,
+        u.x * u.y,
+        u.x * u.z,
+        u.y * u.z,
+    ]
+}
+
+/// The moments of two children together, about the parent's centre: the children's moments
+/// moved by `d = child centre - parent centre` (`M1 += N d^T`,
+/// `M2_i += M1_i d^T + d M1_i^T + N_i d d^T`) and added.
+fn merge_moments(l: &Moments, r: &Moments) -> Moments {
+    let area = l.area + r.area;
+    let weighted = l.weighted + r.weighted;
+    let center = if area > 0.0 {
+        (weighted / area).as_vec3()
+    } else {
+        l.center
+    };
+    let mut m = Moments {
+        area,
+        weighted,
+        center,
+        n: l.n + r.n,
+        ..Moments::default()
+    };
+    for k in [l, r] {
+        let d = k.center.as_dvec3() - center.as_dvec3();
+        let dd = outer(d);
+        for i in 0..3 {
+            let a = k.m1[i];
+            m.m1[i] += a + k.n[i] * d;
+            let cross = [
+                2.0 * a.x * d.x,
+                2.0 * a.y * d.y,
+                2.0 * a.z * d.z,
+                a.x * d.y + a.y * d.x,
+                a.x * d.z + a.z * d.x,
+                a.y * d.z + a.z * d.y,
+            ];
+            for c in 0..6 {
+                m.m2[i][c] += k.m2[i][c] + cross[c] + k.n[i] * dd[c];
+            }
+        }
+    }
+    m
+}
+
+/// Squared distance from `center` to the farthest corner, rounded up to f32 so that the
+/// opening test never trusts an expansion the f64 radius would not.
+fn radius2(center: Vec3, tris: &[[Vec3; 3]], pieces: &[[DVec3; 3]]) -> f32 {
+    let c = center.as_dvec3();
+    let mut r2: f64 = 0.0;
+    for t in tris {
+        for v in t {
+            r2 = r2.max((v.as_dvec3() - c).length_squared());
+        }
+    }
+    for t in pieces {
+        for v in t {
+            r2 = r2.max((*v - c).length_squared());
+        }
+    }
+    let f = r2 as f32;
+    if f64::from(f) < r2 { f.next_up() } else { f }
+}
+
+/// The polynomial coefficients the expansion contracts, from a node's moments.
+fn reduce(m: &Moments) -> Coefficients {
+    let (m1, m2) = (&m.m1, &m.m2);
     // Full 3x3 of M2_i from its six stored entries.
     let e = |i: usize, j: usize, k: usize| {
         let s = &m2[i];
@@ -520,20 +627,12 @@ fn node_moments(tris: &[[Vec3; 3]], pieces: &[[DVec3; 3]]) -> (Vec3, f32, Coeffi
         m1[1].z + m1[2].y,
     ];
     let f = |x: f64| x as f32;
-    let coefficients = Coefficients {
-        n: n.to_array().map(f),
+    Coefficients {
+        n: m.n.to_array().map(f),
         q: q.map(f),
         v: v.map(f),
         c: c.map(f),
-    };
-    // Rounded up, so the opening test never trusts an expansion the f64 radius would not.
-    let r2 = radius2 as f32;
-    let r2 = if f64::from(r2) < radius2 {
-        r2.next_up()
-    } else {
-        r2
-    };
-    (center, r2, coefficients)
+    }
 }
 
 #[cfg(test)]
