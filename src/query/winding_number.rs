@@ -29,12 +29,7 @@ const INV_4PI: f64 = 1.0 / (4.0 * std::f64::consts::PI);
 #[must_use]
 #[inline]
 pub fn solid_angle(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> f64 {
-    let a = a.as_dvec3() - p.as_dvec3();
-    let b = b.as_dvec3() - p.as_dvec3();
-    let c = c.as_dvec3() - p.as_dvec3();
-    let (la, lb, lc) = (a.length(), b.length(), c.length());
-    let det = a.dot(b.cross(c));
-    let den = la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb;
+    let (den, det) = solid_angle_half(p.as_dvec3(), [a, b, c].map(Vec3::as_dvec3));
     if det == 0.0 && den >= 0.0 {
         return 0.0;
     }
@@ -639,6 +634,7 @@ fn reduce(m: &Moments) -> Coefficients {
 mod tests {
     use super::*;
 
+    use crate::measure::rng::SplitMix64;
     use crate::mesh::test_octahedron as octahedron;
 
     #[test]
@@ -749,13 +745,8 @@ mod tests {
         assert!(pieces > m.num_triangles() + 100, "{pieces} pieces");
         let mut stack = Vec::new();
         let mut worst: f64 = 0.0;
-        let mut x = 0x9e3779b97f4a7c15u64;
-        let mut r = || {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            (x >> 11) as f32 / (1u64 << 53) as f32
-        };
+        let mut rng = SplitMix64::new(0x9e3779b97f4a7c15);
+        let mut r = || rng.next_f64() as f32;
         for i in 0..4000 {
             let p = if i % 2 == 0 {
                 Vec3::new(r(), r(), r()) * 2.0 - 0.5
