@@ -519,6 +519,28 @@ impl CapRegion {
 /// [`Caps::bound_in_box`]).
 pub(super) const CAP_BOUND: f64 = 0.5 - CAP_MARGIN;
 
+/// The caps' winding number bounded over the samples `lo..=hi` of `spec`
+/// ([`Caps::bound_in_box`] up to [`CAP_BOUND`]): the per-brick test of both capped paths.
+pub(super) fn caps_bound_over(
+    caps: &Caps,
+    spec: &GridSpec,
+    lo: glam::UVec3,
+    hi: glam::UVec3,
+) -> f64 {
+    caps.bound_in_box(
+        spec.position(lo.x, lo.y, lo.z),
+        spec.position(hi.x, hi.y, hi.z),
+        CAP_BOUND,
+    )
+}
+
+/// Whether more than `fraction` of the boxes bounded by [`caps_bound_over`] are near the caps
+/// (their bound reached [`CAP_BOUND`]): where the capped paths step aside.
+pub(super) fn mostly_near_caps(bounds: &[f64], fraction: f64) -> bool {
+    let near = bounds.iter().filter(|&&b| b >= CAP_BOUND).count();
+    near as f64 > fraction * bounds.len() as f64
+}
+
 /// Largest share of bricks near the caps for which the capped path is used.
 const CAP_MAX_NEAR: f64 = 0.12;
 
@@ -548,20 +570,14 @@ fn sign_capped(
             let n = n as u32;
             let b = glam::UVec3::new(n % bd.x, (n / bd.x) % bd.y, n / (bd.x * bd.y));
             let lo = b * CAP_BRICK;
-            let hi = (lo + CAP_BRICK - 1).min(d - 1);
-            caps.bound_in_box(
-                spec.position(lo.x, lo.y, lo.z),
-                spec.position(hi.x, hi.y, hi.z),
-                CAP_BOUND,
-            )
+            caps_bound_over(caps, spec, lo, (lo + CAP_BRICK - 1).min(d - 1))
         })
         .collect();
     // Where the caps reach much of the grid (a hole as big as the mesh, holes all through an
     // assembly), evaluating them there costs more than the lattice path: measured on the
     // corpus at 128^3, beetle (half the bricks near its caps) and 2CylinderEngine (nearly all)
     // were 2 to 5 times slower capped, the bunny (3%) and suzanne (9%) 4 to 12 times faster.
-    let near = bounds.iter().filter(|&&b| b >= CAP_BOUND).count();
-    if !always && near as f64 > CAP_MAX_NEAR * bounds.len() as f64 {
+    if !always && mostly_near_caps(&bounds, CAP_MAX_NEAR) {
         return sign_lattice(sdf, spec, values, SignMethod::FastWinding);
     }
     let h = max_sample_spacing(spec);

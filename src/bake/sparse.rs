@@ -37,7 +37,7 @@ use rayon::prelude::*;
 
 use super::Progress;
 use super::caps::Caps;
-use super::sign::{CAP_BOUND, CapRegion};
+use super::sign::{CapRegion, caps_bound_over, mostly_near_caps};
 use super::sign::{find, union};
 use super::unsigned::{UnsignedScratch, unsigned_box};
 use crate::aabb::Aabb;
@@ -729,15 +729,10 @@ fn sign_band_capped(
         .map(|d| {
             let lo = d.coords * BRICK;
             let hi = ((d.coords + UVec3::ONE) * BRICK).min(dims) - UVec3::ONE;
-            caps.bound_in_box(
-                spec.position(lo.x, lo.y, lo.z),
-                spec.position(hi.x, hi.y, hi.z),
-                CAP_BOUND,
-            )
+            caps_bound_over(caps, spec, lo, hi)
         })
         .collect();
-    let near = bounds.iter().filter(|&&b| b >= CAP_BOUND).count();
-    if near as f64 > CAP_NEAR_DIRECT * bounds.len() as f64 {
+    if mostly_near_caps(&bounds, CAP_NEAR_DIRECT) {
         return None;
     }
     // Distances to the caps matter only where they could let an edge cross them.
