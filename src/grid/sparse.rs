@@ -672,6 +672,13 @@ mod tests {
         DenseGrid::new(spec, v).unwrap()
     }
 
+    /// The `n`-th of a fixed scatter of points over the cube `[-half, half]^3` (three coprime
+    /// strides, so consecutive points land far apart).
+    fn probe(n: usize, half: f32) -> Vec3 {
+        let t = |k: usize, m: usize| ((n * k) % m) as f32 / (m - 1) as f32 * 2.0 * half - half;
+        Vec3::new(t(37, 101), t(53, 97), t(71, 89))
+    }
+
     #[test]
     fn shading_estimate_is_near_the_distance_where_the_sample_is_only_a_bound() {
         let g = sphere_grid(81);
@@ -679,11 +686,7 @@ mod tests {
         let h = g.spec().voxel_size;
         let (mut n, mut err_lower, mut err_estimate) = (0, 0.0f64, 0.0f64);
         for m in 0..20_000 {
-            let p = Vec3::new(
-                ((m * 37) % 101) as f32 / 100.0 * 2.9 - 1.45,
-                ((m * 53) % 97) as f32 / 96.0 * 2.9 - 1.45,
-                ((m * 71) % 89) as f32 / 88.0 * 2.9 - 1.45,
-            );
+            let p = probe(m, 1.45);
             let truth = p.length() - 1.0;
             let (lower, estimate) = s.sample_and_estimate(p);
             assert_eq!(lower, s.sample(p), "the marching value is the sample");
@@ -740,11 +743,7 @@ mod tests {
         }
         // Sampling: equal to the dense interpolant in the band, a signed lower bound elsewhere.
         for n in 0..4000 {
-            let p = Vec3::new(
-                ((n * 37) % 101) as f32 / 100.0 * 3.2 - 1.6,
-                ((n * 53) % 97) as f32 / 96.0 * 3.2 - 1.6,
-                ((n * 71) % 89) as f32 / 88.0 * 3.2 - 1.6,
-            );
+            let p = probe(n, 1.6);
             let truth = p.length() - 1.0;
             let v = s.sample(p);
             // Trilinear interpolation of a convex distance overshoots by at most h^2 / (4 r);
