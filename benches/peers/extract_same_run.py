@@ -129,28 +129,16 @@ def main():
     peer_cmd = [a.python, runner, grid, os.path.join(d, "skimage.ply")]
     wall(ours_cmd)  # warm the page cache for both
     wall(peer_cmd)
-    ratios, ours_t, peer_t, step_ratios = [], [], [], []
-    for i in range(a.pairs):
-        t_peer, out_peer = wall(peer_cmd)
-        t_ours, out_ours = wall(ours_cmd)
-        ours = json.loads(out_ours)
-        peer = json.loads(out_peer)
-        ratios.append(t_peer / t_ours)
-        step_ratios.append(peer["extract_s"] / ours["extract_seconds"])
-        ours_t.append(t_ours)
-        peer_t.append(t_peer)
-        print("pair %d: skimage %.3f s (marching_cubes %.3f s, %d tris) | sdfbake %.3f s "
-              "(extract %.3f s, %d tris) | ratio %.2f"
-              % (i + 1, t_peer, peer["extract_s"], peer["triangles"], t_ours,
-                 ours["extract_seconds"], ours["triangles"], t_peer / t_ours))
+    peer_t, ours_t, step_ratios = alternate(
+        peer_cmd, ours_cmd, a.pairs,
+        lambda t, p: "skimage %.3f s (marching_cubes %.3f s, %d tris)"
+        % (t, p["extract_s"], p["triangles"]))
+    ratios = [p / o for p, o in zip(peer_t, ours_t)]
     # Surface error of both outputs against the source, same measure, same seed.
     wall([a.sdfbake, "mesh", grid, "-o", os.path.join(d, "ours.obj")])
     wall([a.python, runner, grid, os.path.join(d, "skimage.obj")])
     for name in ["ours", "skimage"]:
-        _, out = wall([a.example, os.path.join(d, name + ".obj"), a.mesh, str(a.samples)])
-        e = json.loads(out)["surface_error"]
-        print("%-8s surface error vs %s: Chamfer %.3e, Hausdorff %.3e, normal consistency %.5f"
-              % (name, a.mesh, e["chamfer"], e["hausdorff"], e["normal_consistency"]))
+        surface_error(a, os.path.join(d, name + ".obj"), name)
     if a.openvdb_python:
         vdb_grid = os.path.join(d, "grid.vdb")
         wall([a.sdfbake, "convert", grid, "-o", vdb_grid])
@@ -158,23 +146,12 @@ def main():
         open(vrunner, "w").write(OPENVDB_RUNNER)
         vdb_cmd = [a.openvdb_python, vrunner, vdb_grid, os.path.join(d, "openvdb.ply")]
         wall(vdb_cmd)
-        v_ratios, v_step, v_t, o_t = [], [], [], []
-        for i in range(a.pairs):
-            t_v, out_v = wall(vdb_cmd)
-            t_o, out_o = wall(ours_cmd)
-            v, o = json.loads(out_v), json.loads(out_o)
-            v_ratios.append(t_v / t_o)
-            v_step.append(v["extract_s"] / o["extract_seconds"])
-            v_t.append(t_v)
-            o_t.append(t_o)
-            print("pair %d: OpenVDB %.3f s (convertToPolygons %.3f s, %d tris from %d quads) | "
-                  "sdfbake %.3f s (extract %.3f s) | ratio %.2f"
-                  % (i + 1, t_v, v["extract_s"], v["triangles"], v["quads"], t_o,
-                     o["extract_seconds"], t_v / t_o))
-        _, out = wall([a.example, os.path.join(d, "openvdb.ply"), a.mesh, str(a.samples)])
-        e = json.loads(out)["surface_error"]
-        print("%-8s surface error vs %s: Chamfer %.3e, Hausdorff %.3e, normal consistency %.5f"
-              % ("openvdb", a.mesh, e["chamfer"], e["hausdorff"], e["normal_consistency"]))
+        v_t, o_t, v_step = alternate(
+            vdb_cmd, ours_cmd, a.pairs,
+            lambda t, v: "OpenVDB %.3f s (convertToPolygons %.3f s, %d tris from %d quads)"
+            % (t, v["extract_s"], v["triangles"], v["quads"]))
+        v_ratios = [v / o for v, o in zip(v_t, o_t)]
+        surface_error(a, os.path.join(d, "openvdb.ply"), "openvdb")
         print("OpenVDB median extraction step (convertToPolygons / extract_seconds): ratio %.2f; "
               "whole process: OpenVDB %.3f s, sdfbake %.3f s, ratio %.2f"
               % (statistics.median(v_step), statistics.median(v_t), statistics.median(o_t),
@@ -185,6 +162,32 @@ def main():
     print("median whole-process: skimage %.3f s, sdfbake %.3f s, ratio (skimage/sdfbake) %.2f "
           "(per-pair %s)" % (statistics.median(peer_t), statistics.median(ours_t),
                              statistics.median(ratios), ", ".join("%.2f" % r for r in ratios)))
+
+
+def alternate(peer_cmd, ours_cmd, pairs, describe):
+    """`pairs` pairs of whole processes, the peer first; prints each pair (`describe(seconds,
+    peer json)` names the peer's side) and returns the peer's and sdfbake's wall times and the
+    extraction-step ratios (peer `extract_s` over sdfbake's `extract_seconds`)."""
+    peer_t, ours_t, step = [], [], []
+    for i in range(pairs):
+        t_peer, out_peer = wall(peer_cmd)
+        t_ours, out_ours = wall(ours_cmd)
+        peer, ours = json.loads(out_peer), json.loads(out_ours)
+        peer_t.append(t_peer)
+        ours_t.append(t_ours)
+        step.append(peer["extract_s"] / ours["extract_seconds"])
+        print("pair %d: %s | sdfbake %.3f s (extract %.3f s, %d tris) | ratio %.2f"
+              % (i + 1, describe(t_peer, peer), t_ours, ours["extract_seconds"],
+                 ours["triangles"], t_peer / t_ours))
+    return peer_t, ours_t, step
+
+
+def surface_error(a, path, name):
+    """Prints the surface error of the mesh at `path` against the source mesh."""
+    _, out = wall([a.example, path, a.mesh, str(a.samples)])
+    e = json.loads(out)["surface_error"]
+    print("%-8s surface error vs %s: Chamfer %.3e, Hausdorff %.3e, normal consistency %.5f"
+          % (name, a.mesh, e["chamfer"], e["hausdorff"], e["normal_consistency"]))
 
 
 if __name__ == "__main__":
