@@ -105,9 +105,13 @@ impl MeshBvh {
         let corners: Vec<[Vec3; 3]> = (0..mesh.num_triangles())
             .map(|t| mesh.triangle(t))
             .collect();
-        let (nodes, order) = tree_over(&corners);
-        let tri_corners: Vec<[Vec3; 3]> =
-            order.iter().map(|&t| mesh.triangle(t as usize)).collect();
+        MeshBvh::over_corners(&corners)
+    }
+
+    /// [`MeshBvh::build`] from the mesh's triangle corners, in the mesh's order.
+    pub(crate) fn over_corners(corners: &[[Vec3; 3]]) -> MeshBvh {
+        let (nodes, order) = tree_over(corners);
+        let tri_corners: Vec<[Vec3; 3]> = order.iter().map(|&t| corners[t as usize]).collect();
         let obbs = nodes
             .par_iter()
             .map(|n| fit_obb(&tri_corners[n.start as usize..n.end as usize], n))

@@ -295,7 +295,7 @@ impl MeshSdf {
             .map(|t| mesh.triangle(t))
             .collect();
         let (bvh, cut) = rayon::join(
-            || MeshBvh::build(&mesh),
+            || MeshBvh::over_corners(&corners),
             || FastWinding::build_cut(&corners),
         );
         let packed = bvh.packed_triangles();
