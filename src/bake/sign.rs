@@ -87,11 +87,18 @@ pub fn max_sample_spacing(spec: &GridSpec) -> f32 {
     if f64::from(g) < gap { g.next_up() } else { g }
 }
 
-/// The winding-number evaluator of a sign method (exact or fast).
-fn winding(sdf: &MeshSdf, method: SignMethod, p: glam::Vec3, stack: &mut Vec<u32>) -> f64 {
+/// The winding-number evaluator of a sign method (exact or fast), for comparisons with
+/// `0.5 +- m`, `m <= margin` ([`MeshSdf::winding_number_for_side`]).
+pub(super) fn winding(
+    sdf: &MeshSdf,
+    method: SignMethod,
+    p: glam::Vec3,
+    margin: f64,
+    stack: &mut Vec<u32>,
+) -> f64 {
     match method {
         SignMethod::Winding => sdf.winding_number_exact(p),
-        _ => sdf.winding_number(p, stack),
+        _ => sdf.winding_number_for_side(p, margin, stack),
     }
 }
 
@@ -296,7 +303,7 @@ fn sign_regions(
                 return false; // on the surface: the value is zero either way
             }
             let c = spec.coords(s);
-            winding(sdf, method, spec.position(c.x, c.y, c.z), stack) > 0.5
+            winding(sdf, method, spec.position(c.x, c.y, c.z), 0.0, stack) > 0.5
         })
         .collect();
     values.par_chunks_mut(nx).enumerate().for_each(|(r, row)| {
@@ -345,7 +352,13 @@ fn sign_lattice(
         .into_par_iter()
         .map_init(Vec::new, |stack, n| {
             let (a, b, c) = (n % cx, (n / cx) % cy, n / (cx * cy));
-            winding(sdf, method, spec.position(lx[a], ly[b], lz[c]), stack)
+            winding(
+                sdf,
+                method,
+                spec.position(lx[a], ly[b], lz[c]),
+                LATTICE_MARGIN,
+                stack,
+            )
         })
         .collect();
     let threshold = max_sample_spacing(spec) * 0.5 * 3f32.sqrt() * (1.0 + FREE_MARGIN);
@@ -433,7 +446,7 @@ fn sign_lattice(
                                         Some(((ia, ib), ic)) => lat[ia + cx * (ib + cy * ic)],
                                         None => {
                                             evals += 1;
-                                            winding(sdf, method, p, stack)
+                                            winding(sdf, method, p, 0.0, stack)
                                         }
                                     };
                                     w > 0.5 && slab[idx] > 0.0
@@ -498,7 +511,7 @@ impl CapRegion {
         match self {
             CapRegion::Direct => {
                 *evals += 1;
-                sdf.winding_number(p, stack) > 0.5
+                sdf.winding_number_for_side(p, 0.0, stack) > 0.5
             }
             CapRegion::K(k) if bound < CAP_BOUND => k >= 1,
             CapRegion::K(k) => {
@@ -508,7 +521,7 @@ impl CapRegion {
                     w > 0.5
                 } else {
                     *evals += 1;
-                    sdf.winding_number(p, stack) > 0.5
+                    sdf.winding_number_for_side(p, 0.0, stack) > 0.5
                 }
             }
         }

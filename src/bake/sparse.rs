@@ -38,7 +38,7 @@ use rayon::prelude::*;
 use super::Progress;
 use super::caps::Caps;
 use super::sign::{CapRegion, caps_bound_over, mostly_near_caps};
-use super::sign::{find, union};
+use super::sign::{find, union, winding};
 use super::unsigned::{UnsignedScratch, unsigned_box};
 use crate::aabb::Aabb;
 use crate::error::{Error, Result};
@@ -222,7 +222,7 @@ pub fn bake_mesh_sparse(
                     (n as u32 / cd.x) % cd.y,
                     n as u32 / (cd.x * cd.y),
                 );
-                winding(sdf, method, corner_pos(c), stack)
+                winding(sdf, method, corner_pos(c), CORNER_MARGIN, stack)
             })
             .collect();
         evaluations += ncorner as u64;
@@ -463,7 +463,7 @@ pub fn bake_mesh_sparse(
         let w_open: Vec<f64> = open_space
             .par_iter()
             .map_init(Vec::new, |stack, &r| {
-                winding(sdf, method, rep[r as usize].1, stack).round()
+                winding(sdf, method, rep[r as usize].1, 0.0, stack).round()
             })
             .collect();
         evaluations += open_space.len() as u64;
@@ -531,7 +531,7 @@ pub fn bake_mesh_sparse(
                         root_w[rt as usize].expect("known")
                             + sdf.segment_winding_change(ps, pt, stack) as f64
                     }
-                    None => winding(sdf, method, ps, stack),
+                    None => winding(sdf, method, ps, 0.0, stack),
                 }
             })
             .collect();
@@ -610,7 +610,7 @@ pub fn bake_mesh_sparse(
                         continue;
                     }
                     n += 1;
-                    if winding(sdf, method, spec.position(s.x, s.y, s.z), stack) > 0.5 {
+                    if winding(sdf, method, spec.position(s.x, s.y, s.z), 0.0, stack) > 0.5 {
                         *v = -*v;
                     }
                 }
@@ -820,13 +820,6 @@ fn sign_band_capped(
         })
         .collect();
     Some(counts.iter().sum())
-}
-
-fn winding(sdf: &MeshSdf, method: SignMethod, p: Vec3, stack: &mut Vec<u32>) -> f64 {
-    match method {
-        SignMethod::Winding => sdf.winding_number_exact(p),
-        _ => sdf.winding_number(p, stack),
-    }
 }
 
 /// Free-space labels of one brick's real samples (`size` per axis; padding slots get

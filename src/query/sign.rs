@@ -372,6 +372,14 @@ impl MeshSdf {
         self.fast.winding_number(p, stack)
     }
 
+    /// [`FastWinding::winding_number_for_side`]: a fast winding number that answers every
+    /// comparison with `0.5 +- m`, `m <= margin`, as [`MeshSdf::winding_number`] would, at a
+    /// fraction of its cost away from 1/2.
+    #[must_use]
+    pub fn winding_number_for_side(&self, p: Vec3, margin: f64, stack: &mut Vec<u32>) -> f64 {
+        self.fast.winding_number_for_side(p, margin, stack)
+    }
+
     /// Exact winding number at `p` (O(triangles)).
     #[must_use]
     pub fn winding_number_exact(&self, p: Vec3) -> f64 {
@@ -480,7 +488,7 @@ impl MeshSdf {
         }
         match self.method {
             SignMethod::Winding => self.winding_number_exact(p) > 0.5,
-            SignMethod::FastWinding => self.winding_number(p, stack) > 0.5,
+            SignMethod::FastWinding => self.winding_number_for_side(p, 0.0, stack) > 0.5,
             SignMethod::PseudoNormal => {
                 match self
                     .pseudo
@@ -490,7 +498,7 @@ impl MeshSdf {
                 {
                     // No usable normal (folded faces, or a feature only zero-area triangles use):
                     // the winding number decides.
-                    None => self.winding_number(p, stack) > 0.5,
+                    None => self.winding_number_for_side(p, 0.0, stack) > 0.5,
                     Some(n) => {
                         // `p - c.point` would subtract an absolute closest point, which far from
                         // the origin is rounded to the f32 lattice (0.004 at 1e5): more than the
@@ -639,7 +647,11 @@ impl MeshSdf {
                                 (w > 0.5, w as f32)
                             }
                             SignMethod::FastWinding => {
-                                let w = self.winding_number(p, &mut stack);
+                                let w = if want_w {
+                                    self.winding_number(p, &mut stack)
+                                } else {
+                                    self.winding_number_for_side(p, 0.0, &mut stack)
+                                };
                                 (w > 0.5, w as f32)
                             }
                             _ => {
@@ -680,7 +692,7 @@ impl MeshSdf {
     fn anchor_winding(&self, p: Vec3, stack: &mut Vec<u32>) -> f64 {
         match self.method {
             SignMethod::Winding => self.winding_number_exact(p),
-            _ => self.winding_number(p, stack),
+            _ => self.winding_number_for_side(p, 0.0, stack),
         }
         .round()
     }

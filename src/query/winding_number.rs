@@ -207,6 +207,15 @@ pub struct FastWinding {
 /// Default `beta` (Barill et al. use 2).
 pub const DEFAULT_BETA: f64 = 2.0;
 
+/// `beta` of the coarse pass of [`FastWinding::winding_number_for_side`]. Its worst error
+/// against the exact winding number, over 4,000 points per corpus mesh (half of them near the
+/// surface), is 0.108 (2CylinderEngine.glb, featuretype.obj), against 0.013 at `beta` 2.
+pub const COARSE_BETA: f64 = 1.25;
+
+/// How far from 1/2 a coarse estimate must be to decide a side: nearly three times its worst
+/// error (the test `coarse_estimates_stay_within_half_the_clearance` holds it under half).
+pub const COARSE_CLEAR: f64 = 0.3;
+
 impl FastWinding {
     /// The tree of `bvh` with its long triangles cut into pieces, and per-node moments
     /// (computed in parallel, in f64).
@@ -319,8 +328,33 @@ impl FastWinding {
     /// field as the nodes' expansions.
     #[must_use]
     pub fn winding_number(&self, p: Vec3, stack: &mut Vec<u32>) -> f64 {
+        self.sum(p, self.beta * self.beta, stack)
+    }
+
+    /// A winding number for deciding sides of 1/2: the coarse estimate (`beta` =
+    /// [`COARSE_BETA`]) where it is farther than [`COARSE_CLEAR`]` + margin` from 1/2, else
+    /// [`FastWinding::winding_number`].
+    ///
+    /// Compared with `0.5 + m` or `0.5 - m` for any `m <= margin`, or rounded where the winding
+    /// number is an integer (closed meshes), the value gives the same answers as
+    /// [`FastWinding::winding_number`]: the coarse estimate is only taken where its error
+    /// (at most 0.11 over the corpus, 0.3 allowed) cannot carry it across. Most of a mesh's
+    /// queries are far from 1/2 (0 or 1, away from holes), and the coarse pass opens far fewer
+    /// nodes: 3.2 times less work on 2CylinderEngine.glb, 1.5 on the bunny.
+    #[must_use]
+    pub fn winding_number_for_side(&self, p: Vec3, margin: f64, stack: &mut Vec<u32>) -> f64 {
+        if self.beta > COARSE_BETA {
+            let w = self.sum(p, COARSE_BETA * COARSE_BETA, stack);
+            if (w - 0.5).abs() > COARSE_CLEAR + margin {
+                return w;
+            }
+        }
+        self.winding_number(p, stack)
+    }
+
+    /// The tree walk of [`FastWinding::winding_number`] with `beta^2 = beta2`.
+    fn sum(&self, p: Vec3, beta2: f64, stack: &mut Vec<u32>) -> f64 {
         let q = p.as_dvec3();
-        let beta2 = self.beta * self.beta;
         let mut sum = 0.0;
         let mut near = AngleSum::default();
         stack.clear();

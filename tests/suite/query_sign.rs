@@ -183,3 +183,95 @@ fn pseudo_normal_signs_survive_folded_spikes_on_closed_meshes() {
         );
     }
 }
+
+/// Points half uniform in the padded box, half within about 1% of the diagonal of the surface.
+fn near_and_far_points(m: &TriMesh, n: usize, seed: u64) -> Vec<Vec3> {
+    let mut pts = random_points(m, n / 2, seed);
+    let mut r = common::Rng::new(seed + 1);
+    let reach = 0.01 * m.bounds().diagonal();
+    for _ in 0..n - n / 2 {
+        let t = ((r.f() * m.num_triangles() as f32) as usize).min(m.num_triangles() - 1);
+        let [a, b, c] = m.triangle(t);
+        let (u, v) = (r.f().sqrt(), r.f());
+        let s = a * (1.0 - u) + b * (u * (1.0 - v)) + c * (u * v);
+        pts.push(s + r.v(reach));
+    }
+    pts
+}
+
+/// The coarse pass of `winding_number_for_side` decides a side only where it is
+/// `COARSE_CLEAR` from 1/2; its error against the exact winding number must stay under half
+/// of that, near the surface and away from it, on open, messy, CAD and closed meshes.
+#[test]
+fn coarse_estimates_stay_within_half_the_clearance() {
+    use sdfbake::query::winding_number::{COARSE_BETA, COARSE_CLEAR};
+    use sdfbake::query::{FastWinding, MeshBvh, winding_number_exact};
+    let mut meshes: Vec<(String, TriMesh)> = ["bunny.obj", "torus.obj", "scene.gltf"]
+        .iter()
+        .map(|n| {
+            let m = sdfbake::mesh::load(common::data_dir().join(n)).unwrap().0;
+            (n.to_string(), m)
+        })
+        .collect();
+    match common::corpus_dir() {
+        Some(dir) => {
+            for n in [
+                "2CylinderEngine.glb",
+                "featuretype.obj",
+                "beetle.obj",
+                "mode5.gltf",
+                "cycloidal.obj",
+                "CesiumMilkTruck.glb",
+                "stanford-bunny.obj",
+                "armadillo.obj",
+            ] {
+                meshes.push((n.to_string(), sdfbake::mesh::load(dir.join(n)).unwrap().0));
+            }
+        }
+        None => common::skip("coarse winding estimates on the corpus meshes"),
+    }
+    for (name, mesh) in &meshes {
+        let mut fast = FastWinding::build(&MeshBvh::build(mesh));
+        fast.beta = COARSE_BETA;
+        let n = (100_000_000 / mesh.num_triangles()).clamp(500, 4000);
+        let pts = near_and_far_points(mesh, n, 41);
+        let worst = pts
+            .par_iter()
+            .map_init(Vec::new, |stack, &p| {
+                (fast.winding_number(p, stack) - winding_number_exact(mesh, p)).abs()
+            })
+            .reduce(|| 0.0, f64::max);
+        eprintln!("{name}: coarse winding number off by at most {worst:.4} at {n} points");
+        assert!(worst < 0.5 * COARSE_CLEAR, "{name}: coarse error {worst}");
+    }
+}
+
+/// `winding_number_for_side` answers every comparison with 1/2 as the full fast winding number
+/// does (the bakes' signs depend on it, not on the values).
+#[test]
+fn winding_for_side_agrees_with_the_fast_winding_number_about_one_half() {
+    let mut meshes = vec![
+        sdfbake::mesh::load(common::data_dir().join("bunny.obj"))
+            .unwrap()
+            .0,
+    ];
+    if let Some(dir) = common::corpus_dir() {
+        meshes.push(sdfbake::mesh::load(dir.join("beetle.obj")).unwrap().0);
+    }
+    for mesh in &meshes {
+        let sdf = MeshSdf::new(mesh, SignMethod::FastWinding);
+        let pts = near_and_far_points(mesh, 20_000, 43);
+        let mut stack = Vec::new();
+        let mut coarse_taken = 0;
+        for &p in &pts {
+            let full = sdf.winding_number(p, &mut stack);
+            for margin in [0.0, 0.1] {
+                let w = sdf.winding_number_for_side(p, margin, &mut stack);
+                coarse_taken += usize::from(w != full);
+                assert_eq!(w > 0.5 + margin, full > 0.5 + margin, "at {p}");
+                assert_eq!(w < 0.5 - margin, full < 0.5 - margin, "at {p}");
+            }
+        }
+        assert!(coarse_taken > 0, "the coarse pass never answered");
+    }
+}
