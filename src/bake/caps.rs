@@ -170,6 +170,19 @@ impl Caps {
         self.fast.winding_number(p, stack)
     }
 
+    /// [`FastWinding::winding_number_about`] over the caps: comparisons with `level +- m`,
+    /// `m <= margin`, answer as [`Caps::winding_number`]'s would.
+    #[must_use]
+    pub fn winding_number_about(
+        &self,
+        p: Vec3,
+        level: f64,
+        margin: f64,
+        stack: &mut Vec<u32>,
+    ) -> f64 {
+        self.fast.winding_number_about(p, level, margin, stack)
+    }
+
     /// Exact winding number of the caps at `p`.
     #[must_use]
     pub fn winding_number_exact(&self, p: Vec3) -> f64 {

@@ -516,7 +516,9 @@ impl CapRegion {
             CapRegion::K(k) if bound < CAP_BOUND => k >= 1,
             CapRegion::K(k) => {
                 *evals += 1;
-                let w = k as f64 - caps.winding_number(p, stack);
+                // w = k - w_caps is compared with 0.5 +- CAP_MARGIN: w_caps with k - 0.5.
+                let level = k as f64 - 0.5;
+                let w = k as f64 - caps.winding_number_about(p, level, CAP_MARGIN, stack);
                 if (w - 0.5).abs() > CAP_MARGIN {
                     w > 0.5
                 } else {

@@ -343,9 +343,23 @@ impl FastWinding {
     /// nodes: 3.2 times less work on 2CylinderEngine.glb, 1.5 on the bunny.
     #[must_use]
     pub fn winding_number_for_side(&self, p: Vec3, margin: f64, stack: &mut Vec<u32>) -> f64 {
+        self.winding_number_about(p, 0.5, margin, stack)
+    }
+
+    /// [`FastWinding::winding_number_for_side`] about any `level`: the coarse estimate where it
+    /// is farther than [`COARSE_CLEAR`]` + margin` from `level`, else the full evaluation.
+    /// Comparisons with `level +- m`, `m <= margin`, answer as the full value's would.
+    #[must_use]
+    pub fn winding_number_about(
+        &self,
+        p: Vec3,
+        level: f64,
+        margin: f64,
+        stack: &mut Vec<u32>,
+    ) -> f64 {
         if self.beta > COARSE_BETA {
             let w = self.sum(p, COARSE_BETA * COARSE_BETA, stack);
-            if (w - 0.5).abs() > COARSE_CLEAR + margin {
+            if (w - level).abs() > COARSE_CLEAR + margin {
                 return w;
             }
         }

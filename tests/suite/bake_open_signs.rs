@@ -127,3 +127,70 @@ fn capped_signs_of_open_corpus_meshes_match_the_winding_number() {
         assert!(capped.contains(&name), "{name} was not capped: {capped:?}");
     }
 }
+
+/// The caps' coarse-then-full winding number (`Caps::winding_number_about`) answers every
+/// comparison with `level +- CAP_MARGIN`-sized margins as the full evaluation does, near the
+/// caps and away from them, and its coarse pass stays within half the clearance of the exact
+/// value.
+#[test]
+fn caps_winding_about_a_level_agrees_with_the_full_evaluation() {
+    use sdfbake::bake::caps::Caps;
+    use sdfbake::query::winding_number::{COARSE_BETA, COARSE_CLEAR};
+    use sdfbake::query::{FastWinding, MeshBvh};
+    let mut meshes = vec![
+        sdfbake::mesh::load(common::data_dir().join("bunny.obj"))
+            .unwrap()
+            .0,
+    ];
+    match common::corpus_dir() {
+        Some(dir) => {
+            for n in [
+                "stanford-bunny.obj",
+                "suzanne.obj",
+                "featuretype.obj",
+                "teapot.obj",
+            ] {
+                meshes.push(sdfbake::mesh::load(dir.join(n)).unwrap().0);
+            }
+        }
+        None => common::skip("caps of the open corpus meshes"),
+    }
+    let mut tested = 0;
+    for mesh in &meshes {
+        let Some(caps) = Caps::build(mesh) else {
+            continue;
+        };
+        tested += 1;
+        let cm = caps.mesh();
+        let mut coarse = FastWinding::build(&MeshBvh::build(cm));
+        coarse.beta = COARSE_BETA;
+        // Points around the caps: their corners jittered by up to 2% of the mesh's diagonal,
+        // and uniform ones in the mesh's box.
+        let reach = 0.02 * mesh.bounds().diagonal();
+        let mut r = common::Rng::new(57);
+        let b = mesh.bounds();
+        let mut pts: Vec<Vec3> = (0..2000)
+            .map(|i| {
+                let t = cm.triangle(i % cm.num_triangles());
+                t[i % 3] + r.v(reach)
+            })
+            .collect();
+        pts.extend((0..1000).map(|_| r.in_box(b)));
+        let mut stack = Vec::new();
+        for &p in &pts {
+            let exact = caps.winding_number_exact(p);
+            let err = (coarse.winding_number(p, &mut stack) - exact).abs();
+            assert!(err < 0.5 * COARSE_CLEAR, "coarse caps error {err} at {p}");
+            let full = caps.winding_number(p, &mut stack);
+            for k in [0.0f64, 1.0, 2.0] {
+                let level = k - 0.5;
+                let w = caps.winding_number_about(p, level, 0.05, &mut stack);
+                for m in [0.0, 0.05] {
+                    assert_eq!(w > level + m, full > level + m, "at {p}");
+                    assert_eq!(w < level - m, full < level - m, "at {p}");
+                }
+            }
+        }
+    }
+    assert!(tested > 0, "no mesh with caps");
+}
