@@ -66,10 +66,29 @@ fn dda_loop<G: MarchGrid + ?Sized>(
     let delta = Vec3::new(inv_abs(di.x), inv_abs(di.y), inv_abs(di.z));
     let mut t = t0;
     let mut steps = 0u32;
+    // Where the last jump started: it is checked where it lands.
+    let mut jumped_from: Option<f32> = None;
     'locate: loop {
         let p = oi + di * t;
         // Truncation is floor once clamped to >= 0 (and needs no libm call).
         let mut cell = p.max(Vec3::ZERO).as_ivec3().min(last);
+        // A jump is safe only where the field is the Lipschitz bound it claims. Across the sign
+        // jump over an open mesh's hole it is not (samples of +6 and -6 voxels side by side), and
+        // a jump can land beyond that surface. Landing at or beside a non-positive value, the
+        // span jumped over is walked cell by cell for its first crossing.
+        if let Some(from) = jumped_from.take() {
+            let landed_inside = match grid.cell_corners(cell.as_uvec3()) {
+                Some(c) => c.iter().any(|&v| v <= 0.0),
+                None => grid.sample_index(p) <= 0.0,
+            };
+            if landed_inside && let Some(r) = first_root_between(grid, oi, di, from, t) {
+                return Trace {
+                    kind: TraceKind::Hit,
+                    t: r,
+                    steps,
+                };
+            }
+        }
         // Parameter of the next cell face on each axis, measured from the origin so that it
         // does not drift with t.
         let mut next = Vec3::ZERO;
@@ -142,6 +161,7 @@ fn dda_loop<G: MarchGrid + ?Sized>(
                         value,
                         kind: StepKind::Jump { cell: cu, length },
                     });
+                    jumped_from = Some(t);
                     t += length;
                     if t >= t1 {
                         return Trace::miss(t1, steps);
@@ -173,6 +193,72 @@ fn dda_loop<G: MarchGrid + ?Sized>(
             }
         }
     }
+}
+
+/// The first zero crossing of `grid`'s trilinear interpolant along the index-space ray
+/// `oi + di t`, `t` in `(ta, tb]`: the cells in between, walked in order (Amanatides & Woo), each
+/// with a non-positive corner solved exactly ([`cubic_first_root`]). `None` when there is none.
+/// The sphere tracers' refinement of a step that landed inside, and the DDA's of a jump that did.
+pub(crate) fn first_root_between<G: MarchGrid + ?Sized>(
+    grid: &G,
+    oi: Vec3,
+    di: Vec3,
+    ta: f32,
+    tb: f32,
+) -> Option<f32> {
+    let spec = *grid.spec();
+    // (Written so that a NaN end returns None.)
+    if ta.partial_cmp(&tb) != Some(std::cmp::Ordering::Less)
+        || spec.dims.cmplt(UVec3::splat(2)).any()
+    {
+        return None;
+    }
+    let last = (spec.dims - UVec3::splat(2)).as_ivec3();
+    let step_dir = IVec3::new(sgn(di.x), sgn(di.y), sgn(di.z));
+    let delta = Vec3::new(inv_abs(di.x), inv_abs(di.y), inv_abs(di.z));
+    let mut cell = (oi + di * ta).max(Vec3::ZERO).as_ivec3().min(last);
+    let mut next = Vec3::ZERO;
+    for a in 0..3 {
+        next[a] = match step_dir[a] {
+            1 => (cell[a] as f32 + 1.0 - oi[a]) / di[a],
+            -1 => (cell[a] as f32 - oi[a]) / di[a],
+            _ => f32::INFINITY,
+        };
+    }
+    let mut t = ta;
+    // A segment crosses at most this many cells (plus slack for rounding at the faces).
+    let max_cells = (spec.dims.x + spec.dims.y + spec.dims.z) as usize + 3;
+    for _ in 0..max_cells {
+        let t_exit = next.min_element().min(tb).max(t);
+        if let Some(mut c) = grid.cell_corners(cell.as_uvec3())
+            && c.iter().any(|&v| v <= 0.0 || v.is_nan())
+        {
+            if c.iter().any(|v| !v.is_finite()) {
+                c = super::grid::finite_corners(c, spec.voxel_size);
+            }
+            let local = oi + di * t - cell.as_vec3();
+            if let Some(s) = cubic_first_root(&cell_cubic(&c, local, di), t_exit - t) {
+                return Some(t + s);
+            }
+        }
+        if t_exit >= tb {
+            return None;
+        }
+        t = t_exit;
+        let a = if next.x <= next.y && next.x <= next.z {
+            0
+        } else if next.y <= next.z {
+            1
+        } else {
+            2
+        };
+        cell[a] += step_dir[a];
+        next[a] += delta[a];
+        if cell[a] < 0 || cell[a] > last[a] {
+            return None;
+        }
+    }
+    None
 }
 
 #[inline]

@@ -67,12 +67,13 @@ impl BoundLoop for EnhancedLoop {
     fn run(
         self,
         bound: impl Fn(f32) -> f32,
+        refine: impl Fn(f32, f32) -> Option<f32>,
         t0: f32,
         t_end: f32,
         cfg: &MarchConfig,
         observe: impl FnMut(&Step),
     ) -> Trace {
-        enhanced_loop(bound, t0, t_end, cfg, observe)
+        enhanced_loop(bound, refine, t0, t_end, cfg, observe)
     }
 }
 
@@ -80,6 +81,7 @@ impl BoundLoop for EnhancedLoop {
 #[inline(always)]
 fn enhanced_loop(
     bound: impl Fn(f32) -> f32,
+    refine: impl Fn(f32, f32) -> Option<f32>,
     t0: f32,
     t_end: f32,
     cfg: &MarchConfig,
@@ -89,10 +91,33 @@ fn enhanced_loop(
     let mut t = t0;
     let mut prev_radius = 0.0f32;
     let mut step = 0.0f32;
+    // The last sample outside the surface, if the previous sample was one.
+    let mut outside_at: Option<f32> = None;
     for i in 0..cfg.max_steps {
         let d = bound(t);
         let radius = d.abs();
         let fail = omega > 1.0 && radius + prev_radius < step;
+        // Outside, then inside without a failed relaxation: the surface was crossed between the
+        // two samples, where the field is not the distance bound it claims (the sign jump over an
+        // open mesh's hole); the hit is the first crossing there (when the field can find it).
+        if !fail
+            && d < 0.0
+            && let Some(a) = outside_at
+            && let Some(r) = refine(a, t)
+        {
+            observe(&Step {
+                index: i,
+                t: r,
+                value: d,
+                kind: StepKind::Hit,
+            });
+            return Trace {
+                kind: TraceKind::Hit,
+                t: r,
+                steps: i,
+            };
+        }
+        outside_at = (!fail && d > 0.0).then_some(t);
         // A ray that starts inside hits at once (the seed's rule `d < eps`); later, a point
         // within eps on either side of the surface is a hit (an undetected overshoot, possible
         // only when the spheres exactly touch, leaves d < 0 and the next step goes back).

@@ -368,9 +368,13 @@ pub fn ray_box(ray: &Ray, b: &Aabb) -> Option<(f32, f32)> {
 /// A marching loop over a distance bound `bound(t)` on `[t0, t_end]` (plain or enhanced sphere
 /// tracing), so that the field and grid set-up around it is written once.
 pub(crate) trait BoundLoop: Copy {
+    /// `refine(a, b)`: the first zero crossing of the field in `(a, b]`, where the loop stepped
+    /// from a point outside (`a`) to one inside (`b`) without stopping; `None` leaves the hit at
+    /// `b`.
     fn run(
         self,
         bound: impl Fn(f32) -> f32,
+        refine: impl Fn(f32, f32) -> Option<f32>,
         t0: f32,
         t_end: f32,
         cfg: &MarchConfig,
@@ -394,6 +398,7 @@ pub(crate) fn trace_field<S: Sdf + ?Sized, L: BoundLoop>(
     let inv_l = inv_lipschitz(field.lipschitz());
     lp.run(
         |t| field.distance(ray.at(t)) * inv_l,
+        |_, _| None,
         t0,
         t_end,
         cfg,
@@ -436,6 +441,7 @@ fn trace_grid_impl<G: MarchGrid + ?Sized, L: BoundLoop>(
     let di = ray.dir / spec.voxel_size;
     lp.run(
         |t| grid.sample_index(oi + di * t) * inv_l,
+        |a, b| dda::first_root_between(grid, oi, di, a, b),
         t0,
         t_end,
         cfg,

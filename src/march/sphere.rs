@@ -62,12 +62,13 @@ impl BoundLoop for SphereLoop {
     fn run(
         self,
         bound: impl Fn(f32) -> f32,
+        refine: impl Fn(f32, f32) -> Option<f32>,
         t0: f32,
         t_end: f32,
         cfg: &MarchConfig,
         observe: impl FnMut(&Step),
     ) -> Trace {
-        sphere_loop(bound, t0, t_end, cfg, observe)
+        sphere_loop(bound, refine, t0, t_end, cfg, observe)
     }
 }
 
@@ -75,15 +76,26 @@ impl BoundLoop for SphereLoop {
 #[inline(always)]
 fn sphere_loop(
     bound: impl Fn(f32) -> f32,
+    refine: impl Fn(f32, f32) -> Option<f32>,
     t0: f32,
     t_end: f32,
     cfg: &MarchConfig,
     mut observe: impl FnMut(&Step),
 ) -> Trace {
     let mut t = t0;
+    // Where the previous sample was (outside: the loop did not stop there).
+    let mut prev_t = t0;
     for i in 0..cfg.max_steps {
         let d = bound(t);
         if d < cfg.eps_at(t) {
+            // A step from outside that lands inside crossed the surface between the two
+            // samples, where the field is not the distance bound it claims (the sign jump over
+            // an open mesh's hole): the hit is the first crossing, not wherever the step landed.
+            let t = if d < 0.0 && i > 0 {
+                refine(prev_t, t).unwrap_or(t)
+            } else {
+                t
+            };
             observe(&Step {
                 index: i,
                 t,
@@ -102,6 +114,7 @@ fn sphere_loop(
             value: d,
             kind: StepKind::Advance { length: d },
         });
+        prev_t = t;
         t += d;
         if t > t_end {
             return Trace::miss(t, i + 1);

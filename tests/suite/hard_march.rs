@@ -456,3 +456,41 @@ fn a_grid_with_infinite_far_samples_renders_like_the_finite_grid() {
         }
     }
 }
+
+/// The sign jump over an open mesh's hole: samples of +6 and -6 voxels side by side, where the
+/// field is no distance bound at all. A step or a jump from outside can land far beyond that
+/// surface; every marcher must report its first crossing (x = 20.5 here, where the
+/// interpolant is zero), the same wherever the ray starts and on the band grid of the same
+/// samples, not wherever its last step happened to land.
+#[test]
+fn a_sign_jump_is_hit_at_its_crossing_whatever_the_steps() {
+    use sdfbake::grid::sparse::SparseGrid;
+    let spec = GridSpec::new(Vec3::ZERO, 1.0, UVec3::new(40, 8, 8)).unwrap();
+    let values = (0..spec.num_samples() as usize)
+        .map(|s| if spec.coords(s).x <= 20 { 6.0 } else { -6.0 })
+        .collect();
+    let dense = DenseGrid::new(spec, values).unwrap();
+    let band = SparseGrid::from_dense(&dense, 3.0).unwrap();
+    let cfg = MarchConfig::default();
+    for x0 in [0.5f32, 1.0, 1.3, 2.7, 4.1, 9.9] {
+        let ray = Ray::new(Vec3::new(x0, 3.5, 3.25), Vec3::X).unwrap();
+        let dense_traces = [
+            sphere_trace_grid(&dense, &ray, &cfg),
+            enhanced_sphere_trace_grid(&dense, &ray, &cfg),
+            dda_march(&dense, &ray, &cfg),
+        ];
+        let band_traces = [
+            sphere_trace_grid(&band, &ray, &cfg),
+            enhanced_sphere_trace_grid(&band, &ray, &cfg),
+            dda_march(&band, &ray, &cfg),
+        ];
+        for (m, tr) in dense_traces.iter().chain(&band_traces).enumerate() {
+            assert_eq!(tr.kind, TraceKind::Hit, "marcher {m} from x = {x0}: {tr:?}");
+            let x = x0 + tr.t;
+            assert!(
+                (x - 20.5).abs() < 1e-3,
+                "marcher {m} from x = {x0}: hit at x = {x}"
+            );
+        }
+    }
+}
