@@ -126,9 +126,12 @@ pub fn query(mesh: &TriMesh, points: &[glam::Vec3], sign: SignMethod) -> Result<
             points[i]
         )));
     }
-    let sdf = MeshSdf::new(mesh, sign);
     let mut out = vec![0.0f32; points.len()];
-    sdf.query_batch(points, &mut out, None);
+    let options = query::SignOptions {
+        method: sign,
+        ..Default::default()
+    };
+    MeshSdf::prepare_and_query(mesh, options, points, &mut out, None);
     Ok(out)
 }
 

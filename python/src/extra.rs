@@ -17,7 +17,7 @@ use sdfbake::measure::reference::{self, Reference};
 use sdfbake::measure::rng::SplitMix64;
 use sdfbake::measure::{ErrorConfig, grid_error, measure_box};
 use sdfbake::mesh::{LoadReport, Topology};
-use sdfbake::query::{MeshSdf, SignMethod};
+use sdfbake::query::{MeshSdf, SignMethod, SignOptions};
 use sdfbake::render::{self, Aov, Camera, Field, ShadeConfig, Shadows};
 use sdfbake::sdf::scenes::SceneView;
 use sdfbake::{Aabb, Error, TriMesh};
@@ -163,9 +163,12 @@ fn sample_near_surface<'py>(
     }
     let (pts, d) = py.allow_threads(|| {
         let pts = near_surface_points(tm, n, &sigmas, uniform_fraction, seed);
-        let sdf = MeshSdf::new(tm, method);
         let mut d = vec![0.0f32; pts.len()];
-        sdf.query_batch(&pts, &mut d, None);
+        let options = SignOptions {
+            method,
+            ..Default::default()
+        };
+        MeshSdf::prepare_and_query(tm, options, &pts, &mut d, None);
         (pts, d)
     });
     let flat: Vec<f32> = pts.iter().flat_map(|p| p.to_array()).collect();

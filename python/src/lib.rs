@@ -21,7 +21,7 @@ use rayon::prelude::*;
 
 use sdfbake::grid::io::{GridFormat, GridMeta, ValueType};
 use sdfbake::mesh::LoadReport;
-use sdfbake::query::{MeshClosest, MeshSdf, QueryScratch, SignMethod};
+use sdfbake::query::{MeshClosest, MeshSdf, QueryScratch, SignMethod, SignOptions};
 use sdfbake::{BakeOptions, Error, GridSize, TriMesh};
 
 /// The library's error as the Python exception a user expects: file problems are `OSError`
@@ -500,10 +500,14 @@ fn query<'py>(
     check_finite(&pts, "query point")?;
     let tm: &TriMesh = &mesh.get().mesh;
     let (d, cps, w) = py.allow_threads(|| {
-        let sdf = MeshSdf::new(tm, method);
         let mut d = vec![0.0f32; pts.len()];
         let mut w = winding.then(|| vec![0.0f32; pts.len()]);
-        sdf.query_batch(&pts, &mut d, w.as_deref_mut());
+        // One batch: its distances are computed beside the winding tree's build.
+        let options = SignOptions {
+            method,
+            ..Default::default()
+        };
+        let sdf = MeshSdf::prepare_and_query(tm, options, &pts, &mut d, w.as_deref_mut());
         let cps: Option<Vec<MeshClosest>> = closest.then(|| {
             pts.par_chunks(1024)
                 .flat_map_iter(|c| {

@@ -291,17 +291,26 @@ impl MeshSdf {
         };
         // The winding tree of a mesh with long triangles is its own (cut) tree: built beside
         // the mesh tree. Otherwise it is the mesh tree's.
-        let corners: Vec<[Vec3; 3]> = (0..mesh.num_triangles())
-            .map(|t| mesh.triangle(t))
-            .collect();
+        let corners = triangle_corners(&mesh);
         let (bvh, cut) = rayon::join(
             || MeshBvh::over_corners(&corners),
             || FastWinding::build_cut(&corners),
         );
         let packed = bvh.packed_triangles();
         let fast = cut.unwrap_or_else(|| FastWinding::over_mesh_tree(&bvh));
-        let pseudo =
-            (options.method == SignMethod::PseudoNormal).then(|| PseudoNormals::build(&mesh));
+        MeshSdf::assemble(mesh, orient, bvh, packed, fast, options.method)
+    }
+
+    /// The field from its parts (the pseudo-normals and topology are computed here).
+    fn assemble(
+        mesh: TriMesh,
+        orient: OrientReport,
+        bvh: MeshBvh,
+        packed: Vec<PackedTri>,
+        fast: FastWinding,
+        method: SignMethod,
+    ) -> MeshSdf {
+        let pseudo = (method == SignMethod::PseudoNormal).then(|| PseudoNormals::build(&mesh));
         let topology = Topology::compute(&mesh);
         let bounds = mesh.bounds();
         MeshSdf {
@@ -310,7 +319,7 @@ impl MeshSdf {
             packed,
             fast,
             pseudo,
-            method: options.method,
+            method,
             orient,
             topology,
             bounds,
@@ -554,12 +563,7 @@ impl MeshSdf {
     /// Signed distances (and, if asked, winding numbers: exact for [`SignMethod::Winding`], fast
     /// otherwise) for many points, in parallel. Points are processed in Morton order in packets
     /// of 16 for coherence; results come back in input order. Non-finite points give NaN.
-    pub fn query_batch(
-        &self,
-        points: &[Vec3],
-        distances: &mut [f32],
-        mut winding: Option<&mut [f32]>,
-    ) {
+    pub fn query_batch(&self, points: &[Vec3], distances: &mut [f32], winding: Option<&mut [f32]>) {
         assert_eq!(
             points.len(),
             distances.len(),
@@ -572,73 +576,84 @@ impl MeshSdf {
                 "query_batch: winding length mismatch"
             );
         }
-        let want_w = winding.is_some();
         let order = morton_order(
             points,
             self.bounds.padded(self.bounds.diagonal() * 0.5 + 1e-30),
         );
+        let blocks = distance_blocks(&self.bvh, &self.packed, self.bounds, points, &order);
+        self.sign_blocks(points, blocks, distances, winding);
+    }
+
+    /// [`MeshSdf::with_options`] then [`MeshSdf::query_batch`] on `points`, with the same
+    /// results, but the batch's distance pass (which needs only the mesh tree) runs beside the
+    /// build of the winding tree: a one-shot query (Python's `sdfbake.query`) waits for the
+    /// longer of the two instead of their sum. Returns the prepared field for further queries.
+    pub fn prepare_and_query(
+        mesh: &TriMesh,
+        options: SignOptions,
+        points: &[Vec3],
+        distances: &mut [f32],
+        winding: Option<&mut [f32]>,
+    ) -> MeshSdf {
+        assert_eq!(
+            points.len(),
+            distances.len(),
+            "query_batch: length mismatch"
+        );
+        if let Some(w) = winding.as_deref() {
+            assert_eq!(
+                points.len(),
+                w.len(),
+                "query_batch: winding length mismatch"
+            );
+        }
+        let (mesh, orient) = if options.repair_orientation {
+            orient_outward(mesh)
+        } else {
+            (mesh.clone(), OrientReport::default())
+        };
+        let corners = triangle_corners(&mesh);
+        let bounds = mesh.bounds();
+        let order = morton_order(points, bounds.padded(bounds.diagonal() * 0.5 + 1e-30));
+        let ((bvh, packed, blocks), cut) = rayon::join(
+            || {
+                let bvh = MeshBvh::over_corners(&corners);
+                let packed = bvh.packed_triangles();
+                let blocks = distance_blocks(&bvh, &packed, bounds, points, &order);
+                (bvh, packed, blocks)
+            },
+            || FastWinding::build_cut(&corners),
+        );
+        let fast = cut.unwrap_or_else(|| FastWinding::over_mesh_tree(&bvh));
+        let sdf = MeshSdf::assemble(mesh, orient, bvh, packed, fast, options.method);
+        sdf.sign_blocks(points, blocks, distances, winding);
+        sdf
+    }
+
+    /// The signs of a batch's distance blocks ([`distance_blocks`]), written in input order.
+    fn sign_blocks(
+        &self,
+        points: &[Vec3],
+        mut blocks: Vec<DistanceBlock>,
+        distances: &mut [f32],
+        mut winding: Option<&mut [f32]>,
+    ) {
+        let want_w = winding.is_some();
         // On a closed mesh the winding number is an integer that changes only where the surface
         // is crossed: along the Morton order each point's value is its predecessor's plus the
         // signed crossings of the short segment between them (watertight, so exact), with a
         // full evaluation to anchor every run and to check it.
         let propagate = self.is_closed()
             && matches!(self.method, SignMethod::Winding | SignMethod::FastWinding);
-        const BLOCK: usize = 1024;
-        let results: Vec<Vec<(u32, f32, f32)>> = order
-            .par_chunks(BLOCK)
-            .map(|block| {
-                let mut ps = PacketScratch::default();
+        let results: Vec<Vec<(u32, f32, f32)>> = blocks
+            .par_iter_mut()
+            .map(|(out, closest)| {
                 let mut stack = Vec::new();
-                let mut out: Vec<(u32, f32, f32)> = Vec::with_capacity(block.len());
-                let mut closest: Vec<Option<MeshClosest>> = Vec::with_capacity(block.len());
-                for chunk in block.chunks(LANES) {
-                    let mut lanes = [Vec3::ZERO; LANES];
-                    for (l, &i) in chunk.iter().enumerate() {
-                        let p = points[i as usize];
-                        lanes[l] = if p.is_finite() { p } else { self.bounds.min };
-                    }
-                    for l in chunk.len()..LANES {
-                        lanes[l] = lanes[0];
-                    }
-                    let pk = self.bvh.closest_packet(
-                        &self.packed,
-                        &PointPacket::from_points(&lanes),
-                        &[],
-                        &mut ps,
-                    );
-                    for (l, &i) in chunk.iter().enumerate() {
-                        let p = points[i as usize];
-                        if !p.is_finite() {
-                            out.push((i, f32::NAN, f32::NAN));
-                            closest.push(None);
-                            continue;
-                        }
-                        let (mc, d) = match pk.tree_triangle[l] {
-                            // Squared distances overflowed: nothing was closer than infinity.
-                            u32::MAX => {
-                                let mc = self.bvh.closest_point_far(p);
-                                (mc, mc.distance_from(p))
-                            }
-                            t => {
-                                let [a, b, c] = self.bvh.tris[t as usize];
-                                let tc = closest_point_triangle(p, a, b, c);
-                                let mc = MeshClosest {
-                                    point: tc.point,
-                                    distance_squared: tc.distance_squared,
-                                    triangle: self.bvh.tri_ids[t as usize],
-                                    feature: tc.feature,
-                                };
-                                (mc, pk.distance_squared[l].sqrt())
-                            }
-                        };
-                        closest.push(Some(mc));
-                        out.push((i, d, 0.0));
-                    }
-                }
+                let mut out = std::mem::take(out);
                 if propagate {
                     self.sign_by_propagation(points, &mut out, &mut stack);
                 } else {
-                    for (o, c) in out.iter_mut().zip(&closest) {
+                    for (o, c) in out.iter_mut().zip(closest.iter()) {
                         let Some(mc) = c else { continue };
                         let p = points[o.0 as usize];
                         let (inside, w) = match self.method {
@@ -682,6 +697,80 @@ impl MeshSdf {
             }
         }
     }
+}
+
+/// One block of a batch in Morton order: `(input index, unsigned distance, 0)` per point and
+/// its closest point (`None` for a non-finite point, whose distance is NaN).
+type DistanceBlock = (Vec<(u32, f32, f32)>, Vec<Option<MeshClosest>>);
+
+/// Points per block of a batch.
+const BLOCK: usize = 1024;
+
+/// The exact unsigned distances of `points` in Morton `order`, in blocks of [`BLOCK`], in
+/// parallel (packets of 16 points).
+fn distance_blocks(
+    bvh: &MeshBvh,
+    packed: &[PackedTri],
+    bounds: Aabb,
+    points: &[Vec3],
+    order: &[u32],
+) -> Vec<DistanceBlock> {
+    order
+        .par_chunks(BLOCK)
+        .map(|block| {
+            let mut ps = PacketScratch::default();
+            let mut out: Vec<(u32, f32, f32)> = Vec::with_capacity(block.len());
+            let mut closest: Vec<Option<MeshClosest>> = Vec::with_capacity(block.len());
+            for chunk in block.chunks(LANES) {
+                let mut lanes = [Vec3::ZERO; LANES];
+                for (l, &i) in chunk.iter().enumerate() {
+                    let p = points[i as usize];
+                    lanes[l] = if p.is_finite() { p } else { bounds.min };
+                }
+                for l in chunk.len()..LANES {
+                    lanes[l] = lanes[0];
+                }
+                let pk =
+                    bvh.closest_packet(packed, &PointPacket::from_points(&lanes), &[], &mut ps);
+                for (l, &i) in chunk.iter().enumerate() {
+                    let p = points[i as usize];
+                    if !p.is_finite() {
+                        out.push((i, f32::NAN, f32::NAN));
+                        closest.push(None);
+                        continue;
+                    }
+                    let (mc, d) = match pk.tree_triangle[l] {
+                        // Squared distances overflowed: nothing was closer than infinity.
+                        u32::MAX => {
+                            let mc = bvh.closest_point_far(p);
+                            (mc, mc.distance_from(p))
+                        }
+                        t => {
+                            let [a, b, c] = bvh.tris[t as usize];
+                            let tc = closest_point_triangle(p, a, b, c);
+                            let mc = MeshClosest {
+                                point: tc.point,
+                                distance_squared: tc.distance_squared,
+                                triangle: bvh.tri_ids[t as usize],
+                                feature: tc.feature,
+                            };
+                            (mc, pk.distance_squared[l].sqrt())
+                        }
+                    };
+                    closest.push(Some(mc));
+                    out.push((i, d, 0.0));
+                }
+            }
+            (out, closest)
+        })
+        .collect()
+}
+
+/// The corners of every triangle of `mesh`, in order.
+fn triangle_corners(mesh: &TriMesh) -> Vec<[Vec3; 3]> {
+    (0..mesh.num_triangles())
+        .map(|t| mesh.triangle(t))
+        .collect()
 }
 
 /// Points between two full winding-number evaluations when propagating along a run.

@@ -275,3 +275,47 @@ fn winding_for_side_agrees_with_the_fast_winding_number_about_one_half() {
         assert!(coarse_taken > 0, "the coarse pass never answered");
     }
 }
+
+/// `MeshSdf::prepare_and_query` (distances beside the winding tree's build) gives the very
+/// bits of `MeshSdf::new` then `query_batch`, distances and winding numbers, on a closed, an
+/// open and a CAD mesh with cut triangles.
+#[test]
+fn prepare_and_query_equals_new_then_query_batch() {
+    use sdfbake::query::SignOptions;
+    let mut meshes: Vec<TriMesh> = ["bunny.obj", "torus.obj", "scene.gltf"]
+        .iter()
+        .map(|n| sdfbake::mesh::load(common::data_dir().join(n)).unwrap().0)
+        .collect();
+    match common::corpus_dir() {
+        Some(dir) => meshes.push(
+            sdfbake::mesh::load(dir.join("2CylinderEngine.glb"))
+                .unwrap()
+                .0,
+        ),
+        None => common::skip("prepare_and_query on 2CylinderEngine.glb"),
+    }
+    for mesh in &meshes {
+        let mut pts = near_and_far_points(mesh, 5000, 47);
+        pts.push(Vec3::NAN);
+        // (The exact winding number only where it is cheap.)
+        let methods: &[SignMethod] = if mesh.num_triangles() > 20_000 {
+            &[SignMethod::FastWinding]
+        } else {
+            &[SignMethod::FastWinding, SignMethod::Winding]
+        };
+        for &method in methods {
+            let sdf = MeshSdf::new(mesh, method);
+            let (mut d0, mut w0) = (vec![0.0f32; pts.len()], vec![0.0f32; pts.len()]);
+            sdf.query_batch(&pts, &mut d0, Some(&mut w0));
+            let (mut d1, mut w1) = (vec![0.0f32; pts.len()], vec![0.0f32; pts.len()]);
+            let options = SignOptions {
+                method,
+                ..Default::default()
+            };
+            MeshSdf::prepare_and_query(mesh, options, &pts, &mut d1, Some(&mut w1));
+            let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&d0), bits(&d1), "{method:?}");
+            assert_eq!(bits(&w0), bits(&w1), "{method:?}");
+        }
+    }
+}
