@@ -195,6 +195,91 @@ fn dda_loop<G: MarchGrid + ?Sized>(
     }
 }
 
+/// What [`walk_near`] found.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum NearWalk {
+    /// The first point under the threshold, after `steps` steps in all.
+    Hit { t: f32, steps: u32 },
+    /// No such point before a cell all above `near`, entered at `t`: marching goes on from there.
+    Leave { t: f32, steps: u32 },
+    /// The ray left the grid (or reached its end) first.
+    Miss { t: f32, steps: u32 },
+    /// Out of steps at `t`.
+    Capped { t: f32 },
+}
+
+/// The sphere tracers' walk near a surface: from `t` (where the field is under `near`, in the
+/// field's units) the cells along the index-space ray `oi + di t` in order (Amanatides & Woo),
+/// each solved exactly ([`cubic_first_root`] of the interpolant less `level(t)`) for the first
+/// point where the interpolant drops to the hit threshold `level`. Stops at a cell whose
+/// corners are all above `near` (or a cell with nothing stored: outside a band), at the end
+/// of the ray, or after `max_steps` steps in all, one per cell, counting from `steps`.
+pub(crate) fn walk_near<G: MarchGrid + ?Sized>(
+    grid: &G,
+    (oi, di): (Vec3, Vec3),
+    (t_start, t_end): (f32, f32),
+    near: f32,
+    level: impl Fn(f32) -> f32,
+    (mut steps, max_steps): (u32, u32),
+) -> NearWalk {
+    let spec = *grid.spec();
+    if spec.dims.cmplt(UVec3::splat(2)).any() {
+        return NearWalk::Miss { t: t_end, steps };
+    }
+    let last = (spec.dims - UVec3::splat(2)).as_ivec3();
+    let step_dir = IVec3::new(sgn(di.x), sgn(di.y), sgn(di.z));
+    let delta = Vec3::new(inv_abs(di.x), inv_abs(di.y), inv_abs(di.z));
+    let mut cell = (oi + di * t_start).max(Vec3::ZERO).as_ivec3().min(last);
+    let mut next = Vec3::ZERO;
+    for a in 0..3 {
+        next[a] = match step_dir[a] {
+            1 => (cell[a] as f32 + 1.0 - oi[a]) / di[a],
+            -1 => (cell[a] as f32 - oi[a]) / di[a],
+            _ => f32::INFINITY,
+        };
+    }
+    let mut t = t_start;
+    loop {
+        if steps >= max_steps {
+            return NearWalk::Capped { t };
+        }
+        steps += 1;
+        let t_exit = next.min_element().min(t_end).max(t);
+        let Some(mut c) = grid.cell_corners(cell.as_uvec3()) else {
+            return NearWalk::Leave { t, steps };
+        };
+        if c.iter().any(|v| !v.is_finite()) {
+            c = super::grid::finite_corners(c, spec.voxel_size);
+        }
+        let lo = c.iter().copied().fold(f32::INFINITY, f32::min);
+        // (The first cell is always solved: the walk starts under `near`.)
+        if lo > near && t > t_start {
+            return NearWalk::Leave { t, steps };
+        }
+        let mut p = cell_cubic(&c, oi + di * t - cell.as_vec3(), di);
+        p[0] -= f64::from(level(t));
+        if let Some(s) = cubic_first_root(&p, t_exit - t) {
+            return NearWalk::Hit { t: t + s, steps };
+        }
+        if t_exit >= t_end {
+            return NearWalk::Miss { t: t_end, steps };
+        }
+        t = t_exit;
+        let a = if next.x <= next.y && next.x <= next.z {
+            0
+        } else if next.y <= next.z {
+            1
+        } else {
+            2
+        };
+        cell[a] += step_dir[a];
+        next[a] += delta[a];
+        if cell[a] < 0 || cell[a] > last[a] {
+            return NearWalk::Miss { t, steps };
+        }
+    }
+}
+
 /// The first zero crossing of `grid`'s trilinear interpolant along the index-space ray
 /// `oi + di t`, `t` in `(ta, tb]`: the cells in between, walked in order (Amanatides & Woo), each
 /// with a non-positive corner solved exactly ([`cubic_first_root`]). `None` when there is none.

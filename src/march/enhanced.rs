@@ -1,6 +1,7 @@
 //! Enhanced sphere tracing: over-relaxed steps with rollback (B. Keinert, H. Schäfer, J. Korndörfer,
 //! U. Ganse, M. Stamminger, "Enhanced Sphere Tracing", STAG 2014, Algorithm 1).
 
+use super::dda::NearWalk;
 use super::{
     BoundLoop, MarchConfig, MarchGrid, Ray, Step, StepKind, Trace, TraceKind, trace_field,
     trace_grid,
@@ -68,12 +69,12 @@ impl BoundLoop for EnhancedLoop {
         self,
         bound: impl Fn(f32) -> f32,
         refine: impl Fn(f32, f32) -> Option<f32>,
-        t0: f32,
-        t_end: f32,
+        walk: impl Fn(f32, f32, u32) -> Option<NearWalk>,
+        (t0, t_end): (f32, f32),
         cfg: &MarchConfig,
         observe: impl FnMut(&Step),
     ) -> Trace {
-        enhanced_loop(bound, refine, t0, t_end, cfg, observe)
+        enhanced_loop(bound, refine, walk, t0, t_end, cfg, observe)
     }
 }
 
@@ -82,6 +83,7 @@ impl BoundLoop for EnhancedLoop {
 fn enhanced_loop(
     bound: impl Fn(f32) -> f32,
     refine: impl Fn(f32, f32) -> Option<f32>,
+    walk: impl Fn(f32, f32, u32) -> Option<NearWalk>,
     t0: f32,
     t_end: f32,
     cfg: &MarchConfig,
@@ -93,7 +95,8 @@ fn enhanced_loop(
     let mut step = 0.0f32;
     // The last sample outside the surface, if the previous sample was one.
     let mut outside_at: Option<f32> = None;
-    for i in 0..cfg.max_steps {
+    let mut i = 0;
+    while i < cfg.max_steps {
         let d = bound(t);
         let radius = d.abs();
         let fail = omega > 1.0 && radius + prev_radius < step;
@@ -118,6 +121,47 @@ fn enhanced_loop(
             };
         }
         outside_at = (!fail && d > 0.0).then_some(t);
+        // Near the surface a grid walks its cells (see the sphere loop).
+        if !fail
+            && d >= cfg.eps_at(t)
+            && let Some(w) = walk(t, d, i)
+        {
+            match w {
+                NearWalk::Hit { t, steps } => {
+                    observe(&Step {
+                        index: i,
+                        t,
+                        value: d,
+                        kind: StepKind::Hit,
+                    });
+                    return Trace {
+                        kind: TraceKind::Hit,
+                        t,
+                        steps,
+                    };
+                }
+                NearWalk::Leave { t: left, steps } => {
+                    observe(&Step {
+                        index: i,
+                        t,
+                        value: d,
+                        kind: StepKind::Advance { length: left - t },
+                    });
+                    // A fresh start: no sphere behind to overlap.
+                    (t, i, prev_radius, step) = (left, steps, 0.0, 0.0);
+                    outside_at = Some(left);
+                    continue;
+                }
+                NearWalk::Miss { t, steps } => return Trace::miss(t, steps),
+                NearWalk::Capped { t } => {
+                    return Trace {
+                        kind: TraceKind::Capped,
+                        t,
+                        steps: cfg.max_steps,
+                    };
+                }
+            }
+        }
         // A ray that starts inside hits at once (the seed's rule `d < eps`); later, a point
         // within eps on either side of the surface is a hit (an undetected overshoot, possible
         // only when the spheres exactly touch, leaves d < 0 and the next step goes back).
@@ -158,8 +202,9 @@ fn enhanced_loop(
             },
         });
         t += step;
+        i += 1;
         if t > t_end {
-            return Trace::miss(t, i + 1);
+            return Trace::miss(t, i);
         }
     }
     Trace {

@@ -370,13 +370,14 @@ pub fn ray_box(ray: &Ray, b: &Aabb) -> Option<(f32, f32)> {
 pub(crate) trait BoundLoop: Copy {
     /// `refine(a, b)`: the first zero crossing of the field in `(a, b]`, where the loop stepped
     /// from a point outside (`a`) to one inside (`b`) without stopping; `None` leaves the hit at
-    /// `b`.
+    /// `b`. `walk(t, d, steps)`: at a sample `t` of bound `d` that did not stop the loop, after
+    /// `steps` steps, `Some` takes over near the surface ([`dda::walk_near`]), `None` steps on.
     fn run(
         self,
         bound: impl Fn(f32) -> f32,
         refine: impl Fn(f32, f32) -> Option<f32>,
-        t0: f32,
-        t_end: f32,
+        walk: impl Fn(f32, f32, u32) -> Option<dda::NearWalk>,
+        span: (f32, f32),
         cfg: &MarchConfig,
         observe: impl FnMut(&Step),
     ) -> Trace;
@@ -399,8 +400,8 @@ pub(crate) fn trace_field<S: Sdf + ?Sized, L: BoundLoop>(
     lp.run(
         |t| field.distance(ray.at(t)) * inv_l,
         |_, _| None,
-        t0,
-        t_end,
+        |_, _, _| None,
+        (t0, t_end),
         cfg,
         observe,
     )
@@ -439,11 +440,27 @@ fn trace_grid_impl<G: MarchGrid + ?Sized, L: BoundLoop>(
     let spec = grid.spec();
     let oi = spec.to_index_space(ray.origin);
     let di = ray.dir / spec.voxel_size;
+    let near = spec.voxel_size;
     lp.run(
         |t| grid.sample_index(oi + di * t) * inv_l,
         |a, b| dda::first_root_between(grid, oi, di, a, b),
-        t0,
-        t_end,
+        // Within a voxel of the surface the cells are walked for the first point under the
+        // threshold: where a step happens to land decides nothing (a sheet thinner than a
+        // voxel, whose interpolant dips towards zero without crossing it, is hit or missed the
+        // same way from any start, and by a band grid as by the dense one).
+        |t, d, steps| {
+            (d < near * inv_l).then(|| {
+                dda::walk_near(
+                    grid,
+                    (oi, di),
+                    (t, t_end),
+                    near,
+                    |t| cfg.eps_at(t) / inv_l,
+                    (steps, cfg.max_steps),
+                )
+            })
+        },
+        (t0, t_end),
         cfg,
         observe,
     )

@@ -2,6 +2,7 @@
 //! tracing of implicit surfaces", The Visual Computer 12, 1996): step by the distance bound
 //! until it drops below epsilon.
 
+use super::dda::NearWalk;
 use super::{
     BoundLoop, MarchConfig, MarchGrid, Ray, Step, StepKind, Trace, TraceKind, trace_field,
     trace_grid,
@@ -39,11 +40,18 @@ pub fn sphere_trace_grid<G: MarchGrid + ?Sized>(grid: &G, ray: &Ray, cfg: &March
     sphere_trace_grid_observed(grid, ray, cfg, |_| {})
 }
 
-/// Sphere tracing specialised for grids: the same loop as [`sphere_trace_observed`] on the
-/// same field (the grid's trilinear interpolant, stepping by `f / sqrt 3`, see [`MarchGrid`]),
-/// but the ray is clipped to the sample box once and each step samples in index space
+/// Sphere tracing specialised for grids: the loop of [`sphere_trace_observed`] on the same
+/// field (the grid's trilinear interpolant, stepping by `f / sqrt 3`, see [`MarchGrid`]), but
+/// the ray is clipped to the sample box once and each step samples in index space
 /// ([`MarchGrid::sample_index`]), without the world-space box test. Outside the box a grid's
 /// field is only its lower bound, and the surface is inside, so nothing is lost.
+///
+/// Two things make the answer independent of where the steps land, so that a band grid and the
+/// dense grid of the same samples (which step differently away from the surface) hit the same
+/// point: within a voxel of the surface the cells are walked in order and solved exactly for
+/// the first point under the threshold (one step per cell, reported to `observe` as one
+/// advance over the walk); and a step that lands inside is refined to the first crossing
+/// between it and the step before.
 pub fn sphere_trace_grid_observed<G: MarchGrid + ?Sized>(
     grid: &G,
     ray: &Ray,
@@ -63,12 +71,12 @@ impl BoundLoop for SphereLoop {
         self,
         bound: impl Fn(f32) -> f32,
         refine: impl Fn(f32, f32) -> Option<f32>,
-        t0: f32,
-        t_end: f32,
+        walk: impl Fn(f32, f32, u32) -> Option<NearWalk>,
+        (t0, t_end): (f32, f32),
         cfg: &MarchConfig,
         observe: impl FnMut(&Step),
     ) -> Trace {
-        sphere_loop(bound, refine, t0, t_end, cfg, observe)
+        sphere_loop(bound, refine, walk, t0, t_end, cfg, observe)
     }
 }
 
@@ -77,6 +85,7 @@ impl BoundLoop for SphereLoop {
 fn sphere_loop(
     bound: impl Fn(f32) -> f32,
     refine: impl Fn(f32, f32) -> Option<f32>,
+    walk: impl Fn(f32, f32, u32) -> Option<NearWalk>,
     t0: f32,
     t_end: f32,
     cfg: &MarchConfig,
@@ -85,7 +94,8 @@ fn sphere_loop(
     let mut t = t0;
     // Where the previous sample was (outside: the loop did not stop there).
     let mut prev_t = t0;
-    for i in 0..cfg.max_steps {
+    let mut i = 0;
+    while i < cfg.max_steps {
         let d = bound(t);
         if d < cfg.eps_at(t) {
             // A step from outside that lands inside crossed the surface between the two
@@ -108,6 +118,41 @@ fn sphere_loop(
                 steps: i,
             };
         }
+        if let Some(w) = walk(t, d, i) {
+            match w {
+                NearWalk::Hit { t, steps } => {
+                    observe(&Step {
+                        index: i,
+                        t,
+                        value: d,
+                        kind: StepKind::Hit,
+                    });
+                    return Trace {
+                        kind: TraceKind::Hit,
+                        t,
+                        steps,
+                    };
+                }
+                NearWalk::Leave { t: left, steps } => {
+                    observe(&Step {
+                        index: i,
+                        t,
+                        value: d,
+                        kind: StepKind::Advance { length: left - t },
+                    });
+                    (prev_t, t, i) = (left, left, steps);
+                    continue;
+                }
+                NearWalk::Miss { t, steps } => return Trace::miss(t, steps),
+                NearWalk::Capped { t } => {
+                    return Trace {
+                        kind: TraceKind::Capped,
+                        t,
+                        steps: cfg.max_steps,
+                    };
+                }
+            }
+        }
         observe(&Step {
             index: i,
             t,
@@ -116,8 +161,9 @@ fn sphere_loop(
         });
         prev_t = t;
         t += d;
+        i += 1;
         if t > t_end {
-            return Trace::miss(t, i + 1);
+            return Trace::miss(t, i);
         }
     }
     Trace {

@@ -125,7 +125,7 @@ fn grid_marchers_have_no_holes_at_grazing_angles() {
         max_steps: 100_000,
         ..cfg
     };
-    let (mut checked, mut capped) = (0, 0);
+    let (mut checked, mut capped, mut walked) = (0, 0, 0);
     for (th, ray) in grazing_rays() {
         let t_true = 0.3 / th.sin();
         if t_true * th.cos() > box_far - 0.5 {
@@ -146,33 +146,44 @@ fn grid_marchers_have_no_holes_at_grazing_angles() {
             "{d:?} vs {t_true}"
         );
         assert!(dda_march(&grid, &ray, &cfg).steps <= cfg.max_steps);
-        // Grid sphere tracing steps by f / sqrt 3: the same series with L = sqrt 3.
+        // Grid sphere tracing steps by f / sqrt 3 (the same series with L = sqrt 3) until it is
+        // within a voxel of the plane, then walks the cells: about 1 / tan(theta) of them
+        // before the interpolant drops under eps. Where the budget covers both it must hit,
+        // at the plane; otherwise it may be capped, never wrong.
+        let h = f64::from(grid.spec().voxel_size);
+        let n_near = predicted_steps(0.3, th, h / 3f64.sqrt(), 3f64.sqrt());
+        let cells = (1.0 / th.tan()).ceil() + 3.0;
         let n = predicted_steps(0.3, th, cfg.eps as f64, 3f64.sqrt());
         let s = sphere_trace_grid(&grid, &ray, &cfg);
         assert!(s.steps <= cfg.max_steps);
-        if n + 2.0 <= cfg.max_steps as f64 {
+        let on_plane = |t: f32| {
+            (t as f64 - t_true).abs() <= 3f64.sqrt() * cfg.eps as f64 / th.sin() + 1e-5 * t_true
+        };
+        if n_near + cells + 2.0 <= cfg.max_steps as f64 {
             assert_eq!(
                 s.kind,
                 TraceKind::Hit,
                 "grid sphere at {:.3} deg",
                 th.to_degrees()
             );
-            assert!(
-                (s.t as f64 - t_true).abs()
-                    <= 3f64.sqrt() * cfg.eps as f64 / th.sin() + 1e-5 * t_true
-            );
-        } else if n >= cfg.max_steps as f64 + 2.0 {
-            assert_eq!(
-                s.kind,
-                TraceKind::Capped,
-                "grid sphere at {:.3} deg",
+        }
+        match s.kind {
+            TraceKind::Hit => assert!(
+                on_plane(s.t),
+                "grid sphere at {:.3} deg: {s:?}",
                 th.to_degrees()
-            );
-            capped += 1;
+            ),
+            TraceKind::Capped => capped += 1,
+            TraceKind::Miss => panic!("grid sphere at {:.3} deg missed", th.to_degrees()),
+        }
+        // Plain sphere tracing would have needed n steps: the walk is what saves the rays
+        // that used to be capped.
+        if n >= cfg.max_steps as f64 + 2.0 && s.kind == TraceKind::Hit {
+            walked += 1;
         }
         let e = enhanced_sphere_trace_grid(&grid, &ray, &cfg);
         assert!(e.steps <= cfg.max_steps);
-        if n * 2.0 <= cfg.max_steps as f64 {
+        if n * 2.0 <= cfg.max_steps as f64 || n_near * 2.0 + cells + 2.0 <= cfg.max_steps as f64 {
             assert_eq!(
                 e.kind,
                 TraceKind::Hit,
@@ -180,10 +191,18 @@ fn grid_marchers_have_no_holes_at_grazing_angles() {
                 th.to_degrees()
             );
         }
+        if e.kind == TraceKind::Hit {
+            assert!(
+                on_plane(e.t),
+                "grid enhanced at {:.3} deg: {e:?}",
+                th.to_degrees()
+            );
+        }
     }
     assert!(
-        checked > 100 && capped > 0,
-        "{checked} rays checked, {capped} capped"
+        checked > 100 && walked > 0,
+        "{checked} rays checked, {walked} hit by the walk that plain sphere tracing capped, \
+         {capped} capped"
     );
 }
 
@@ -493,4 +512,67 @@ fn a_sign_jump_is_hit_at_its_crossing_whatever_the_steps() {
             );
         }
     }
+}
+
+/// A sheet thinner than a voxel with no inside (a double-sided soup, like the corpus chair):
+/// the samples are the unsigned distance to an oblique plane, so along a ray the interpolant
+/// dips towards zero between samples without crossing it. Whether a ray stops there must not
+/// depend on where its steps land: from any start along the same line, and on the band grid of
+/// the same samples, the sphere and enhanced marchers give the same answer at the same point.
+#[test]
+fn a_sheet_without_inside_is_hit_or_missed_the_same_from_any_start() {
+    use sdfbake::grid::sparse::SparseGrid;
+    let spec = GridSpec::new(Vec3::ZERO, 1.0, UVec3::new(48, 24, 24)).unwrap();
+    let n = Vec3::new(1.0, 0.37, 0.21).normalize();
+    let values = (0..spec.num_samples() as usize)
+        .map(|s| {
+            let c = spec.coords(s);
+            (n.dot(spec.position(c.x, c.y, c.z)) - 24.3).abs()
+        })
+        .collect();
+    let dense = DenseGrid::new(spec, values).unwrap();
+    let band = SparseGrid::from_dense(&dense, 3.0).unwrap();
+    let cfg = MarchConfig {
+        eps: 0.15,
+        ..MarchConfig::default()
+    };
+    let (mut hits, mut misses) = (0, 0);
+    for k in 0..200 {
+        // Lines along x through a spread of (y, z); starts spread along each line.
+        let (y, z) = (4.0 + 0.077 * k as f32, 5.0 + 0.061 * ((k * 7) % 200) as f32);
+        let dir = Vec3::new(1.0, 0.02, -0.01).normalize();
+        let answers: Vec<Option<f32>> = [0.5f32, 2.3, 4.9, 7.7, 11.1]
+            .iter()
+            .flat_map(|&x0| {
+                let o = Vec3::new(0.5, y, z) + dir * (x0 - 0.5);
+                let ray = Ray::new(o, dir).unwrap();
+                let at = |t: sdfbake::march::Trace| {
+                    (t.kind == TraceKind::Hit).then(|| n.dot(ray.at(t.t)))
+                };
+                [
+                    at(sphere_trace_grid(&dense, &ray, &cfg)),
+                    at(enhanced_sphere_trace_grid(&dense, &ray, &cfg)),
+                    at(sphere_trace_grid(&band, &ray, &cfg)),
+                    at(enhanced_sphere_trace_grid(&band, &ray, &cfg)),
+                ]
+            })
+            .collect();
+        match answers[0] {
+            Some(h) => {
+                hits += 1;
+                for a in &answers {
+                    let a = a.unwrap_or_else(|| panic!("line {k}: hit and missed: {answers:?}"));
+                    assert!((a - h).abs() < 1e-4, "line {k}: hits at {answers:?}");
+                }
+            }
+            None => {
+                misses += 1;
+                assert!(answers.iter().all(Option::is_none), "line {k}: {answers:?}");
+            }
+        }
+    }
+    assert!(
+        hits > 10 && misses > 10,
+        "{hits} lines hit, {misses} missed"
+    );
 }
