@@ -212,9 +212,8 @@ fn a_thin_sheet_has_no_ghost_surfaces() {
 }
 
 /// The bar on the whole corpus at 256 (band 3), for every method: asserts 0 false
-/// hits and prints the table of shading differences (the bar there is under 0.5% of the hits
-/// off by more than 0.05). Minutes in release mode; `SDFBAKE_BAND_MESHES=a.obj,b.glb` picks
-/// meshes.
+/// hits and under 0.5% of the hits shaded more than 0.05 off, and prints the table. About 40 s
+/// in release mode on 2 cores; `SDFBAKE_BAND_MESHES=a.obj,b.glb` picks meshes.
 #[test]
 #[ignore = "minutes: run with --release -- --ignored --nocapture"]
 fn corpus_at_256_band_3() {
@@ -256,7 +255,9 @@ fn corpus_at_256_band_3() {
                 d.shade_off,
                 100.0 * d.shade_off as f64 / d.dense_hits.max(1) as f64
             );
-            if d.false_hits > 0 {
+            // The bar: no false hits, and under 0.5% of the hits shaded more than
+            // 0.05 off.
+            if d.false_hits > 0 || d.shade_off as f64 >= 0.005 * d.dense_hits.max(1) as f64 {
                 failures.push(format!("{name} {method:?}: {d:?}"));
             }
         }
