@@ -41,16 +41,20 @@ def test_ray_bake_resumes_after_kill(tmp_path):
     (src / "broken.obj").write_text("v 0 0 0\nv 1 0 0\nf 1 2 7\n")
     out = tmp_path / "out"
 
-    # Run 1: one task at a time, killed (SIGKILL to its whole session) after the first rows.
+    # Run 1: one task at a time, killed (SIGKILL to its whole session) as soon as a mesh is
+    # done. Polled every 10 ms: a bake at res 48 takes tens of milliseconds, and a slower poll
+    # once let every task finish before the kill.
     p = start(src, out, "--max-in-flight", "1")
     deadline = time.time() + 240
-    while len(rows(out)) < 2 and time.time() < deadline and p.poll() is None:
-        time.sleep(0.2)
+    ok_rows = lambda: [r for r in rows(out) if r["status"] == "ok"]
+    while not ok_rows() and time.time() < deadline and p.poll() is None:
+        time.sleep(0.01)
     os.killpg(p.pid, signal.SIGKILL)
     p.wait()
     before = rows(out)
-    assert 2 <= len(before) < len(MESHES) + 1, f"kill came too late or too early: {len(before)} rows"
+    assert 1 <= len(before) < len(MESHES) + 1, f"kill came too late or too early: {len(before)} rows"
     ok_before = {r["mesh"] for r in before if r["status"] == "ok"}
+    assert ok_before, "no mesh was done before the kill: nothing to skip on resume"
 
     # Run 2: resumes, skipping exactly what was done.
     p = start(src, out)
