@@ -4,6 +4,8 @@
 //! accurate ray-voxel intersection techniques for iso-surface ray tracing", VMV 2004), skipping
 //! empty space with the stored distances.
 
+use std::ops::ControlFlow;
+
 use glam::{DVec3, IVec3, UVec3, Vec3};
 
 use super::{
@@ -62,22 +64,19 @@ fn dda_loop<G: MarchGrid + ?Sized>(
     // Index space: sample [i, j, k] at (i, j, k); t stays in world units along a unit dir.
     let oi = spec.to_index_space(ray.origin);
     let di = ray.dir / spec.voxel_size;
-    let step_dir = IVec3::new(sgn(di.x), sgn(di.y), sgn(di.z));
-    let delta = Vec3::new(inv_abs(di.x), inv_abs(di.y), inv_abs(di.z));
     let mut t = t0;
     let mut steps = 0u32;
     // Where the last jump started: it is checked where it lands.
     let mut jumped_from: Option<f32> = None;
     'locate: loop {
         let p = oi + di * t;
-        // Truncation is floor once clamped to >= 0 (and needs no libm call).
-        let mut cell = p.max(Vec3::ZERO).as_ivec3().min(last);
+        let mut cells = Cells::at(oi, di, t, last);
         // A jump is safe only where the field is the Lipschitz bound it claims. Across the sign
         // jump over an open mesh's hole it is not (samples of +6 and -6 voxels side by side), and
         // a jump can land beyond that surface. Landing at or beside a non-positive value, the
         // span jumped over is walked cell by cell for its first crossing.
         if let Some(from) = jumped_from.take() {
-            let landed_inside = match grid.cell_corners(cell.as_uvec3()) {
+            let landed_inside = match grid.cell_corners(cells.cell.as_uvec3()) {
                 Some(c) => c.iter().any(|&v| v <= 0.0),
                 None => grid.sample_index(p) <= 0.0,
             };
@@ -89,16 +88,6 @@ fn dda_loop<G: MarchGrid + ?Sized>(
                 };
             }
         }
-        // Parameter of the next cell face on each axis, measured from the origin so that it
-        // does not drift with t.
-        let mut next = Vec3::ZERO;
-        for a in 0..3 {
-            next[a] = match step_dir[a] {
-                1 => (cell[a] as f32 + 1.0 - oi[a]) / di[a],
-                -1 => (cell[a] as f32 - oi[a]) / di[a],
-                _ => f32::INFINITY,
-            };
-        }
         loop {
             if steps >= cfg.max_steps {
                 return Trace {
@@ -109,8 +98,8 @@ fn dda_loop<G: MarchGrid + ?Sized>(
             }
             let index = steps;
             steps += 1;
-            let t_exit = next.min_element().min(t1).max(t);
-            let cu = cell.as_uvec3();
+            let t_exit = cells.exit().min(t1).max(t);
+            let cu = cells.cell.as_uvec3();
             // The cell's value and, when it proves the interpolant positive up to beyond the
             // cell, the safe jump; `None` once the cubic of the cell has been solved.
             let bound = if let Some(mut c) = grid.cell_corners(cu) {
@@ -124,7 +113,7 @@ fn dda_loop<G: MarchGrid + ?Sized>(
                     let jump = lo * inv_l;
                     Some((lo, (t + jump > t_exit).then_some(jump)))
                 } else {
-                    let local = oi + di * t - cell.as_vec3();
+                    let local = oi + di * t - cells.cell.as_vec3();
                     let root = cubic_first_root(&cell_cubic(&c, local, di), t_exit - t);
                     observe(&Step {
                         index,
@@ -179,92 +168,59 @@ fn dda_loop<G: MarchGrid + ?Sized>(
                 return Trace::miss(t1, steps);
             }
             t = t_exit;
-            let a = if next.x <= next.y && next.x <= next.z {
-                0
-            } else if next.y <= next.z {
-                1
-            } else {
-                2
-            };
-            cell[a] += step_dir[a];
-            next[a] += delta[a];
-            if cell[a] < 0 || cell[a] > last[a] {
+            if !cells.advance() {
                 return Trace::miss(t, steps);
             }
         }
     }
 }
 
-/// What [`walk_near`] found.
-#[derive(Clone, Copy, Debug)]
-pub(crate) enum NearWalk {
-    /// The first point under the threshold, after `steps` steps in all.
-    Hit { t: f32, steps: u32 },
-    /// No such point before a cell all above `near`, entered at `t`: marching goes on from there.
-    Leave { t: f32, steps: u32 },
-    /// The ray left the grid (or reached its end) first.
-    Miss { t: f32, steps: u32 },
-    /// Out of steps at `t`.
-    Capped { t: f32 },
+/// Amanatides & Woo's walk through the cells along the index-space ray `oi + di t`: the cell
+/// the walk is in, and the parameter of the next cell face on each axis (measured from the
+/// origin, so that it does not drift with `t`).
+struct Cells {
+    cell: IVec3,
+    next: Vec3,
+    step_dir: IVec3,
+    delta: Vec3,
+    /// The last cell on each axis.
+    last: IVec3,
 }
 
-/// The sphere tracers' walk near a surface: from `t` (where the field is under `near`, in the
-/// field's units) the cells along the index-space ray `oi + di t` in order (Amanatides & Woo),
-/// each solved exactly ([`cubic_first_root`] of the interpolant less `level(t)`) for the first
-/// point where the interpolant drops to the hit threshold `level`. Stops at a cell whose
-/// corners are all above `near` (or a cell with nothing stored: outside a band), at the end
-/// of the ray, or after `max_steps` steps in all, one per cell, counting from `steps`.
-pub(crate) fn walk_near<G: MarchGrid + ?Sized>(
-    grid: &G,
-    (oi, di): (Vec3, Vec3),
-    (t_start, t_end): (f32, f32),
-    near: f32,
-    level: impl Fn(f32) -> f32,
-    (mut steps, max_steps): (u32, u32),
-) -> NearWalk {
-    let spec = *grid.spec();
-    if spec.dims.cmplt(UVec3::splat(2)).any() {
-        return NearWalk::Miss { t: t_end, steps };
+impl Cells {
+    /// The walk from the cell holding the point at `t`, in a grid whose last cell is `last`.
+    #[inline]
+    fn at(oi: Vec3, di: Vec3, t: f32, last: IVec3) -> Cells {
+        // Truncation is floor once clamped to >= 0 (and needs no libm call).
+        let cell = (oi + di * t).max(Vec3::ZERO).as_ivec3().min(last);
+        let step_dir = IVec3::new(sgn(di.x), sgn(di.y), sgn(di.z));
+        let mut next = Vec3::ZERO;
+        for a in 0..3 {
+            next[a] = match step_dir[a] {
+                1 => (cell[a] as f32 + 1.0 - oi[a]) / di[a],
+                -1 => (cell[a] as f32 - oi[a]) / di[a],
+                _ => f32::INFINITY,
+            };
+        }
+        Cells {
+            cell,
+            next,
+            step_dir,
+            delta: Vec3::new(inv_abs(di.x), inv_abs(di.y), inv_abs(di.z)),
+            last,
+        }
     }
-    let last = (spec.dims - UVec3::splat(2)).as_ivec3();
-    let step_dir = IVec3::new(sgn(di.x), sgn(di.y), sgn(di.z));
-    let delta = Vec3::new(inv_abs(di.x), inv_abs(di.y), inv_abs(di.z));
-    let mut cell = (oi + di * t_start).max(Vec3::ZERO).as_ivec3().min(last);
-    let mut next = Vec3::ZERO;
-    for a in 0..3 {
-        next[a] = match step_dir[a] {
-            1 => (cell[a] as f32 + 1.0 - oi[a]) / di[a],
-            -1 => (cell[a] as f32 - oi[a]) / di[a],
-            _ => f32::INFINITY,
-        };
+
+    /// Where the ray leaves the current cell.
+    #[inline]
+    fn exit(&self) -> f32 {
+        self.next.min_element()
     }
-    let mut t = t_start;
-    loop {
-        if steps >= max_steps {
-            return NearWalk::Capped { t };
-        }
-        steps += 1;
-        let t_exit = next.min_element().min(t_end).max(t);
-        let Some(mut c) = grid.cell_corners(cell.as_uvec3()) else {
-            return NearWalk::Leave { t, steps };
-        };
-        if c.iter().any(|v| !v.is_finite()) {
-            c = super::grid::finite_corners(c, spec.voxel_size);
-        }
-        let lo = c.iter().copied().fold(f32::INFINITY, f32::min);
-        // (The first cell is always solved: the walk starts under `near`.)
-        if lo > near && t > t_start {
-            return NearWalk::Leave { t, steps };
-        }
-        let mut p = cell_cubic(&c, oi + di * t - cell.as_vec3(), di);
-        p[0] -= f64::from(level(t));
-        if let Some(s) = cubic_first_root(&p, t_exit - t) {
-            return NearWalk::Hit { t: t + s, steps };
-        }
-        if t_exit >= t_end {
-            return NearWalk::Miss { t: t_end, steps };
-        }
-        t = t_exit;
+
+    /// On into the next cell; `false` once that is outside the grid.
+    #[inline]
+    fn advance(&mut self) -> bool {
+        let next = self.next;
         let a = if next.x <= next.y && next.x <= next.z {
             0
         } else if next.y <= next.z {
@@ -272,10 +228,71 @@ pub(crate) fn walk_near<G: MarchGrid + ?Sized>(
         } else {
             2
         };
-        cell[a] += step_dir[a];
-        next[a] += delta[a];
-        if cell[a] < 0 || cell[a] > last[a] {
-            return NearWalk::Miss { t, steps };
+        self.cell[a] += self.step_dir[a];
+        self.next[a] += self.delta[a];
+        self.cell[a] >= 0 && self.cell[a] <= self.last[a]
+    }
+}
+
+/// The sphere tracers' walk near a surface: from `t` (where the field is under `near`, in the
+/// field's units) the cells along the index-space ray `oi + di t` in order (Amanatides & Woo),
+/// each solved exactly ([`cubic_first_root`] of the interpolant less `level(t)`) for the first
+/// point where the interpolant drops to the hit threshold `level`.
+///
+/// `Break` ends the march: with a hit there, a miss at the end of the ray or of the grid, or
+/// capped after `max_steps` steps in all (one per cell, counting from `steps`).
+/// `Continue((t, steps))` hands it back at `t`, the entry of the first cell whose corners are
+/// all above `near` (or which stores nothing: outside a band).
+pub(crate) fn walk_near<G: MarchGrid + ?Sized>(
+    grid: &G,
+    (oi, di): (Vec3, Vec3),
+    (t_start, t_end): (f32, f32),
+    near: f32,
+    level: impl Fn(f32) -> f32,
+    (mut steps, max_steps): (u32, u32),
+) -> ControlFlow<Trace, (f32, u32)> {
+    let spec = *grid.spec();
+    if spec.dims.cmplt(UVec3::splat(2)).any() {
+        return ControlFlow::Break(Trace::miss(t_end, steps));
+    }
+    let mut cells = Cells::at(oi, di, t_start, (spec.dims - UVec3::splat(2)).as_ivec3());
+    let mut t = t_start;
+    loop {
+        if steps >= max_steps {
+            return ControlFlow::Break(Trace {
+                kind: TraceKind::Capped,
+                t,
+                steps: max_steps,
+            });
+        }
+        steps += 1;
+        let t_exit = cells.exit().min(t_end).max(t);
+        let Some(mut c) = grid.cell_corners(cells.cell.as_uvec3()) else {
+            return ControlFlow::Continue((t, steps));
+        };
+        if c.iter().any(|v| !v.is_finite()) {
+            c = super::grid::finite_corners(c, spec.voxel_size);
+        }
+        let lo = c.iter().copied().fold(f32::INFINITY, f32::min);
+        // (The first cell is always solved: the walk starts under `near`.)
+        if lo > near && t > t_start {
+            return ControlFlow::Continue((t, steps));
+        }
+        let mut p = cell_cubic(&c, oi + di * t - cells.cell.as_vec3(), di);
+        p[0] -= f64::from(level(t));
+        if let Some(s) = cubic_first_root(&p, t_exit - t) {
+            return ControlFlow::Break(Trace {
+                kind: TraceKind::Hit,
+                t: t + s,
+                steps,
+            });
+        }
+        if t_exit >= t_end {
+            return ControlFlow::Break(Trace::miss(t_end, steps));
+        }
+        t = t_exit;
+        if !cells.advance() {
+            return ControlFlow::Break(Trace::miss(t, steps));
         }
     }
 }
@@ -298,30 +315,19 @@ pub(crate) fn first_root_between<G: MarchGrid + ?Sized>(
     {
         return None;
     }
-    let last = (spec.dims - UVec3::splat(2)).as_ivec3();
-    let step_dir = IVec3::new(sgn(di.x), sgn(di.y), sgn(di.z));
-    let delta = Vec3::new(inv_abs(di.x), inv_abs(di.y), inv_abs(di.z));
-    let mut cell = (oi + di * ta).max(Vec3::ZERO).as_ivec3().min(last);
-    let mut next = Vec3::ZERO;
-    for a in 0..3 {
-        next[a] = match step_dir[a] {
-            1 => (cell[a] as f32 + 1.0 - oi[a]) / di[a],
-            -1 => (cell[a] as f32 - oi[a]) / di[a],
-            _ => f32::INFINITY,
-        };
-    }
+    let mut cells = Cells::at(oi, di, ta, (spec.dims - UVec3::splat(2)).as_ivec3());
     let mut t = ta;
     // A segment crosses at most this many cells (plus slack for rounding at the faces).
     let max_cells = (spec.dims.x + spec.dims.y + spec.dims.z) as usize + 3;
     for _ in 0..max_cells {
-        let t_exit = next.min_element().min(tb).max(t);
-        if let Some(mut c) = grid.cell_corners(cell.as_uvec3())
+        let t_exit = cells.exit().min(tb).max(t);
+        if let Some(mut c) = grid.cell_corners(cells.cell.as_uvec3())
             && c.iter().any(|&v| v <= 0.0 || v.is_nan())
         {
             if c.iter().any(|v| !v.is_finite()) {
                 c = super::grid::finite_corners(c, spec.voxel_size);
             }
-            let local = oi + di * t - cell.as_vec3();
+            let local = oi + di * t - cells.cell.as_vec3();
             if let Some(s) = cubic_first_root(&cell_cubic(&c, local, di), t_exit - t) {
                 return Some(t + s);
             }
@@ -330,16 +336,7 @@ pub(crate) fn first_root_between<G: MarchGrid + ?Sized>(
             return None;
         }
         t = t_exit;
-        let a = if next.x <= next.y && next.x <= next.z {
-            0
-        } else if next.y <= next.z {
-            1
-        } else {
-            2
-        };
-        cell[a] += step_dir[a];
-        next[a] += delta[a];
-        if cell[a] < 0 || cell[a] > last[a] {
+        if !cells.advance() {
             return None;
         }
     }

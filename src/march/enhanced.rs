@@ -1,10 +1,11 @@
 //! Enhanced sphere tracing: over-relaxed steps with rollback (B. Keinert, H. Schäfer, J. Korndörfer,
 //! U. Ganse, M. Stamminger, "Enhanced Sphere Tracing", STAG 2014, Algorithm 1).
 
-use super::dda::NearWalk;
+use std::ops::ControlFlow;
+
 use super::{
-    BoundLoop, MarchConfig, MarchGrid, Ray, Step, StepKind, Trace, TraceKind, trace_field,
-    trace_grid,
+    BoundLoop, MarchConfig, MarchGrid, NearWalk, Ray, Step, StepKind, Trace, TraceKind, report_hit,
+    trace_field, trace_grid,
 };
 use crate::sdf::Sdf;
 
@@ -108,39 +109,17 @@ fn enhanced_loop(
             && let Some(a) = outside_at
             && let Some(r) = refine(a, t)
         {
-            observe(&Step {
-                index: i,
-                t: r,
-                value: d,
-                kind: StepKind::Hit,
-            });
-            return Trace {
-                kind: TraceKind::Hit,
-                t: r,
-                steps: i,
-            };
+            return report_hit(&mut observe, (i, i), r, d);
         }
         outside_at = (!fail && d > 0.0).then_some(t);
         // Near the surface a grid walks its cells (see the sphere loop).
-        if !fail
-            && d >= cfg.eps_at(t)
-            && let Some(w) = walk(t, d, i)
-        {
-            match w {
-                NearWalk::Hit { t, steps } => {
-                    observe(&Step {
-                        index: i,
-                        t,
-                        value: d,
-                        kind: StepKind::Hit,
-                    });
-                    return Trace {
-                        kind: TraceKind::Hit,
-                        t,
-                        steps,
-                    };
+        if !fail && d >= cfg.eps_at(t) {
+            match walk(t, d, i) {
+                Some(ControlFlow::Break(end)) if end.is_hit() => {
+                    return report_hit(&mut observe, (i, end.steps), end.t, d);
                 }
-                NearWalk::Leave { t: left, steps } => {
+                Some(ControlFlow::Break(end)) => return end,
+                Some(ControlFlow::Continue((left, steps))) => {
                     observe(&Step {
                         index: i,
                         t,
@@ -152,14 +131,7 @@ fn enhanced_loop(
                     outside_at = Some(left);
                     continue;
                 }
-                NearWalk::Miss { t, steps } => return Trace::miss(t, steps),
-                NearWalk::Capped { t } => {
-                    return Trace {
-                        kind: TraceKind::Capped,
-                        t,
-                        steps: cfg.max_steps,
-                    };
-                }
+                None => {}
             }
         }
         // A ray that starts inside hits at once (the seed's rule `d < eps`); later, a point
@@ -172,17 +144,7 @@ fn enhanced_loop(
                 radius < cfg.eps_at(t)
             };
         if hit {
-            observe(&Step {
-                index: i,
-                t,
-                value: d,
-                kind: StepKind::Hit,
-            });
-            return Trace {
-                kind: TraceKind::Hit,
-                t,
-                steps: i,
-            };
+            return report_hit(&mut observe, (i, i), t, d);
         }
         if fail {
             step -= omega * step;

@@ -365,6 +365,32 @@ pub fn ray_box(ray: &Ray, b: &Aabb) -> Option<(f32, f32)> {
     (t0 <= t1).then_some((t0, t1))
 }
 
+/// What a grid's walk near the surface ([`dda::walk_near`]) leaves a marching loop with: the
+/// end of the march, or where (and after how many steps) to go on.
+pub(crate) type NearWalk = std::ops::ControlFlow<Trace, (f32, u32)>;
+
+/// Reports a hit at `t` to `observe`, as step `index` with value `value`, and returns it as the
+/// trace of a march of `steps` steps.
+#[inline(always)]
+pub(crate) fn report_hit(
+    observe: &mut impl FnMut(&Step),
+    (index, steps): (u32, u32),
+    t: f32,
+    value: f32,
+) -> Trace {
+    observe(&Step {
+        index,
+        t,
+        value,
+        kind: StepKind::Hit,
+    });
+    Trace {
+        kind: TraceKind::Hit,
+        t,
+        steps,
+    }
+}
+
 /// A marching loop over a distance bound `bound(t)` on `[t0, t_end]` (plain or enhanced sphere
 /// tracing), so that the field and grid set-up around it is written once.
 pub(crate) trait BoundLoop: Copy {
@@ -372,11 +398,12 @@ pub(crate) trait BoundLoop: Copy {
     /// from a point outside (`a`) to one inside (`b`) without stopping; `None` leaves the hit at
     /// `b`. `walk(t, d, steps)`: at a sample `t` of bound `d` that did not stop the loop, after
     /// `steps` steps, `Some` takes over near the surface ([`dda::walk_near`]), `None` steps on.
+    /// The loops end with [`report_hit`] for every hit.
     fn run(
         self,
         bound: impl Fn(f32) -> f32,
         refine: impl Fn(f32, f32) -> Option<f32>,
-        walk: impl Fn(f32, f32, u32) -> Option<dda::NearWalk>,
+        walk: impl Fn(f32, f32, u32) -> Option<NearWalk>,
         span: (f32, f32),
         cfg: &MarchConfig,
         observe: impl FnMut(&Step),

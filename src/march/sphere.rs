@@ -2,10 +2,11 @@
 //! tracing of implicit surfaces", The Visual Computer 12, 1996): step by the distance bound
 //! until it drops below epsilon.
 
-use super::dda::NearWalk;
+use std::ops::ControlFlow;
+
 use super::{
-    BoundLoop, MarchConfig, MarchGrid, Ray, Step, StepKind, Trace, TraceKind, trace_field,
-    trace_grid,
+    BoundLoop, MarchConfig, MarchGrid, NearWalk, Ray, Step, StepKind, Trace, TraceKind, report_hit,
+    trace_field, trace_grid,
 };
 use crate::sdf::Sdf;
 
@@ -106,52 +107,24 @@ fn sphere_loop(
             } else {
                 t
             };
-            observe(&Step {
-                index: i,
-                t,
-                value: d,
-                kind: StepKind::Hit,
-            });
-            return Trace {
-                kind: TraceKind::Hit,
-                t,
-                steps: i,
-            };
+            return report_hit(&mut observe, (i, i), t, d);
         }
-        if let Some(w) = walk(t, d, i) {
-            match w {
-                NearWalk::Hit { t, steps } => {
-                    observe(&Step {
-                        index: i,
-                        t,
-                        value: d,
-                        kind: StepKind::Hit,
-                    });
-                    return Trace {
-                        kind: TraceKind::Hit,
-                        t,
-                        steps,
-                    };
-                }
-                NearWalk::Leave { t: left, steps } => {
-                    observe(&Step {
-                        index: i,
-                        t,
-                        value: d,
-                        kind: StepKind::Advance { length: left - t },
-                    });
-                    (prev_t, t, i) = (left, left, steps);
-                    continue;
-                }
-                NearWalk::Miss { t, steps } => return Trace::miss(t, steps),
-                NearWalk::Capped { t } => {
-                    return Trace {
-                        kind: TraceKind::Capped,
-                        t,
-                        steps: cfg.max_steps,
-                    };
-                }
+        match walk(t, d, i) {
+            Some(ControlFlow::Break(end)) if end.is_hit() => {
+                return report_hit(&mut observe, (i, end.steps), end.t, d);
             }
+            Some(ControlFlow::Break(end)) => return end,
+            Some(ControlFlow::Continue((left, steps))) => {
+                observe(&Step {
+                    index: i,
+                    t,
+                    value: d,
+                    kind: StepKind::Advance { length: left - t },
+                });
+                (prev_t, t, i) = (left, left, steps);
+                continue;
+            }
+            None => {}
         }
         observe(&Step {
             index: i,
