@@ -284,11 +284,7 @@ impl MeshSdf {
     /// Prepares `mesh` with explicit options.
     #[must_use]
     pub fn with_options(mesh: &TriMesh, options: SignOptions) -> MeshSdf {
-        let (mesh, orient) = if options.repair_orientation {
-            orient_outward(mesh)
-        } else {
-            (mesh.clone(), OrientReport::default())
-        };
+        let (mesh, orient) = repaired(mesh, options);
         // The winding tree of a mesh with long triangles is its own (cut) tree: built beside
         // the mesh tree. Otherwise it is the mesh tree's.
         let corners = triangle_corners(&mesh);
@@ -564,22 +560,8 @@ impl MeshSdf {
     /// otherwise) for many points, in parallel. Points are processed in Morton order in packets
     /// of 16 for coherence; results come back in input order. Non-finite points give NaN.
     pub fn query_batch(&self, points: &[Vec3], distances: &mut [f32], winding: Option<&mut [f32]>) {
-        assert_eq!(
-            points.len(),
-            distances.len(),
-            "query_batch: length mismatch"
-        );
-        if let Some(w) = winding.as_deref() {
-            assert_eq!(
-                points.len(),
-                w.len(),
-                "query_batch: winding length mismatch"
-            );
-        }
-        let order = morton_order(
-            points,
-            self.bounds.padded(self.bounds.diagonal() * 0.5 + 1e-30),
-        );
+        check_batch(points, distances, winding.as_deref());
+        let order = batch_order(points, self.bounds);
         let blocks = distance_blocks(&self.bvh, &self.packed, self.bounds, points, &order);
         self.sign_blocks(points, blocks, distances, winding);
     }
@@ -595,26 +577,11 @@ impl MeshSdf {
         distances: &mut [f32],
         winding: Option<&mut [f32]>,
     ) -> MeshSdf {
-        assert_eq!(
-            points.len(),
-            distances.len(),
-            "query_batch: length mismatch"
-        );
-        if let Some(w) = winding.as_deref() {
-            assert_eq!(
-                points.len(),
-                w.len(),
-                "query_batch: winding length mismatch"
-            );
-        }
-        let (mesh, orient) = if options.repair_orientation {
-            orient_outward(mesh)
-        } else {
-            (mesh.clone(), OrientReport::default())
-        };
+        check_batch(points, distances, winding.as_deref());
+        let (mesh, orient) = repaired(mesh, options);
         let corners = triangle_corners(&mesh);
         let bounds = mesh.bounds();
-        let order = morton_order(points, bounds.padded(bounds.diagonal() * 0.5 + 1e-30));
+        let order = batch_order(points, bounds);
         let ((bvh, packed, blocks), cut) = rayon::join(
             || {
                 let bvh = MeshBvh::over_corners(&corners);
@@ -697,6 +664,37 @@ impl MeshSdf {
             }
         }
     }
+}
+
+/// The mesh the queries run on: `mesh` with its orientation repaired when `options` ask for
+/// it, and what the repair changed.
+fn repaired(mesh: &TriMesh, options: SignOptions) -> (TriMesh, OrientReport) {
+    if options.repair_orientation {
+        orient_outward(mesh)
+    } else {
+        (mesh.clone(), OrientReport::default())
+    }
+}
+
+/// The lengths a batch query needs: one distance (and winding number, if asked) per point.
+fn check_batch(points: &[Vec3], distances: &[f32], winding: Option<&[f32]>) {
+    assert_eq!(
+        points.len(),
+        distances.len(),
+        "query_batch: length mismatch"
+    );
+    if let Some(w) = winding {
+        assert_eq!(
+            points.len(),
+            w.len(),
+            "query_batch: winding length mismatch"
+        );
+    }
+}
+
+/// The order a batch is queried in: Morton order over the mesh's bounds, padded.
+fn batch_order(points: &[Vec3], bounds: Aabb) -> Vec<u32> {
+    morton_order(points, bounds.padded(bounds.diagonal() * 0.5 + 1e-30))
 }
 
 /// One block of a batch in Morton order: `(input index, unsigned distance, 0)` per point and
