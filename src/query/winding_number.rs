@@ -340,7 +340,7 @@ impl FastWinding {
     /// [`FastWinding::winding_number`]: the coarse estimate is only taken where its error
     /// (at most 0.11 over the corpus, 0.3 allowed) cannot carry it across. Most of a mesh's
     /// queries are far from 1/2 (0 or 1, away from holes), and the coarse pass opens far fewer
-    /// nodes: 3.2 times less work on 2CylinderEngine.glb, 1.5 on the bunny.
+    /// nodes: 3.2 times less work on 2CylinderEngine.glb, 2.6 on the bunny (200k points).
     #[must_use]
     pub fn winding_number_for_side(&self, p: Vec3, margin: f64, stack: &mut Vec<u32>) -> f64 {
         self.winding_number_about(p, 0.5, margin, stack)
