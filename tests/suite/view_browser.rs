@@ -54,8 +54,36 @@ struct BrowserRun {
     dom: String,
 }
 
-/// Opens `url` in headless Chromium at `size`, taking a screenshot to `shot` or dumping the DOM.
-fn browse(chrome: &Path, url: &str, size: (u32, u32), shot: Option<&Path>) -> BrowserRun {
+/// Opens `url` in headless Chromium at `size` (taking a screenshot to `shot`, or dumping the DOM)
+/// and checks with [`assert_clean`] that the page said `marker` and nothing wrong. On a loaded
+/// machine a headless run has twice ended with no console line at all (once in CI, once in a
+/// local suite run; not reproduced by hand under six busy loops and three browsers at once). A
+/// run that printed nothing is repeated, at most three runs, with a loud line saying so; the page
+/// still has to say it is ready with no errors.
+fn browse(
+    chrome: &Path,
+    url: &str,
+    size: (u32, u32),
+    shot: Option<&Path>,
+    marker: &str,
+) -> BrowserRun {
+    const RUNS: usize = 3;
+    let mut run = browse_once(chrome, url, size, shot);
+    for attempt in 2..=RUNS {
+        if !run.console.is_empty() {
+            break;
+        }
+        eprintln!(
+            "RETRY {attempt}/{RUNS}: chromium on {url} printed no console line at all (waiting for '{marker}')"
+        );
+        run = browse_once(chrome, url, size, shot);
+    }
+    assert_clean(&run, marker);
+    run
+}
+
+/// One headless Chromium run of `url`.
+fn browse_once(chrome: &Path, url: &str, size: (u32, u32), shot: Option<&Path>) -> BrowserRun {
     let profile = TempDir::new("chromium-profile");
     let mut cmd = Command::new(chrome);
     cmd.args([
@@ -198,13 +226,13 @@ fn initial_view_matches_the_cpu_render(band: bool) {
         assert_eq!(view["eps"], render["eps"]);
         let gpu = dir.path().join(format!("gpu-{aov}.png"));
         let mode = if aov == "normal" { "normals" } else { "shaded" };
-        let run = browse(
+        browse(
             &chrome,
             &format!("{url}#ui=0&view={mode}"),
             (SIDE, SIDE),
             Some(&gpu),
+            "sdfbake-view: ready errors=0",
         );
-        assert_clean(&run, "sdfbake-view: ready errors=0");
         let (w, h, a) = read_rgb(&cpu);
         let (w2, h2, b) = read_rgb(&gpu);
         assert_eq!((w, h), (w2, h2), "screenshot size");
@@ -288,7 +316,7 @@ fn viewer_slice_colours_map_back_to_the_grid_values() {
     let (axis, pos) = (2usize, 0.43f32);
     let (w, h) = (200u32, 150u32);
     let shot = dir.path().join("slice.png");
-    let run = browse(
+    browse(
         &chrome,
         &format!(
             "file://{}#ui=0&view=slice&axis=z&pos={pos}&contours=0&range={range}",
@@ -296,8 +324,8 @@ fn viewer_slice_colours_map_back_to_the_grid_values() {
         ),
         (w, h),
         Some(&shot),
+        "sdfbake-view: ready errors=0 mode=slice",
     );
-    assert_clean(&run, "sdfbake-view: ready errors=0 mode=slice");
     let (sw, sh, rgb) = read_rgb(&shot);
     assert_eq!((sw, sh), (w, h));
     let lut = sdfbake::view::diverging_lut();
@@ -353,7 +381,7 @@ fn viewer_slice_colours_map_back_to_the_grid_values() {
     // With contours: the zero set is drawn bold (near black) wherever the grid's value changes
     // sign between two neighbouring pixels.
     let shot = dir.path().join("contours.png");
-    let run = browse(
+    browse(
         &chrome,
         &format!(
             "file://{}#ui=0&view=slice&axis=z&pos={pos}&contours=1&range={range}",
@@ -361,8 +389,8 @@ fn viewer_slice_colours_map_back_to_the_grid_values() {
         ),
         (w, h),
         Some(&shot),
+        "sdfbake-view: ready errors=0 mode=slice",
     );
-    assert_clean(&run, "sdfbake-view: ready errors=0 mode=slice");
     let (_, _, rgb) = read_rgb(&shot);
     let luma = |px: u32, py: u32| {
         let k = 3 * (py * w + px) as usize;
@@ -442,23 +470,24 @@ fn sweep_writes_a_report_that_opens_with_every_plot_and_render() {
         &format!("file://{}", report.display()),
         (900, 700),
         None,
+        "sdfbake-report: ready images=4/4 errors=0",
     );
-    assert_clean(&run, "sdfbake-report: ready images=4/4 errors=0");
     assert!(
         run.dom.contains("data-images=\"4/4\""),
         "every image decoded"
     );
-    // The linked viewer pages open too (with the error view, which has a reference here).
-    let run = browse(
+    // The linked viewer pages open too (with the error view, which has a reference here). The
+    // viewer draws on an animation frame: a screenshot waits for a frame, `--dump-dom` need not.
+    browse(
         &chrome,
         &format!(
             "file://{}#ui=1&view=error",
             out.join("view_24.html").display()
         ),
         (200, 200),
-        None,
+        Some(&dir.path().join("view_24.png")),
+        "sdfbake-view: ready errors=0 mode=error",
     );
-    assert_clean(&run, "sdfbake-view: ready errors=0 mode=error");
 }
 
 #[test]
