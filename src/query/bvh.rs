@@ -112,9 +112,28 @@ impl MeshBvh {
     pub(crate) fn over_corners(corners: &[[Vec3; 3]]) -> MeshBvh {
         let (nodes, order) = tree_over(corners);
         let tri_corners: Vec<[Vec3; 3]> = order.iter().map(|&t| corners[t as usize]).collect();
+        // Corner sums of the leaves directly, in parallel; of inner nodes from their children,
+        // children first (depth-first order puts them after their parent).
+        let mut sums: Vec<CornerSums> = nodes
+            .par_iter()
+            .map(|n| {
+                if n.is_leaf() {
+                    CornerSums::of(&tri_corners[n.start as usize..n.end as usize], n)
+                } else {
+                    CornerSums::default()
+                }
+            })
+            .collect();
+        for i in (0..nodes.len()).rev() {
+            let n = &nodes[i];
+            if !n.is_leaf() {
+                sums[i] = CornerSums::merge(n, &sums[i + 1], &sums[n.right as usize]);
+            }
+        }
         let obbs = nodes
             .par_iter()
-            .map(|n| fit_obb(&tri_corners[n.start as usize..n.end as usize], n))
+            .zip(sums.par_iter())
+            .map(|(n, s)| fit_obb(&tri_corners[n.start as usize..n.end as usize], n, s))
             .collect();
         MeshBvh {
             nodes,
@@ -236,28 +255,87 @@ pub(crate) fn tree_over(corners: &[[Vec3; 3]]) -> (Vec<Node>, Vec<u32>) {
     (nodes, order)
 }
 
-/// Oriented box of a set of triangles: axes are the eigenvectors of the covariance of their
-/// corners (Jacobi rotations, f64), extents the exact projections of the corners.
-fn fit_obb(tris: &[[Vec3; 3]], node: &Node) -> Obb {
-    let n = (tris.len() * 3) as f64;
-    let mut mean = DVec3::ZERO;
-    for t in tris {
-        for v in t {
-            mean += v.as_dvec3();
-        }
+/// A node's corners as a count, a sum and a sum of outer products about the centre of the
+/// node's box, in f64: what a parent adds up, so that every node's covariance costs one pass
+/// over the leaves instead of two over each node's corners.
+#[derive(Clone, Copy, Debug, Default)]
+struct CornerSums {
+    reference: DVec3,
+    n: f64,
+    s1: DVec3,
+    s2: [[f64; 3]; 3],
+}
+
+impl CornerSums {
+    fn reference(node: &Node) -> DVec3 {
+        (node.min.as_dvec3() + node.max.as_dvec3()) * 0.5
     }
-    mean /= n;
-    let mut cov = [[0.0f64; 3]; 3];
-    for t in tris {
-        for v in t {
-            let d = v.as_dvec3() - mean;
-            for (r, row) in cov.iter_mut().enumerate() {
-                for (c, x) in row.iter_mut().enumerate() {
-                    *x += d[r] * d[c];
-                }
+
+    /// The sums of `tris` (a leaf's triangles).
+    fn of(tris: &[[Vec3; 3]], node: &Node) -> CornerSums {
+        let reference = CornerSums::reference(node);
+        let mut s = CornerSums {
+            reference,
+            ..CornerSums::default()
+        };
+        for t in tris {
+            for v in t {
+                s.add(v.as_dvec3() - reference);
+            }
+        }
+        s
+    }
+
+    /// Adds a corner at `d` (from the reference) to the sums.
+    fn add(&mut self, d: DVec3) {
+        self.n += 1.0;
+        self.s1 += d;
+        for (r, row) in self.s2.iter_mut().enumerate() {
+            for (c, x) in row.iter_mut().enumerate() {
+                *x += d[r] * d[c];
             }
         }
     }
+
+    /// The sums of an inner node from its children's: each child's sums moved to the parent's
+    /// reference (`d = r_child - r_parent`: `S1 += n d`, `S2 += d S1^T + S1 d^T + n d d^T`).
+    fn merge(node: &Node, a: &CornerSums, b: &CornerSums) -> CornerSums {
+        let reference = CornerSums::reference(node);
+        let mut s = CornerSums {
+            reference,
+            ..CornerSums::default()
+        };
+        for k in [a, b] {
+            let d = k.reference - reference;
+            s.n += k.n;
+            s.s1 += k.s1 + k.n * d;
+            for r in 0..3 {
+                for c in 0..3 {
+                    s.s2[r][c] += k.s2[r][c] + d[r] * k.s1[c] + k.s1[r] * d[c] + k.n * d[r] * d[c];
+                }
+            }
+        }
+        s
+    }
+
+    /// The corners' mean and scatter matrix (`sum (v - mean)(v - mean)^T`).
+    fn mean_and_scatter(&self) -> (DVec3, [[f64; 3]; 3]) {
+        let m = self.s1 / self.n;
+        let mut cov = self.s2;
+        for (r, row) in cov.iter_mut().enumerate() {
+            for (c, x) in row.iter_mut().enumerate() {
+                *x -= self.s1[r] * m[c];
+            }
+        }
+        (self.reference + m, cov)
+    }
+}
+
+/// Oriented box of a set of triangles: axes are the eigenvectors of the covariance of their
+/// corners (Jacobi rotations, f64; the covariance from [`CornerSums`]), extents the exact
+/// projections of the corners.
+fn fit_obb(tris: &[[Vec3; 3]], node: &Node, sums: &CornerSums) -> Obb {
+    let (mean, cov) = sums.mean_and_scatter();
     let axes = symmetric_eigenvectors(cov);
     let mut lo = DVec3::splat(f64::INFINITY);
     let mut hi = DVec3::splat(f64::NEG_INFINITY);

@@ -285,40 +285,21 @@ impl MeshSdf {
     #[must_use]
     pub fn with_options(mesh: &TriMesh, options: SignOptions) -> MeshSdf {
         let (mesh, orient) = repaired(mesh, options);
-        // The winding tree of a mesh with long triangles is its own (cut) tree: built beside
-        // the mesh tree. Otherwise it is the mesh tree's.
         let corners = triangle_corners(&mesh);
-        let (bvh, cut) = rayon::join(
-            || MeshBvh::over_corners(&corners),
-            || FastWinding::build_cut(&corners),
-        );
-        let packed = bvh.packed_triangles();
-        let fast = cut.unwrap_or_else(|| FastWinding::over_mesh_tree(&bvh));
-        MeshSdf::assemble(mesh, orient, bvh, packed, fast, options.method)
-    }
-
-    /// The field from its parts (the pseudo-normals and topology are computed here).
-    fn assemble(
-        mesh: TriMesh,
-        orient: OrientReport,
-        bvh: MeshBvh,
-        packed: Vec<PackedTri>,
-        fast: FastWinding,
-        method: SignMethod,
-    ) -> MeshSdf {
-        let pseudo = (method == SignMethod::PseudoNormal).then(|| PseudoNormals::build(&mesh));
-        let topology = Topology::compute(&mesh);
-        let bounds = mesh.bounds();
+        let (((bvh, packed), fast), (topology, pseudo)) =
+            prepare_beside(&mesh, &corners, options.method, |bvh: &MeshBvh| {
+                bvh.packed_triangles()
+            });
         MeshSdf {
+            bounds: mesh.bounds(),
             mesh,
             bvh,
             packed,
             fast,
             pseudo,
-            method,
+            method: options.method,
             orient,
             topology,
-            bounds,
         }
     }
 
@@ -582,17 +563,23 @@ impl MeshSdf {
         let corners = triangle_corners(&mesh);
         let bounds = mesh.bounds();
         let order = batch_order(points, bounds);
-        let ((bvh, packed, blocks), cut) = rayon::join(
-            || {
-                let bvh = MeshBvh::over_corners(&corners);
+        let (((bvh, (packed, blocks)), fast), (topology, pseudo)) =
+            prepare_beside(&mesh, &corners, options.method, |bvh: &MeshBvh| {
                 let packed = bvh.packed_triangles();
-                let blocks = distance_blocks(&bvh, &packed, bounds, points, &order);
-                (bvh, packed, blocks)
-            },
-            || FastWinding::build_cut(&corners),
-        );
-        let fast = cut.unwrap_or_else(|| FastWinding::over_mesh_tree(&bvh));
-        let sdf = MeshSdf::assemble(mesh, orient, bvh, packed, fast, options.method);
+                let blocks = distance_blocks(bvh, &packed, bounds, points, &order);
+                (packed, blocks)
+            });
+        let sdf = MeshSdf {
+            bounds,
+            mesh,
+            bvh,
+            packed,
+            fast,
+            pseudo,
+            method: options.method,
+            orient,
+            topology,
+        };
         sdf.sign_blocks(points, blocks, distances, winding);
         sdf
     }
@@ -668,6 +655,41 @@ impl MeshSdf {
 
 /// The mesh the queries run on: `mesh` with its orientation repaired when `options` ask for
 /// it, and what the repair changed.
+/// The parts of a [`MeshSdf`], built side by side: the mesh tree and then `after_tree` with it
+/// (packing, and for a one-shot batch its distances); the winding tree (a mesh with long
+/// triangles has its own, cut, tree; otherwise the mesh tree serves); the topology and, for
+/// [`SignMethod::PseudoNormal`], the pseudo-normals.
+#[allow(clippy::type_complexity)]
+fn prepare_beside<T: Send>(
+    mesh: &TriMesh,
+    corners: &[[Vec3; 3]],
+    method: SignMethod,
+    after_tree: impl FnOnce(&MeshBvh) -> T + Send,
+) -> (
+    ((MeshBvh, T), FastWinding),
+    (Topology, Option<PseudoNormals>),
+) {
+    let ((bvh, after), (cut, rest)) = rayon::join(
+        || {
+            let bvh = MeshBvh::over_corners(corners);
+            let after = after_tree(&bvh);
+            (bvh, after)
+        },
+        || {
+            rayon::join(
+                || FastWinding::build_cut(corners),
+                || {
+                    let pseudo =
+                        (method == SignMethod::PseudoNormal).then(|| PseudoNormals::build(mesh));
+                    (Topology::compute(mesh), pseudo)
+                },
+            )
+        },
+    );
+    let fast = cut.unwrap_or_else(|| FastWinding::over_mesh_tree(&bvh));
+    (((bvh, after), fast), rest)
+}
+
 fn repaired(mesh: &TriMesh, options: SignOptions) -> (TriMesh, OrientReport) {
     if options.repair_orientation {
         orient_outward(mesh)
