@@ -142,6 +142,34 @@ def peers(V, F, mesh):
     return out
 
 
+def prepared_peers(V, F, mesh):
+    """name -> (prepare() -> state, query(state, points) -> signed distances): the libraries
+    whose API builds its acceleration structure once and queries it batch after batch."""
+    V32, F32 = V.astype(np.float32), F.astype(np.uint32)
+    out = {"sdfbake.MeshSdf (fast-winding)": (lambda: sdfbake.MeshSdf(mesh), lambda s, P: s.query(P))}
+    try:
+        from pysdf import SDF
+
+        out[f"pysdf {version('pysdf')} (robust)"] = (lambda: SDF(V32, F32), lambda s, P: -s(P))
+    except ImportError as e:
+        print(f"skip pysdf: {e}")
+    try:
+        import open3d as o3d
+
+        def prep_o3d():
+            scene = o3d.t.geometry.RaycastingScene()
+            scene.add_triangles(o3d.core.Tensor(V32), o3d.core.Tensor(F32))
+            return scene
+
+        out[f"Open3D {o3d.__version__} (RaycastingScene)"] = (
+            prep_o3d,
+            lambda s, P: s.compute_signed_distance(o3d.core.Tensor(P), nthreads=os.cpu_count() or 2).numpy(),
+        )
+    except (ImportError, OSError) as e:
+        print(f"skip open3d: {e}")
+    return out
+
+
 def timed(f, *a):
     t0 = time.perf_counter()
     r = f(*a)
@@ -160,6 +188,12 @@ def main():
                     "contains one (e.g. 'fast-winding,Open3D,pysdf')")
     ap.add_argument("--queries-only", action="store_true",
                     help="skip the dense-bake and sample-generation rows")
+    ap.add_argument("--prepared", action="store_true",
+                    help="also time the query alone on a structure prepared once (sdfbake.MeshSdf, "
+                         "pysdf.SDF, Open3D's scene), the preparation given in the row's name")
+    ap.add_argument("--truth-points", type=int,
+                    help="count wrong signs on this many of the points (a fixed random subset) "
+                         "instead of all: the exact winding number is O(points x triangles)")
     ap.add_argument("--no-truth", action="store_true",
                     help="skip the exact winding numbers (minutes on open meshes: O(points x "
                          "triangles)); the wrong-signs column is then empty")
@@ -175,7 +209,11 @@ def main():
         F = m0.triangles.astype(np.int64)
         mesh = sdfbake.Mesh(V, F)
         P, diag = points_for(V, F, args.points, seed=1)
-        truth = None if args.no_truth else sdfbake.query(mesh, P, "winding")
+        # Wrong signs are counted on `sub` (all the points, or a fixed random subset).
+        sub = np.arange(len(P))
+        if args.truth_points and args.truth_points < len(P):
+            sub = np.sort(np.random.default_rng(2).choice(len(P), args.truth_points, replace=False))
+        truth = None if args.no_truth else sdfbake.query(mesh, P[sub], "winding")
         # mesh_to_sdf-style near-surface samples use the float32 mesh every peer sees.
         counted = None if truth is None else np.abs(truth) > 1e-6 * diag
         fns = peers(V, F, mesh)
@@ -195,7 +233,7 @@ def main():
                     best[k] = float("nan")
                     continue
                 best[k] = min(best[k], s)
-                d = np.asarray(d, dtype=np.float64).reshape(-1)
+                d = np.asarray(d, dtype=np.float64).reshape(-1)[sub]
                 if truth is not None:
                     wrong[k] = int(np.sum((np.signbit(d) != np.signbit(truth)) & counted))
         info = m0.info()  # topology of the file as loaded
@@ -203,7 +241,30 @@ def main():
             results.append({"mesh": path.name, "triangles": info["triangles"], "watertight": info["watertight"],
                             "boundary_edges": info["boundary_edges"], "peer": k, "points": len(P),
                             "seconds": best[k], "points_per_second": len(P) / best[k],
-                            "wrong_signs": wrong.get(k)})
+                            "wrong_signs": wrong.get(k), "truth_points": len(sub)})
+        if args.prepared:
+            pre = prepared_peers(V, F, mesh)
+            if args.peers:
+                pre = {k: f for k, f in pre.items() if any(w in k for w in args.peers.split(","))}
+            states = {}
+            for k, (prep, _) in pre.items():
+                t, states[k] = timed(prep)
+                best[k + " prepared"] = (float("inf"), t)
+            for rnd in range(args.rounds):
+                for k, (_, q) in pre.items():
+                    s_, d = timed(q, states[k], P)
+                    best[k + " prepared"] = (min(best[k + " prepared"][0], s_), best[k + " prepared"][1])
+                    d = np.asarray(d, dtype=np.float64).reshape(-1)[sub]
+                    if truth is not None:
+                        wrong[k + " prepared"] = int(np.sum((np.signbit(d) != np.signbit(truth)) & counted))
+            for k in pre:
+                q_s, p_s = best[k + " prepared"]
+                results.append({"mesh": path.name, "triangles": info["triangles"], "watertight": info["watertight"],
+                                "boundary_edges": info["boundary_edges"],
+                                "peer": f"{k}, query alone (prepared once in {p_s:.3f} s)", "points": len(P),
+                                "seconds": q_s, "points_per_second": len(P) / q_s,
+                                "wrong_signs": wrong.get(k + " prepared"), "truth_points": len(sub)})
+            del states
         if args.queries_only:
             continue
         # A dense bake: sdfbake.bake against peers asked for the very same grid positions.
@@ -252,6 +313,8 @@ def main():
                                 "seconds": s, "points_per_second": len(p) / s, "wrong_signs": w})
         except ImportError as e:
             print(f"skip sample generation: {e}")
+    if args.truth_points:
+        print(f"wrong signs of the queries: counted on {args.truth_points} of the points (a fixed random subset)")
     print("| mesh | peer | points | seconds | M points/s | wrong signs |")
     print("|---|---|---:|---:|---:|---:|")
     for r in results:

@@ -11,11 +11,14 @@ refused size.
 >>> grid = sdfbake.bake(mesh, res=64)
 >>> grid.values.shape            # (nz, ny, nx), float32, shares the grid's memory
 >>> d = sdfbake.query(mesh, [[0.0, 0.1, 0.0]], sign="winding")
+>>> sdf = sdfbake.MeshSdf(mesh)  # prepared once, for batch after batch of queries
+>>> d = sdf.query([[0.0, 0.1, 0.0]])
 """
 
 from ._sdfbake import (
     Grid,
     Mesh,
+    MeshSdf,
     __version__,
     bake,
     evaluate,
@@ -29,6 +32,7 @@ from ._sdfbake import render_rgb as render
 __all__ = [
     "Grid",
     "Mesh",
+    "MeshSdf",
     "__version__",
     "bake",
     "evaluate",

@@ -25,6 +25,22 @@ class Mesh:
         """The fields of ``sdfbake info --json``."""
     def __len__(self) -> int: ...
 
+class MeshSdf:
+    """A mesh prepared for queries (trees, winding data, orientation repair), built once and
+    queried any number of times from any number of threads. ``query`` returns exactly what
+    ``sdfbake.query(mesh, points, sign, ...)`` returns, without preparing the mesh again."""
+
+    def __init__(self, mesh: Mesh, sign: str = "fast-winding") -> None: ...
+    def query(
+        self, points: _Points, *, closest: bool = False, winding: bool = False
+    ) -> Union[npt.NDArray[np.float32], Tuple[npt.NDArray[Any], ...]]: ...
+    @property
+    def sign(self) -> str: ...
+    @property
+    def prepare_seconds(self) -> float: ...
+    @property
+    def is_closed(self) -> bool: ...
+
 class Grid:
     """A signed distance grid, dense or a narrow band of bricks. Immutable."""
 

@@ -499,7 +499,7 @@ fn query<'py>(
     let pts = points_arg(py, points, "points")?;
     check_finite(&pts, "query point")?;
     let tm: &TriMesh = &mesh.get().mesh;
-    let (d, cps, w) = py.allow_threads(|| {
+    let out = py.allow_threads(|| {
         let mut d = vec![0.0f32; pts.len()];
         let mut w = winding.then(|| vec![0.0f32; pts.len()]);
         // One batch: its distances are computed beside the winding tree's build.
@@ -508,20 +508,32 @@ fn query<'py>(
             ..Default::default()
         };
         let sdf = MeshSdf::prepare_and_query(tm, options, &pts, &mut d, w.as_deref_mut());
-        let cps: Option<Vec<MeshClosest>> = closest.then(|| {
-            pts.par_chunks(1024)
-                .flat_map_iter(|c| {
-                    let mut s = QueryScratch::default();
-                    c.iter()
-                        .map(|&p| sdf.closest_point(p, &mut s))
-                        .collect::<Vec<_>>()
-                })
-                .collect()
-        });
+        let cps = closest.then(|| closest_points(&sdf, &pts));
         (d, cps, w)
     });
+    query_output(py, out)
+}
+
+/// Every point's closest point on the mesh, in parallel.
+fn closest_points(sdf: &MeshSdf, pts: &[Vec3]) -> Vec<MeshClosest> {
+    pts.par_chunks(1024)
+        .flat_map_iter(|c| {
+            let mut s = QueryScratch::default();
+            c.iter()
+                .map(|&p| sdf.closest_point(p, &mut s))
+                .collect::<Vec<_>>()
+        })
+        .collect()
+}
+
+/// What `query` returns: the distances alone, or the tuple with the closest points, triangle
+/// ids and winding numbers that were asked for.
+fn query_output<'py>(
+    py: Python<'py>,
+    (d, cps, w): (Vec<f32>, Option<Vec<MeshClosest>>, Option<Vec<f32>>),
+) -> PyResult<Bound<'py, PyAny>> {
     let d = vec_f32(py, d).into_any();
-    if !closest && !winding {
+    if cps.is_none() && w.is_none() {
         return Ok(d);
     }
     let mut out = vec![d];
@@ -537,11 +549,96 @@ fn query<'py>(
     Ok(PyTuple::new(py, out)?.into_any())
 }
 
+/// A mesh prepared for queries: its trees, winding data and orientation repair, built once
+/// (`sdfbake.MeshSdf(mesh, sign="fast-winding")`), then queried any number of times, from any
+/// number of threads, with `.query(points, closest=False, winding=False)`. Each call returns
+/// exactly what `sdfbake.query(mesh, points, sign, ...)` returns, without preparing the mesh
+/// again: the way to query one mesh batch after batch (a training loop, a controller's
+/// collision checks).
+#[pyclass(frozen, module = "sdfbake", name = "MeshSdf")]
+pub struct PreparedSdf {
+    sdf: Arc<MeshSdf>,
+    sign: String,
+    prepare_seconds: f64,
+}
+
+#[pymethods]
+impl PreparedSdf {
+    #[new]
+    #[pyo3(signature = (mesh, sign = "fast-winding"))]
+    fn new(py: Python<'_>, mesh: &Bound<'_, Mesh>, sign: &str) -> PyResult<Self> {
+        let method = parse_sign(sign)?;
+        let tm = Arc::clone(&mesh.get().mesh);
+        let t = Instant::now();
+        let sdf = py.allow_threads(|| MeshSdf::new(&tm, method));
+        Ok(PreparedSdf {
+            sdf: Arc::new(sdf),
+            sign: method.name().to_string(),
+            prepare_seconds: t.elapsed().as_secs_f64(),
+        })
+    }
+
+    /// Signed distances at `points` ((n, 3)); with `closest=True` and/or `winding=True` the
+    /// same tuple as `sdfbake.query`.
+    #[pyo3(signature = (points, *, closest = false, winding = false))]
+    fn query<'py>(
+        &self,
+        py: Python<'py>,
+        points: &Bound<'py, PyAny>,
+        closest: bool,
+        winding: bool,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let pts = points_arg(py, points, "points")?;
+        check_finite(&pts, "query point")?;
+        let sdf = &self.sdf;
+        let out = py.allow_threads(|| {
+            let mut d = vec![0.0f32; pts.len()];
+            let mut w = winding.then(|| vec![0.0f32; pts.len()]);
+            sdf.query_batch(&pts, &mut d, w.as_deref_mut());
+            let cps = closest.then(|| closest_points(sdf, &pts));
+            (d, cps, w)
+        });
+        query_output(py, out)
+    }
+
+    /// The sign method's name.
+    #[getter]
+    fn sign(&self) -> &str {
+        &self.sign
+    }
+
+    /// Seconds the preparation took.
+    #[getter]
+    fn prepare_seconds(&self) -> f64 {
+        self.prepare_seconds
+    }
+
+    /// True when every edge's uses cancel (the winding number is an integer off the surface).
+    #[getter]
+    fn is_closed(&self) -> bool {
+        self.sdf.is_closed()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "sdfbake.MeshSdf({} triangles, sign={:?}, {})",
+            self.sdf.mesh().num_triangles(),
+            self.sign,
+            if self.sdf.is_closed() {
+                "closed"
+            } else {
+                "open"
+            }
+        )
+    }
+}
+
 /// The Python extension module.
 #[pymodule]
 fn _sdfbake(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Mesh>()?;
     m.add_class::<Grid>()?;
+    m.add_class::<PreparedSdf>()?;
     m.add_function(wrap_pyfunction!(load_mesh, m)?)?;
     m.add_function(wrap_pyfunction!(load_grid, m)?)?;
     m.add_function(wrap_pyfunction!(bake, m)?)?;

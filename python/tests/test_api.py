@@ -151,6 +151,57 @@ def test_query_closest_points_lie_on_their_triangles():
     assert np.all(d[inside] < 0)
 
 
+def open_cup():
+    """The icosphere with its top cap removed: an open mesh, from arrays."""
+    ico = sdfbake.load_mesh(ICOSPHERE)
+    V, F = ico.vertices, ico.triangles
+    keep = V[F].mean(axis=1)[:, 1] < 0.6
+    return sdfbake.Mesh(V, F[keep])
+
+
+@pytest.mark.parametrize("sign", ["fast-winding", "winding", "pseudo-normal", "ray-parity"])
+def test_prepared_mesh_sdf_answers_as_query_batch_after_batch(sign):
+    for mesh in (sdfbake.load_mesh(BUNNY), open_cup()):
+        sdf = sdfbake.MeshSdf(mesh, sign)
+        assert sdf.sign == sign and sdf.prepare_seconds > 0
+        assert sdf.is_closed == (mesh.info()["unbalanced_edges"] == 0)
+        for n, seed in ((1, 3), (2500, 4), (700, 5)):
+            pts = box_points(mesh, n, seed=seed)
+            want = sdfbake.query(mesh, pts, sign, closest=True, winding=True)
+            got = sdf.query(pts, closest=True, winding=True)
+            assert len(got) == len(want) == 4
+            for g, w in zip(got, want):
+                assert g.dtype == w.dtype and g.tobytes() == w.tobytes()
+            assert sdf.query(pts).tobytes() == want[0].tobytes()
+            d, w_ = sdf.query(pts.astype(np.float64), winding=True)
+            assert d.tobytes() == want[0].tobytes() and w_.tobytes() == want[3].tobytes()
+
+
+def test_prepared_mesh_sdf_is_shared_by_threads_and_refuses_bad_input():
+    mesh = open_cup()
+    sdf = sdfbake.MeshSdf(mesh)
+    pts = box_points(mesh, 3000, seed=6)
+    want = sdfbake.query(mesh, pts)
+    out = [None] * 4
+
+    def q(i):
+        out[i] = sdf.query(pts)
+
+    ts = [threading.Thread(target=q, args=(i,)) for i in range(4)]
+    for t in ts:
+        t.start()
+    for t in ts:
+        t.join()
+    assert all(o.tobytes() == want.tobytes() for o in out)
+    with pytest.raises(ValueError, match="not finite"):
+        sdf.query([[0.0, np.nan, 0.0]])
+    with pytest.raises(ValueError):
+        sdf.query(np.zeros(3))
+    with pytest.raises(ValueError):
+        sdfbake.MeshSdf(mesh, "nearest")
+    assert "open" in repr(sdf)
+
+
 # --- sample_near_surface ------------------------------------------------------------------
 
 
