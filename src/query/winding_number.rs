@@ -253,15 +253,24 @@ impl FastWinding {
         }
         // Everything goes into one soup with its own tree, so that pieces of different long
         // triangles near each other share nodes.
-        let mut soup = Vec::with_capacity(triangles.len() * 2);
-        for t in triangles {
-            cut_triangle(t.map(Vec3::as_dvec3), limit2, &mut soup);
-        }
-        let rounded: Vec<[Vec3; 3]> = soup.iter().map(|t| t.map(DVec3::as_vec3)).collect();
+        // Cut in parallel, in the triangles' order (rayon's collect keeps it).
+        let soup: Vec<[DVec3; 3]> = triangles
+            .par_chunks(4096)
+            .flat_map_iter(|chunk| {
+                let mut out = Vec::with_capacity(chunk.len() * 2);
+                for t in chunk {
+                    cut_triangle(t.map(Vec3::as_dvec3), limit2, &mut out);
+                }
+                out
+            })
+            .collect();
+        let rounded: Vec<[Vec3; 3]> = soup.par_iter().map(|t| t.map(DVec3::as_vec3)).collect();
         let (nodes, order) = tree_over(&rounded);
-        let pieces: Vec<[DVec3; 3]> = order.iter().map(|&i| soup[i as usize]).collect();
-        let far = nodes.iter().map(|n| Far::of(n, 1)).collect();
-        let ranges = nodes.iter().map(|n| [0, 0, n.start, n.end]).collect();
+        drop(rounded);
+        let pieces: Vec<[DVec3; 3]> = order.par_iter().map(|&i| soup[i as usize]).collect();
+        drop(soup);
+        let far = nodes.par_iter().map(|n| Far::of(n, 1)).collect();
+        let ranges = nodes.par_iter().map(|n| [0, 0, n.start, n.end]).collect();
         Some(FastWinding::finish(far, ranges, Vec::new(), pieces))
     }
 
