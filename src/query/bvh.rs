@@ -110,7 +110,15 @@ impl MeshBvh {
 
     /// [`MeshBvh::build`] from the mesh's triangle corners, in the mesh's order.
     pub(crate) fn over_corners(corners: &[[Vec3; 3]]) -> MeshBvh {
-        let (nodes, order) = tree_over(corners);
+        MeshBvh::from_tree(tree_over(corners), corners)
+    }
+
+    /// The BVH over `corners` with the tree [`tree_over`] made of them, or of the same
+    /// triangles in another orientation (the tree depends only on their boxes).
+    pub(crate) fn from_tree(
+        (nodes, order): (Vec<Node>, Vec<u32>),
+        corners: &[[Vec3; 3]],
+    ) -> MeshBvh {
         let tri_corners: Vec<[Vec3; 3]> = order.iter().map(|&t| corners[t as usize]).collect();
         // Corner sums of the leaves directly, in parallel; of inner nodes from their children,
         // children first (depth-first order puts them after their parent).

@@ -13,12 +13,12 @@ use std::str::FromStr;
 use glam::Vec3;
 use rayon::prelude::*;
 
-use super::bvh::MeshBvh;
+use super::bvh::{MeshBvh, tree_over};
 use super::closest_point_mesh::{MeshClosest, QueryScratch};
 use super::closest_point_triangle::{Feature, closest_point_triangle};
 use super::packet::{LANES, PackedTri, PacketScratch, PointPacket};
 use super::ray_triangle::RayShear;
-use super::winding_number::{FastWinding, winding_number_exact};
+use super::winding_number::{CutPlan, FastWinding, winding_number_exact};
 use crate::aabb::Aabb;
 use crate::error::{Error, Result};
 use crate::mesh::orient::{OrientReport, orient_outward};
@@ -284,22 +284,17 @@ impl MeshSdf {
     /// Prepares `mesh` with explicit options.
     #[must_use]
     pub fn with_options(mesh: &TriMesh, options: SignOptions) -> MeshSdf {
-        let (mesh, orient) = repaired(mesh, options);
-        let corners = triangle_corners(&mesh);
-        let (((bvh, packed), fast), (topology, pseudo)) =
-            prepare_beside(&mesh, &corners, options.method, |bvh: &MeshBvh| {
-                bvh.packed_triangles()
-            });
+        let p = prepare_beside(mesh, options, |bvh: &MeshBvh| bvh.packed_triangles());
         MeshSdf {
-            bounds: mesh.bounds(),
-            mesh,
-            bvh,
-            packed,
-            fast,
-            pseudo,
+            bounds: p.mesh.bounds(),
+            mesh: p.mesh,
+            bvh: p.bvh,
+            packed: p.after,
+            fast: p.fast,
+            pseudo: p.pseudo,
             method: options.method,
-            orient,
-            topology,
+            orient: p.orient,
+            topology: p.topology,
         }
     }
 
@@ -559,26 +554,25 @@ impl MeshSdf {
         winding: Option<&mut [f32]>,
     ) -> MeshSdf {
         check_batch(points, distances, winding.as_deref());
-        let (mesh, orient) = repaired(mesh, options);
-        let corners = triangle_corners(&mesh);
+        // The repair keeps the positions, so the bounds and the batch order are the given mesh's.
         let bounds = mesh.bounds();
         let order = batch_order(points, bounds);
-        let (((bvh, (packed, blocks)), fast), (topology, pseudo)) =
-            prepare_beside(&mesh, &corners, options.method, |bvh: &MeshBvh| {
-                let packed = bvh.packed_triangles();
-                let blocks = distance_blocks(bvh, &packed, bounds, points, &order);
-                (packed, blocks)
-            });
+        let p = prepare_beside(mesh, options, |bvh: &MeshBvh| {
+            let packed = bvh.packed_triangles();
+            let blocks = distance_blocks(bvh, &packed, bounds, points, &order);
+            (packed, blocks)
+        });
+        let (packed, blocks) = p.after;
         let sdf = MeshSdf {
             bounds,
-            mesh,
-            bvh,
+            mesh: p.mesh,
+            bvh: p.bvh,
             packed,
-            fast,
-            pseudo,
+            fast: p.fast,
+            pseudo: p.pseudo,
             method: options.method,
-            orient,
-            topology,
+            orient: p.orient,
+            topology: p.topology,
         };
         sdf.sign_blocks(points, blocks, distances, winding);
         sdf
@@ -653,43 +647,88 @@ impl MeshSdf {
     }
 }
 
-/// The mesh the queries run on: `mesh` with its orientation repaired when `options` ask for
-/// it, and what the repair changed.
-/// The parts of a [`MeshSdf`], built side by side: the mesh tree and then `after_tree` with it
-/// (packing, and for a one-shot batch its distances); the winding tree (a mesh with long
-/// triangles has its own, cut, tree; otherwise the mesh tree serves); the topology and, for
-/// [`SignMethod::PseudoNormal`], the pseudo-normals.
-#[allow(clippy::type_complexity)]
+/// The parts of a [`MeshSdf`], built side by side from the mesh as given:
+/// - the orientation repair, then the topology and, for [`SignMethod::PseudoNormal`], the
+///   pseudo-normals of the repaired mesh;
+/// - beside the repair, the shapes of the mesh tree and of the cut winding tree: neither
+///   depends on the triangles' orientation (the trees on boxes, the cuts on edge lengths), so
+///   they need not wait for it;
+/// - the mesh tree over the repaired corners and `after_tree` with it (packing, and for a
+///   one-shot batch its distances) as soon as the repair and its shape are done;
+/// - last the winding tree's moments: over the cut pieces, each turned with its triangle, or
+///   over the mesh tree when nothing was cut.
 fn prepare_beside<T: Send>(
-    mesh: &TriMesh,
-    corners: &[[Vec3; 3]],
-    method: SignMethod,
+    given: &TriMesh,
+    options: SignOptions,
     after_tree: impl FnOnce(&MeshBvh) -> T + Send,
-) -> (
-    ((MeshBvh, T), FastWinding),
-    (Topology, Option<PseudoNormals>),
-) {
-    let ((bvh, after), (cut, rest)) = rayon::join(
+) -> Prepared<T> {
+    let raw = triangle_corners(given);
+    let (((mesh, orient, topology, pseudo), flipped, bvh, after), plan) = rayon::join(
         || {
-            let bvh = MeshBvh::over_corners(corners);
-            let after = after_tree(&bvh);
-            (bvh, after)
-        },
-        || {
-            rayon::join(
-                || FastWinding::build_cut(corners),
+            let ((mesh, orient, topology, pseudo), tree) = rayon::join(
                 || {
-                    let pseudo =
-                        (method == SignMethod::PseudoNormal).then(|| PseudoNormals::build(mesh));
-                    (Topology::compute(mesh), pseudo)
+                    let (mesh, orient) = repaired(given, options);
+                    let (topology, pseudo) = rayon::join(
+                        || Topology::compute(&mesh),
+                        || {
+                            (options.method == SignMethod::PseudoNormal)
+                                .then(|| PseudoNormals::build(&mesh))
+                        },
+                    );
+                    (mesh, orient, topology, pseudo)
                 },
-            )
+                || tree_over(&raw),
+            );
+            // The repair only reverses windings ([a, b, c] to [a, c, b]); positions and order
+            // stay.
+            let flipped: Vec<bool> = if orient.flipped_triangles == 0 {
+                Vec::new()
+            } else {
+                given
+                    .triangles()
+                    .iter()
+                    .zip(mesh.triangles())
+                    .map(|(a, b)| a != b)
+                    .collect()
+            };
+            let bvh = if flipped.is_empty() {
+                MeshBvh::from_tree(tree, &raw)
+            } else {
+                MeshBvh::from_tree(tree, &triangle_corners(&mesh))
+            };
+            let after = after_tree(&bvh);
+            ((mesh, orient, topology, pseudo), flipped, bvh, after)
         },
+        // The cut tree's shape, beside all of that: the longest part of a CAD mesh's
+        // preparation.
+        || CutPlan::new(&raw),
     );
+    let cut = plan.map(|p| p.finish(&flipped));
     let fast = cut.unwrap_or_else(|| FastWinding::over_mesh_tree(&bvh));
-    (((bvh, after), fast), rest)
+    Prepared {
+        mesh,
+        orient,
+        bvh,
+        after,
+        fast,
+        topology,
+        pseudo,
+    }
 }
 
+/// What [`prepare_beside`] builds.
+struct Prepared<T> {
+    mesh: TriMesh,
+    orient: OrientReport,
+    bvh: MeshBvh,
+    after: T,
+    fast: FastWinding,
+    topology: Topology,
+    pseudo: Option<PseudoNormals>,
+}
+
+/// The mesh the queries run on: `mesh` with its orientation repaired when `options` ask for
+/// it, and what the repair changed.
 fn repaired(mesh: &TriMesh, options: SignOptions) -> (TriMesh, OrientReport) {
     if options.repair_orientation {
         orient_outward(mesh)
@@ -979,5 +1018,81 @@ mod tests {
         let d = Vec3::new(1.0, 1.0, 0.0).normalize();
         assert!(hits_box(Vec3::new(-0.5, -0.5, 0.0), d.recip(), min, max));
         assert!(!hits_box(Vec3::new(-0.5, -0.5, 1.5), d.recip(), min, max));
+    }
+
+    /// The preparation plans the cut winding tree from the mesh as given and turns the pieces
+    /// of the triangles the repair reversed. On a mesh with long triangles (a long thin box
+    /// beside a fine sphere, so the box's faces are cut) and faces flipped in both parts, the
+    /// winding numbers must match the exact winding number of the repaired mesh as closely as
+    /// those of the repaired mesh prepared directly (a piece left unturned is off by its solid
+    /// angle: up to 1/2 beside the bar). The two trees need not be equal: where two edges of a
+    /// triangle are equally long, the cut takes the first, and the corners' order differs.
+    #[test]
+    fn cut_tree_planned_before_the_repair_turns_the_flipped_pieces() {
+        use crate::mesh::shapes::{cuboid, icosphere};
+        let sphere = icosphere(1.0, 3).unwrap();
+        let bar = cuboid(Vec3::new(6.0, 0.05, 0.05)).unwrap();
+        let bar = TriMesh::new(
+            bar.positions()
+                .iter()
+                .map(|p| *p + Vec3::new(0.0, 2.0, 0.0))
+                .collect(),
+            bar.triangles().to_vec(),
+        )
+        .unwrap();
+        let both = TriMesh::concat(&[&sphere, &bar]).unwrap();
+        let tris: Vec<[u32; 3]> = both
+            .triangles()
+            .iter()
+            .enumerate()
+            .map(|(i, &[a, b, c])| if i % 7 == 3 { [a, c, b] } else { [a, b, c] })
+            .collect();
+        let mixed = TriMesh::new(both.positions().to_vec(), tris).unwrap();
+        let sdf = MeshSdf::new(&mixed, SignMethod::FastWinding);
+        assert!(sdf.orient_report().flipped_triangles > 0);
+        assert!(
+            sdf.fast.triangle_counts().1 > mixed.num_triangles(),
+            "the bar's triangles are cut"
+        );
+        let direct = MeshSdf::with_options(
+            sdf.mesh(),
+            SignOptions {
+                method: SignMethod::FastWinding,
+                repair_orientation: false,
+            },
+        );
+        let mut stack = Vec::new();
+        let mut rng = crate::measure::rng::SplitMix64::new(5);
+        for i in 0..400 {
+            let u = Vec3::new(
+                rng.next_f64() as f32,
+                rng.next_f64() as f32,
+                rng.next_f64() as f32,
+            );
+            // Around the sphere, and along the bar (inside it every fourth point).
+            let p = if i % 2 == 0 {
+                (u - 0.5) * 3.0
+            } else if i % 4 == 1 {
+                Vec3::new(
+                    (u.x - 0.5) * 11.0,
+                    2.0 + (u.y - 0.5) * 0.09,
+                    (u.z - 0.5) * 0.09,
+                )
+            } else {
+                Vec3::new(
+                    (u.x - 0.5) * 14.0,
+                    2.0 + (u.y - 0.5) * 1.0,
+                    (u.z - 0.5) * 1.0,
+                )
+            };
+            let w = sdf.winding_number(p, &mut stack);
+            let wd = direct.winding_number(p, &mut stack);
+            let we = winding_number_exact(sdf.mesh(), p);
+            assert!((w - we).abs() < 0.02, "{p}: {w} vs exact {we}");
+            assert!(
+                (wd - we).abs() < 0.02,
+                "{p}: {wd} prepared directly vs exact {we}"
+            );
+        }
     }
 }

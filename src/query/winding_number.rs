@@ -246,32 +246,7 @@ impl FastWinding {
     /// the mesh tree serves as it is.
     #[must_use]
     pub fn build_cut(triangles: &[[Vec3; 3]]) -> Option<FastWinding> {
-        let limit2 = cut_length(triangles).powi(2);
-        let long = |t: &[Vec3; 3]| longest_edge2(&t.map(Vec3::as_dvec3)) > limit2;
-        if !triangles.iter().any(long) {
-            return None;
-        }
-        // Everything goes into one soup with its own tree, so that pieces of different long
-        // triangles near each other share nodes.
-        // Cut in parallel, in the triangles' order (rayon's collect keeps it).
-        let soup: Vec<[DVec3; 3]> = triangles
-            .par_chunks(4096)
-            .flat_map_iter(|chunk| {
-                let mut out = Vec::with_capacity(chunk.len() * 2);
-                for t in chunk {
-                    cut_triangle(t.map(Vec3::as_dvec3), limit2, &mut out);
-                }
-                out
-            })
-            .collect();
-        let rounded: Vec<[Vec3; 3]> = soup.par_iter().map(|t| t.map(DVec3::as_vec3)).collect();
-        let (nodes, order) = tree_over(&rounded);
-        drop(rounded);
-        let pieces: Vec<[DVec3; 3]> = order.par_iter().map(|&i| soup[i as usize]).collect();
-        drop(soup);
-        let far = nodes.par_iter().map(|n| Far::of(n, 1)).collect();
-        let ranges = nodes.par_iter().map(|n| [0, 0, n.start, n.end]).collect();
-        Some(FastWinding::finish(far, ranges, Vec::new(), pieces))
+        CutPlan::new(triangles).map(|plan| plan.finish(&[]))
     }
 
     /// Moments of every node (in parallel, in f64) for a laid-out tree.
@@ -441,6 +416,78 @@ impl FastWinding {
             w += inv2 * (-1.5 * lin + 7.5 * cub * inv2);
         }
         w * inv3
+    }
+}
+
+/// The cut winding tree's shape: the pieces of every triangle (longest-edge bisection) and
+/// their tree. Nothing in it depends on the triangles' orientation (the cuts depend on edge
+/// lengths, the tree on boxes), so it is planned from the mesh as given, beside the
+/// orientation repair, and [`CutPlan::finish`] turns the pieces of the repaired triangles.
+pub(crate) struct CutPlan {
+    nodes: Vec<Node>,
+    /// Pieces in tree order, with the triangle each tiles.
+    pieces: Vec<([DVec3; 3], u32)>,
+}
+
+impl CutPlan {
+    /// The plan for `triangles`, or `None` when none is long enough to cut.
+    pub(crate) fn new(triangles: &[[Vec3; 3]]) -> Option<CutPlan> {
+        let limit2 = cut_length(triangles).powi(2);
+        let long = |t: &[Vec3; 3]| longest_edge2(&t.map(Vec3::as_dvec3)) > limit2;
+        if !triangles.iter().any(long) {
+            return None;
+        }
+        // Everything goes into one soup with its own tree, so that pieces of different long
+        // triangles near each other share nodes. Cut in parallel, in the triangles' order
+        // (rayon's collect keeps it).
+        const CHUNK: usize = 4096;
+        let soup: Vec<([DVec3; 3], u32)> = triangles
+            .par_chunks(CHUNK)
+            .enumerate()
+            .flat_map_iter(|(c, chunk)| {
+                let mut out = Vec::with_capacity(chunk.len() * 2);
+                let mut cut = Vec::new();
+                for (i, t) in chunk.iter().enumerate() {
+                    cut.clear();
+                    cut_triangle(t.map(Vec3::as_dvec3), limit2, &mut cut);
+                    let id = (c * CHUNK + i) as u32;
+                    out.extend(cut.iter().map(|&p| (p, id)));
+                }
+                out
+            })
+            .collect();
+        let rounded: Vec<[Vec3; 3]> = soup
+            .par_iter()
+            .map(|(t, _)| t.map(DVec3::as_vec3))
+            .collect();
+        let (nodes, order) = tree_over(&rounded);
+        drop(rounded);
+        let pieces = order.par_iter().map(|&i| soup[i as usize]).collect();
+        Some(CutPlan { nodes, pieces })
+    }
+
+    /// The fast winding number over the plan's tree, each piece turned with its triangle where
+    /// `flipped` says the repair reversed it (`[a, b, c]` to `[a, c, b]`, as the repair does;
+    /// an empty `flipped` turns nothing).
+    pub(crate) fn finish(self, flipped: &[bool]) -> FastWinding {
+        let pieces: Vec<[DVec3; 3]> = self
+            .pieces
+            .into_par_iter()
+            .map(|([a, b, c], t)| {
+                if flipped.get(t as usize).copied().unwrap_or(false) {
+                    [a, c, b]
+                } else {
+                    [a, b, c]
+                }
+            })
+            .collect();
+        let far = self.nodes.par_iter().map(|n| Far::of(n, 1)).collect();
+        let ranges = self
+            .nodes
+            .par_iter()
+            .map(|n| [0, 0, n.start, n.end])
+            .collect();
+        FastWinding::finish(far, ranges, Vec::new(), pieces)
     }
 }
 
