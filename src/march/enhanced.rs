@@ -4,8 +4,8 @@
 use std::ops::ControlFlow;
 
 use super::{
-    BoundLoop, MarchConfig, MarchGrid, NearWalk, Ray, Step, StepKind, Trace, TraceKind, report_hit,
-    trace_field, trace_grid,
+    BoundLoop, MarchConfig, MarchGrid, NearWalk, Ray, Step, StepKind, Trace, TraceKind,
+    follow_walk, report_hit, trace_field, trace_grid,
 };
 use crate::sdf::Sdf;
 
@@ -114,18 +114,9 @@ fn enhanced_loop(
         outside_at = (!fail && d > 0.0).then_some(t);
         // Near the surface a grid walks its cells (see the sphere loop).
         if !fail && d >= cfg.eps_at(t) {
-            match walk(t, d, i) {
-                Some(ControlFlow::Break(end)) if end.is_hit() => {
-                    return report_hit(&mut observe, (i, end.steps), end.t, d);
-                }
+            match walk(t, d, i).map(|w| follow_walk(&mut observe, w, i, t, d)) {
                 Some(ControlFlow::Break(end)) => return end,
                 Some(ControlFlow::Continue((left, steps))) => {
-                    observe(&Step {
-                        index: i,
-                        t,
-                        value: d,
-                        kind: StepKind::Advance { length: left - t },
-                    });
                     // A fresh start: no sphere behind to overlap.
                     (t, i, prev_radius, step) = (left, steps, 0.0, 0.0);
                     outside_at = Some(left);

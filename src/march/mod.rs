@@ -391,6 +391,35 @@ pub(crate) fn report_hit(
     }
 }
 
+/// A marching loop's share of a near-surface walk that took over at sample `index` (`t`, bound
+/// `value`): a hit is reported ([`report_hit`]) and, like any other end, returned as `Break`;
+/// a walk that left the surface's cells is observed as one advance to where it left and
+/// returned as `Continue((left, steps))`, for the loop to resume there.
+#[inline(always)]
+pub(crate) fn follow_walk(
+    observe: &mut impl FnMut(&Step),
+    walk: NearWalk,
+    index: u32,
+    t: f32,
+    value: f32,
+) -> NearWalk {
+    match walk {
+        std::ops::ControlFlow::Break(end) if end.is_hit() => {
+            std::ops::ControlFlow::Break(report_hit(observe, (index, end.steps), end.t, value))
+        }
+        std::ops::ControlFlow::Continue((left, steps)) => {
+            observe(&Step {
+                index,
+                t,
+                value,
+                kind: StepKind::Advance { length: left - t },
+            });
+            std::ops::ControlFlow::Continue((left, steps))
+        }
+        end => end,
+    }
+}
+
 /// A marching loop over a distance bound `bound(t)` on `[t0, t_end]` (plain or enhanced sphere
 /// tracing), so that the field and grid set-up around it is written once.
 pub(crate) trait BoundLoop: Copy {

@@ -5,8 +5,8 @@
 use std::ops::ControlFlow;
 
 use super::{
-    BoundLoop, MarchConfig, MarchGrid, NearWalk, Ray, Step, StepKind, Trace, TraceKind, report_hit,
-    trace_field, trace_grid,
+    BoundLoop, MarchConfig, MarchGrid, NearWalk, Ray, Step, StepKind, Trace, TraceKind,
+    follow_walk, report_hit, trace_field, trace_grid,
 };
 use crate::sdf::Sdf;
 
@@ -109,18 +109,9 @@ fn sphere_loop(
             };
             return report_hit(&mut observe, (i, i), t, d);
         }
-        match walk(t, d, i) {
-            Some(ControlFlow::Break(end)) if end.is_hit() => {
-                return report_hit(&mut observe, (i, end.steps), end.t, d);
-            }
+        match walk(t, d, i).map(|w| follow_walk(&mut observe, w, i, t, d)) {
             Some(ControlFlow::Break(end)) => return end,
             Some(ControlFlow::Continue((left, steps))) => {
-                observe(&Step {
-                    index: i,
-                    t,
-                    value: d,
-                    kind: StepKind::Advance { length: left - t },
-                });
                 (prev_t, t, i) = (left, left, steps);
                 continue;
             }
