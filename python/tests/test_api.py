@@ -16,6 +16,21 @@ BUNNY = DATA / "bunny.obj"
 ICOSPHERE = DATA / "icosphere.obj"
 
 
+def in_threads(f, n=4):
+    """f() called from n Python threads at once; their results, in thread order."""
+    out = [None] * n
+
+    def run(i):
+        out[i] = f()
+
+    ts = [threading.Thread(target=run, args=(i,)) for i in range(n)]
+    for t in ts:
+        t.start()
+    for t in ts:
+        t.join()
+    return out
+
+
 def box_points(mesh, n, seed, pad=0.1):
     lo, hi = (np.array(b, dtype=np.float64) for b in mesh.bounds)
     ext = hi - lo
@@ -182,16 +197,7 @@ def test_prepared_mesh_sdf_is_shared_by_threads_and_refuses_bad_input():
     sdf = sdfbake.MeshSdf(mesh)
     pts = box_points(mesh, 3000, seed=6)
     want = sdfbake.query(mesh, pts)
-    out = [None] * 4
-
-    def q(i):
-        out[i] = sdf.query(pts)
-
-    ts = [threading.Thread(target=q, args=(i,)) for i in range(4)]
-    for t in ts:
-        t.start()
-    for t in ts:
-        t.join()
+    out = in_threads(lambda: sdf.query(pts))
     assert all(o.tobytes() == want.tobytes() for o in out)
     with pytest.raises(ValueError, match="not finite"):
         sdf.query([[0.0, np.nan, 0.0]])
@@ -475,14 +481,5 @@ def test_threads_share_one_mesh_safely():
     mesh = sdfbake.load_mesh(BUNNY)
     pts = box_points(mesh, 2000, seed=5)
     want = sdfbake.query(mesh, pts)
-    out = [None] * 4
-
-    def q(i):
-        out[i] = sdfbake.query(mesh, pts)
-
-    ts = [threading.Thread(target=q, args=(i,)) for i in range(4)]
-    for t in ts:
-        t.start()
-    for t in ts:
-        t.join()
+    out = in_threads(lambda: sdfbake.query(mesh, pts))
     assert all(o.tobytes() == want.tobytes() for o in out)
