@@ -106,6 +106,14 @@ impl TriMesh {
         ]
     }
 
+    /// Corner positions of every triangle, in order.
+    #[must_use]
+    pub fn triangle_corners(&self) -> Vec<[Vec3; 3]> {
+        (0..self.num_triangles())
+            .map(|t| self.triangle(t))
+            .collect()
+    }
+
     /// Bounding box of the vertices that triangles use (unused vertices do not count).
     #[must_use]
     pub fn bounds(&self) -> Aabb {

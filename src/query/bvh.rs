@@ -102,10 +102,7 @@ impl MeshBvh {
     /// winding-number moments must not see).
     #[must_use]
     pub fn build(mesh: &TriMesh) -> MeshBvh {
-        let corners: Vec<[Vec3; 3]> = (0..mesh.num_triangles())
-            .map(|t| mesh.triangle(t))
-            .collect();
-        MeshBvh::over_corners(&corners)
+        MeshBvh::over_corners(&mesh.triangle_corners())
     }
 
     /// [`MeshBvh::build`] from the mesh's triangle corners, in the mesh's order.

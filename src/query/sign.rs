@@ -284,18 +284,7 @@ impl MeshSdf {
     /// Prepares `mesh` with explicit options.
     #[must_use]
     pub fn with_options(mesh: &TriMesh, options: SignOptions) -> MeshSdf {
-        let p = prepare_beside(mesh, options, |bvh: &MeshBvh| bvh.packed_triangles());
-        MeshSdf {
-            bounds: p.mesh.bounds(),
-            mesh: p.mesh,
-            bvh: p.bvh,
-            packed: p.after,
-            fast: p.fast,
-            pseudo: p.pseudo,
-            method: options.method,
-            orient: p.orient,
-            topology: p.topology,
-        }
+        prepare_beside(mesh, mesh.bounds(), options, |_, _| ()).0
     }
 
     /// The (orientation-repaired) mesh the queries run on.
@@ -557,23 +546,9 @@ impl MeshSdf {
         // The repair keeps the positions, so the bounds and the batch order are the given mesh's.
         let bounds = mesh.bounds();
         let order = batch_order(points, bounds);
-        let p = prepare_beside(mesh, options, |bvh: &MeshBvh| {
-            let packed = bvh.packed_triangles();
-            let blocks = distance_blocks(bvh, &packed, bounds, points, &order);
-            (packed, blocks)
+        let (sdf, blocks) = prepare_beside(mesh, bounds, options, |bvh, packed| {
+            distance_blocks(bvh, packed, bounds, points, &order)
         });
-        let (packed, blocks) = p.after;
-        let sdf = MeshSdf {
-            bounds,
-            mesh: p.mesh,
-            bvh: p.bvh,
-            packed,
-            fast: p.fast,
-            pseudo: p.pseudo,
-            method: options.method,
-            orient: p.orient,
-            topology: p.topology,
-        };
         sdf.sign_blocks(points, blocks, distances, winding);
         sdf
     }
@@ -653,17 +628,20 @@ impl MeshSdf {
 /// - beside the repair, the shapes of the mesh tree and of the cut winding tree: neither
 ///   depends on the triangles' orientation (the trees on boxes, the cuts on edge lengths), so
 ///   they need not wait for it;
-/// - the mesh tree over the repaired corners and `after_tree` with it (packing, and for a
-///   one-shot batch its distances) as soon as the repair and its shape are done;
+/// - the mesh tree over the repaired corners, its packed triangles and `after_tree` with both
+///   (for a one-shot batch, its distances) as soon as the repair and the tree's shape are done;
 /// - last the winding tree's moments: over the cut pieces, each turned with its triangle, or
 ///   over the mesh tree when nothing was cut.
+///
+/// `bounds` are the given mesh's (the repair keeps the positions).
 fn prepare_beside<T: Send>(
     given: &TriMesh,
+    bounds: Aabb,
     options: SignOptions,
-    after_tree: impl FnOnce(&MeshBvh) -> T + Send,
-) -> Prepared<T> {
-    let raw = triangle_corners(given);
-    let (((mesh, orient, topology, pseudo), flipped, bvh, after), plan) = rayon::join(
+    after_tree: impl FnOnce(&MeshBvh, &[PackedTri]) -> T + Send,
+) -> (MeshSdf, T) {
+    let raw = given.triangle_corners();
+    let (((mesh, orient, topology, pseudo), flipped, bvh, packed, after), plan) = rayon::join(
         || {
             let ((mesh, orient, topology, pseudo), tree) = rayon::join(
                 || {
@@ -694,10 +672,17 @@ fn prepare_beside<T: Send>(
             let bvh = if flipped.is_empty() {
                 MeshBvh::from_tree(tree, &raw)
             } else {
-                MeshBvh::from_tree(tree, &triangle_corners(&mesh))
+                MeshBvh::from_tree(tree, &mesh.triangle_corners())
             };
-            let after = after_tree(&bvh);
-            ((mesh, orient, topology, pseudo), flipped, bvh, after)
+            let packed = bvh.packed_triangles();
+            let after = after_tree(&bvh, &packed);
+            (
+                (mesh, orient, topology, pseudo),
+                flipped,
+                bvh,
+                packed,
+                after,
+            )
         },
         // The cut tree's shape, beside all of that: the longest part of a CAD mesh's
         // preparation.
@@ -705,26 +690,18 @@ fn prepare_beside<T: Send>(
     );
     let cut = plan.map(|p| p.finish(&flipped));
     let fast = cut.unwrap_or_else(|| FastWinding::over_mesh_tree(&bvh));
-    Prepared {
+    let sdf = MeshSdf {
         mesh,
-        orient,
         bvh,
-        after,
+        packed,
         fast,
-        topology,
         pseudo,
-    }
-}
-
-/// What [`prepare_beside`] builds.
-struct Prepared<T> {
-    mesh: TriMesh,
-    orient: OrientReport,
-    bvh: MeshBvh,
-    after: T,
-    fast: FastWinding,
-    topology: Topology,
-    pseudo: Option<PseudoNormals>,
+        method: options.method,
+        orient,
+        topology,
+        bounds,
+    };
+    (sdf, after)
 }
 
 /// The mesh the queries run on: `mesh` with its orientation repaired when `options` ask for
@@ -822,13 +799,6 @@ fn distance_blocks(
             }
             (out, closest)
         })
-        .collect()
-}
-
-/// The corners of every triangle of `mesh`, in order.
-fn triangle_corners(mesh: &TriMesh) -> Vec<[Vec3; 3]> {
-    (0..mesh.num_triangles())
-        .map(|t| mesh.triangle(t))
         .collect()
 }
 
