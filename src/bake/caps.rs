@@ -23,7 +23,7 @@
 use glam::{DVec3, Vec3};
 
 use crate::mesh::TriMesh;
-use crate::mesh::topology::{edge_uses, weld_exact, welded_triangles};
+use crate::mesh::topology::net_boundary_edges;
 use crate::query::bvh::MeshBvh;
 use crate::query::winding_number::{FastWinding, winding_number_exact};
 
@@ -53,21 +53,8 @@ impl Caps {
     /// The caps of `mesh`, `None` when it has no boundary (every edge's uses cancel).
     #[must_use]
     pub fn build(mesh: &TriMesh) -> Option<Caps> {
-        let (weld, nweld) = weld_exact(mesh);
-        let tris = welded_triangles(mesh, &weld);
-        let mut pos = vec![Vec3::ZERO; nweld];
-        for (v, &w) in weld.iter().enumerate() {
-            pos[w as usize] = mesh.positions()[v];
-        }
-        // Net boundary edges: (from, to, multiplicity).
-        let mut edges: Vec<(u32, u32, u32)> = Vec::new();
-        for ((lo, hi), f, b) in edge_uses(&tris) {
-            if f > b {
-                edges.push((lo, hi, f - b));
-            } else if b > f {
-                edges.push((hi, lo, b - f));
-            }
-        }
+        let (pos, edges) = net_boundary_edges(mesh);
+        let nweld = pos.len();
         if edges.is_empty() {
             return None;
         }

@@ -4,6 +4,7 @@
 //! measure pure grid error). [`dense::bake_mesh`] bakes the exact signed distance of a mesh.
 
 #[doc(hidden)] // a kernel of the bake; public for the benches and tests, not an API
+pub mod boundary;
 pub mod caps;
 pub mod dense;
 pub mod options;

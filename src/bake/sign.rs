@@ -15,23 +15,30 @@
 //! where the caps would reach more than a few bricks of the grid, the lattice below runs
 //! instead.
 //!
-//! **Open or messy meshes, exact winding numbers** (and the fallback): the winding number varies smoothly off the surface and can cross
-//! 0.5 in empty space (across a hole), so regions are not enough. The winding number is
-//! evaluated on a lattice of every fourth sample; a lattice cell whose samples are all farther
-//! than half a voxel diagonal from the surface (so the cell holds no surface) and whose eight
-//! corners agree with a margin (`|w - 0.5| > 0.1`) takes their sign; every other sample is
-//! evaluated on its own. The winding number is harmonic in a surface-free cell, so it cannot dip
-//! across 0.5 inside without showing it at the corners unless it bends sharply, which the
-//! margin guards against; the tests compare this with per-sample evaluation on the corpus.
+//! **Open or messy meshes, exact winding numbers** (and the fallback): the winding number varies
+//! smoothly off the surface and can cross 0.5 in empty space (across a hole), so regions are not
+//! enough. The winding number is evaluated on a lattice of every fourth sample; a lattice cell
+//! whose samples are all farther than half a voxel diagonal from the surface (so the cell holds
+//! no surface) and whose eight corners agree with a margin (`|w - 0.5| > 0.1`) takes their sign.
+//! The winding number is harmonic in a surface-free cell, so it cannot dip across 0.5 inside
+//! without showing it at the corners unless it bends sharply, which the margin guards against;
+//! the tests compare this with per-sample evaluation on the corpus. In every other cell a sample
+//! takes its nearest corner's value less the signed crossings of the segment between them,
+//! where the cell is far enough from the mesh's boundary that the winding number's smooth drift
+//! over the cell is bounded small ([`super::boundary`]) and the result is clear of 0.5 by the
+//! corner's error, the drift and a margin; only the samples left over are evaluated on their
+//! own.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use glam::Vec3;
 use rayon::prelude::*;
 
+use super::boundary::BoundaryField;
 use super::caps::Caps;
 use crate::grid::GridSpec;
 use crate::query::closest_point_triangle::closest_point_triangle;
+use crate::query::winding_number::COARSE_CLEAR;
 use crate::query::{MeshSdf, SignMethod};
 
 /// How a grid was signed.
@@ -327,6 +334,29 @@ const LATTICE: u32 = 4;
 /// Winding-number margin around 0.5 for signing a lattice cell from its corners.
 const LATTICE_MARGIN: f64 = 0.1;
 
+/// Largest drift of the winding number (crossings aside) over a lattice cell for which its
+/// samples take their nearest corner's value less the crossings on the way
+/// ([`super::boundary`]).
+const CARRY_DRIFT: f64 = 0.15;
+/// A carried value decides a sample's side only when it is this much farther from 1/2 than the
+/// corner's error and the drift together: the exact winding number is then at least this far
+/// from 1/2, so per-sample evaluation (exact, or fast within 0.02) gives the same side.
+const CARRY_MARGIN: f64 = 0.05;
+
+/// How far a lattice corner's value (from [`winding`] with [`LATTICE_MARGIN`]) may be from the
+/// exact winding number: rounding for exact values; for fast ones the coarse pass's half
+/// clearance where the value is that clear of 1/2 (the coarse estimate may have decided it),
+/// else the fast winding number's guarantee.
+fn corner_error(method: SignMethod, w: f64) -> f64 {
+    if method == SignMethod::Winding {
+        1e-6
+    } else if (w - 0.5).abs() > COARSE_CLEAR + LATTICE_MARGIN {
+        0.5 * COARSE_CLEAR
+    } else {
+        0.02
+    }
+}
+
 fn lattice_coords(n: u32) -> Vec<u32> {
     let mut v: Vec<u32> = (0..n).step_by(LATTICE as usize).collect();
     if *v.last().expect("n >= 2") != n - 1 {
@@ -364,6 +394,15 @@ fn sign_lattice(
     let threshold = max_sample_spacing(spec) * 0.5 * 3f32.sqrt() * (1.0 + FREE_MARGIN);
     let nx = d.x as usize;
     let ny = d.y as usize;
+    // The lattice samples' unsigned distances (the slabs below split `values`), and the
+    // boundary's field for carrying corner values to the samples of cells that hold surface.
+    let lat_u: Vec<f32> = (0..cx * cy * cz)
+        .map(|n| {
+            let (a, b, c) = (n % cx, (n / cx) % cy, n / (cx * cy));
+            values[lx[a] as usize + nx * (ly[b] as usize + ny * lz[c] as usize)]
+        })
+        .collect();
+    let field = BoundaryField::build(sdf.mesh());
     // One task per z-range of lattice cells: it owns samples k in [lz[c], lz[c+1]) (the last
     // range also owns the final layer), so tasks write disjoint slices.
     let ranges: Vec<(usize, usize)> = (0..cz - 1)
@@ -429,6 +468,22 @@ fn sign_lattice(
                     if uniform {
                         whole += 1;
                     }
+                    // How far a corner's winding number can drift, crossings aside, on the way
+                    // to any sample of the cell: the cell's box bounds the segment to the
+                    // nearest corner, which is at most half its diagonal long.
+                    let (lo, hi) = (
+                        spec.position(lx[a], ly[b], lz[c]),
+                        spec.position(lx[a + 1], ly[b + 1], lz[c + 1]),
+                    );
+                    let half = 0.5 * f64::from((hi - lo).length()) * (1.0 + 1e-6);
+                    let drift = field
+                        .as_ref()
+                        .filter(|_| !uniform)
+                        .map(|f| f.gradient_bound(lo, hi, CARRY_DRIFT / half) * half)
+                        .filter(|e| e.is_finite());
+                    let nearest =
+                        |i: u32, l: &[u32], a: usize| usize::from(l[a + 1] - i < i - l[a]);
+                    let off = 1e-3 * spec.voxel_size;
                     for k in k0..k1 {
                         for j in j0..j1 {
                             for i in i0..i1 {
@@ -442,12 +497,35 @@ fn sign_lattice(
                                         .ok()
                                         .zip(ly.binary_search(&j).ok())
                                         .zip(lz.binary_search(&(k as u32)).ok());
+                                    let carried = |stack: &mut Vec<u32>| {
+                                        let drift = drift?;
+                                        let (da, db, dc) = (
+                                            nearest(i, &lx, a),
+                                            nearest(j, &ly, b),
+                                            nearest(k as u32, &lz, c),
+                                        );
+                                        let n = (a + da) + cx * ((b + db) + cy * (c + dc));
+                                        // Both ends clear of the surface by far more than
+                                        // the rounding of a crossing's place on the segment.
+                                        if lat_u[n] <= off || slab[idx] <= off {
+                                            return None;
+                                        }
+                                        let q = spec.position(lx[a + da], ly[b + db], lz[c + dc]);
+                                        let w = lat[n]
+                                            - f64::from(sdf.segment_winding_change(q, p, stack));
+                                        let clear =
+                                            corner_error(method, lat[n]) + drift + CARRY_MARGIN;
+                                        ((w - 0.5).abs() > clear).then_some(w)
+                                    };
                                     let w = match on_lattice {
                                         Some(((ia, ib), ic)) => lat[ia + cx * (ib + cy * ic)],
-                                        None => {
-                                            evals += 1;
-                                            winding(sdf, method, p, 0.0, stack)
-                                        }
+                                        None => match carried(stack) {
+                                            Some(w) => w,
+                                            None => {
+                                                evals += 1;
+                                                winding(sdf, method, p, 0.0, stack)
+                                            }
+                                        },
                                     };
                                     w > 0.5 && slab[idx] > 0.0
                                 };

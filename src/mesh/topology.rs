@@ -114,6 +114,29 @@ pub fn welded_triangles(mesh: &TriMesh, weld: &[u32]) -> Vec<[u32; 3]> {
         .collect()
 }
 
+/// The boundary of `mesh` as a 1-cycle over the exact weld: the positions of the welded
+/// vertices and every edge whose uses in the two directions do not cancel, as
+/// `(from, to, multiplicity)` in its net direction, sorted. Empty for a closed surface in the
+/// winding-number sense (every edge's uses cancel).
+#[must_use]
+pub fn net_boundary_edges(mesh: &TriMesh) -> (Vec<glam::Vec3>, Vec<(u32, u32, u32)>) {
+    let (weld, nweld) = weld_exact(mesh);
+    let tris = welded_triangles(mesh, &weld);
+    let mut pos = vec![glam::Vec3::ZERO; nweld];
+    for (v, &w) in weld.iter().enumerate() {
+        pos[w as usize] = mesh.positions()[v];
+    }
+    let mut edges: Vec<(u32, u32, u32)> = Vec::new();
+    for_each_edge_use(&tris, |lo, hi, f, b| {
+        if f > b {
+            edges.push((lo, hi, f - b));
+        } else if b > f {
+            edges.push((hi, lo, b - f));
+        }
+    });
+    (pos, edges)
+}
+
 /// Undirected edge uses: for every edge `(a, b)` with `a < b`, how many triangles run `a -> b`
 /// and how many run `b -> a`. Sorted by edge. Degenerate triangles are skipped.
 #[must_use]

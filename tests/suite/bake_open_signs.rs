@@ -194,3 +194,66 @@ fn caps_winding_about_a_level_agrees_with_the_full_evaluation() {
     }
     assert!(tested > 0, "no mesh with caps");
 }
+
+/// The lattice path carries its corners' winding numbers to the samples of cells that hold
+/// surface, by the crossings of the segment between them, where the boundary's field bounds
+/// the drift (`bake::boundary`). Signs equal per-sample evaluation: exact winding numbers for
+/// `--sign winding` (always the lattice path on open meshes), fast ones for the default (a cup
+/// whose mouth is as wide as the mesh, so its caps would reach the whole grid). On a sphere
+/// with a small hole at 40, fewer winding numbers are evaluated (lattice included) than there
+/// are samples next to the surface: 6,103 for 6,592; before, every sample of a cell holding
+/// surface was evaluated on its own (26,916).
+#[test]
+fn lattice_signs_carried_from_the_corners_match_per_sample_winding_numbers() {
+    use sdfbake::bake::boundary::BoundaryField;
+    let s = icosphere(1.0, 4).unwrap();
+    let keep = |f: &dyn Fn(Vec3) -> bool| {
+        let tris: Vec<[u32; 3]> = (0..s.num_triangles())
+            .filter(|&t| f(s.triangle(t).iter().copied().sum::<Vec3>() / 3.0))
+            .map(|t| s.triangles()[t])
+            .collect();
+        TriMesh::new(s.positions().to_vec(), tris).unwrap()
+    };
+    let cup = keep(&|c| c.y < 0.05);
+    let holed = keep(&|c| c.y < 0.95);
+    for (name, m, method) in [
+        ("cup", &cup, SignMethod::FastWinding),
+        ("holed sphere", &holed, SignMethod::Winding),
+    ] {
+        assert!(BoundaryField::build(m).is_some());
+        let sdf = MeshSdf::new(m, method);
+        let spec = GridSpec::from_bounds_res(m.bounds(), 40, 2.0).unwrap();
+        let (g, stats) = bake_mesh(&sdf, &spec, None);
+        assert_eq!(stats.sign.path, SignPath::Lattice, "{name}");
+        if method == SignMethod::Winding {
+            let near = g
+                .values()
+                .iter()
+                .filter(|v| v.abs() <= 0.87 * spec.voxel_size)
+                .count();
+            assert!(
+                (stats.sign.winding_evaluations as usize) < near,
+                "{name}: {} winding numbers for {near} samples next to the surface",
+                stats.sign.winding_evaluations
+            );
+        }
+        let mut stack = Vec::new();
+        let mut checked = 0;
+        for (n, &v) in g.values().iter().enumerate() {
+            if v == 0.0 || (method == SignMethod::Winding && n % 5 != 0) {
+                continue;
+            }
+            let c = spec.coords(n);
+            let p = spec.position(c.x, c.y, c.z);
+            let w = match method {
+                SignMethod::Winding => common::winding_f64(sdf.mesh(), p.as_dvec3()),
+                _ => sdf.winding_number(p, &mut stack),
+            };
+            if (w - 0.5).abs() > 0.02 {
+                checked += 1;
+                assert_eq!(v < 0.0, w > 0.5, "{name}: sample {c} at {p}: {v}, w = {w}");
+            }
+        }
+        assert!(checked > 5000, "{name}: {checked}");
+    }
+}
