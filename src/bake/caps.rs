@@ -170,6 +170,17 @@ impl Caps {
         self.fast.winding_number_about(p, level, margin, stack)
     }
 
+    /// `w_C(a) - w_C(b)`: the signed crossings of the caps by the open segment from `a` to `b`
+    /// (watertight, as [`MeshSdf::segment_winding_change`](crate::query::MeshSdf::segment_winding_change)
+    /// for the mesh). The two together are the change of the integer `w_{S+C}`.
+    #[must_use]
+    pub fn segment_winding_change(&self, a: Vec3, b: Vec3, stack: &mut Vec<u32>) -> i32 {
+        let mut sum = 0;
+        self.bvh
+            .for_each_crossing(a, b - a, 1.0, stack, |_, s| sum += s);
+        sum
+    }
+
     /// Exact winding number of the caps at `p`.
     #[must_use]
     pub fn winding_number_exact(&self, p: Vec3) -> f64 {
@@ -277,5 +288,31 @@ mod tests {
         }
         assert!(fractional > 100, "{fractional}");
         assert!(Caps::build(&icosphere(1.0, 1).unwrap()).is_none());
+    }
+
+    /// The band path's propagation between free-space regions: the integer `w_{S+C}` changes
+    /// along a segment by exactly the signed crossings of mesh and caps. Checked against exact
+    /// winding numbers on segments that cross the sphere, the caps, both or neither.
+    #[test]
+    fn crossings_of_mesh_and_caps_are_the_change_of_the_integer_winding_number() {
+        let sdf = crate::query::MeshSdf::new(&holed_sphere(), crate::query::SignMethod::Winding);
+        let caps = Caps::build(sdf.mesh()).expect("open");
+        let both = TriMesh::concat(&[sdf.mesh(), caps.mesh()]).unwrap();
+        let mut stack = Vec::new();
+        let mut crossed = 0;
+        for i in 0..300 {
+            let f = |k: f32| ((i as f32 * k).fract() - 0.5) * 2.6;
+            let a = Vec3::new(f(0.618_034), f(0.414_214), f(0.732_051));
+            let b = Vec3::new(f(0.302_776), f(0.845_723), f(0.171_573));
+            let c = sdf.segment_winding_change(a, b, &mut stack)
+                + caps.segment_winding_change(a, b, &mut stack);
+            let (wa, wb) = (
+                winding_number_exact(&both, a).round(),
+                winding_number_exact(&both, b).round(),
+            );
+            assert_eq!(wa - wb, f64::from(c), "{a} -> {b}");
+            crossed += usize::from(c != 0);
+        }
+        assert!(crossed > 50, "{crossed}");
     }
 }

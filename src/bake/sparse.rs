@@ -22,7 +22,10 @@
 //!    across their faces. One winding number per region, at its point farthest from the
 //!    surface. Open meshes: empty bricks take the sign their agreeing corners gave. Band samples
 //!    (fast winding) go through caps over the holes ([`super::caps`]): one winding number of
-//!    mesh plus caps per free-space region of a brick gives the integer `k`, and a sample is
+//!    mesh plus caps per brick, at its region farthest from both, gives that region's integer
+//!    `k`; the brick's other free-space regions get theirs from it by the signed crossings of
+//!    mesh and caps on the segment between the regions' representatives (mesh plus caps is
+//!    closed, so the integer changes only there, by exactly one per crossing). A sample is
 //!    inside by `k` alone where the caps' winding number is bounded small over its brick, by
 //!    `k - w_caps` where that is clear of 1/2, and by its own winding number elsewhere. Where the
 //!    caps reach nearly every band brick (a hole as large as the mesh), or with exact winding
@@ -793,12 +796,43 @@ fn sign_band_capped(
             }
             let (labels, best) = local_labels(&u, size, free);
             let mut n = 0u64;
+            let rep = |slot: u16| {
+                let (_, s) = slot_pos(slot as usize);
+                spec.position(s.x, s.y, s.z)
+            };
+            // One winding number of mesh plus caps per brick, at the region farthest from
+            // both; the other regions' integers differ from it by the signed crossings of mesh
+            // and caps on the segment between the representatives (mesh plus caps is closed:
+            // exact, with both ends clear of the surface).
+            let off = 1e-3 * h;
+            let anchor = best
+                .iter()
+                .enumerate()
+                .max_by(|a, b| a.1.1.total_cmp(&b.1.1))
+                .map(|(r, &(slot, far))| {
+                    n += u64::from(far > 0.0);
+                    (
+                        r,
+                        rep(slot),
+                        far,
+                        CapRegion::at(sdf, caps, rep(slot), far, stack),
+                    )
+                });
             let regions: Vec<CapRegion> = best
                 .iter()
-                .map(|&(slot, far)| {
-                    let (_, s) = slot_pos(slot as usize);
-                    n += u64::from(far > 0.0);
-                    CapRegion::at(sdf, caps, spec.position(s.x, s.y, s.z), far, stack)
+                .enumerate()
+                .map(|(r, &(slot, far))| match anchor {
+                    Some((a, ..)) if a == r => anchor.expect("some").3,
+                    Some((_, q, qfar, CapRegion::K(k))) if qfar > off && far > off => {
+                        let p = rep(slot);
+                        let c = sdf.segment_winding_change(q, p, stack)
+                            + caps.segment_winding_change(q, p, stack);
+                        CapRegion::K(k - i64::from(c))
+                    }
+                    _ => {
+                        n += u64::from(far > 0.0);
+                        CapRegion::at(sdf, caps, rep(slot), far, stack)
+                    }
                 })
                 .collect();
             for (l, v) in values.iter_mut().enumerate() {

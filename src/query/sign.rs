@@ -17,7 +17,6 @@ use super::bvh::{MeshBvh, tree_over};
 use super::closest_point_mesh::{MeshClosest, QueryScratch};
 use super::closest_point_triangle::{Feature, closest_point_triangle};
 use super::packet::{LANES, PackedTri, PacketScratch, PointPacket};
-use super::ray_triangle::RayShear;
 use super::winding_number::{CutPlan, FastWinding, winding_number_exact};
 use crate::aabb::Aabb;
 use crate::error::{Error, Result};
@@ -366,31 +365,9 @@ impl MeshSdf {
         dir: Vec3,
         t_max: f32,
         stack: &mut Vec<u32>,
-        mut f: impl FnMut(f32, i32),
+        f: impl FnMut(f32, i32),
     ) {
-        let shear = RayShear::new(origin, dir);
-        let inv = dir.recip();
-        stack.clear();
-        stack.push(0);
-        while let Some(n) = stack.pop() {
-            let node = self.bvh.nodes[n as usize];
-            if !ray_hits_box(origin, inv, node.min, node.max, t_max) {
-                continue;
-            }
-            if node.is_leaf() {
-                for t in node.start..node.end {
-                    let [a, b, c] = self.bvh.tris[t as usize];
-                    if let Some((tt, s)) = shear.crossing(a, b, c)
-                        && tt < t_max
-                    {
-                        f(tt, s);
-                    }
-                }
-            } else {
-                stack.push(node.right);
-                stack.push(n + 1);
-            }
-        }
+        self.bvh.for_each_crossing(origin, dir, t_max, stack, f);
     }
 
     /// Crossings along the ray from `origin` along `dir`: (number of hits, signed sum). For a
@@ -877,32 +854,6 @@ impl MeshSdf {
     }
 }
 
-/// Whether the ray from `o` with inverse direction `inv` meets the closed box `[min, max]` at
-/// some `t >= 0` (slab method).
-///
-/// An axis the ray runs parallel to (`inv` infinite) is decided by the origin alone, boundary
-/// included. Folding it into the slab arithmetic went wrong when the origin lay exactly on
-/// the box's plane: `(min - o) * inv` is then `0 * inf = NaN`, and `min(NaN, inf) = inf`
-/// culled the box, so rays running exactly through a vertex missed the triangles there.
-/// Common far from the origin, where sample and vertex coordinates share the coarse f32
-/// lattice (scanline parity at 1e5 got one sample in seventy wrong).
-#[inline]
-fn ray_hits_box(o: Vec3, inv: Vec3, min: Vec3, max: Vec3, t_max: f32) -> bool {
-    let t1 = (min - o) * inv;
-    let t2 = (max - o) * inv;
-    // Branch-free: a parallel axis contributes (-inf, inf) when the origin is in its slab and
-    // an empty interval otherwise, in place of its NaN-prone slab values.
-    let parallel = inv.abs().cmpeq(Vec3::INFINITY);
-    let in_slab = o.cmpge(min) & o.cmple(max);
-    let lo = Vec3::select(
-        parallel,
-        Vec3::select(in_slab, Vec3::NEG_INFINITY, Vec3::INFINITY),
-        t1.min(t2),
-    );
-    let hi = Vec3::select(parallel, Vec3::INFINITY, t1.max(t2));
-    lo.max_element().max(0.0) <= hi.min_element().min(t_max)
-}
-
 /// Indices of `points` sorted along a Morton (Z-order) curve over `bounds` (points outside are
 /// clamped; non-finite points go last). Stable for equal keys, so the order is deterministic.
 #[must_use]
@@ -952,6 +903,7 @@ impl Sdf for MeshSdf {
 
 #[cfg(test)]
 mod tests {
+    use super::super::bvh::ray_hits_box;
     use super::*;
 
     fn hits_box(o: Vec3, inv: Vec3, min: Vec3, max: Vec3) -> bool {
