@@ -357,7 +357,7 @@ impl MeshSdf {
 
     /// Calls `f(t, contribution)` for every crossing of the ray from `origin` along `dir` with
     /// parameter `0 < t < t_max` (in units of `dir`), in no particular order. Crossings are
-    /// watertight ([`RayShear::crossing`]); `contribution` is the crossing's share of the winding
+    /// watertight ([`MeshBvh::for_each_crossing`]); `contribution` is the crossing's share of the winding
     /// number at `origin`.
     pub fn for_each_crossing(
         &self,
