@@ -6,12 +6,17 @@
 //! `u(a) + u(b) > h`, because the open balls of radius `u(a)` and `u(b)` around them contain no
 //! surface and together cover the segment between them. Samples joined by such free edges form
 //! regions of constant winding number; sdfbake labels them (runs along x, joined across y and z
-//! by union-find), evaluates the winding number once per region at its sample farthest from the
-//! surface, and signs every sample of the region with it. Exact, and typically a few thousand
-//! winding evaluations for a whole grid.
+//! by union-find) and signs every sample of a region with the region's winding number. Near the
+//! surface most regions are a few samples that no free edge joins to their neighbours, so the
+//! integer is not evaluated per region: per block of 8³ samples it is evaluated once, at the
+//! block's region farthest from the surface, and every other region of the block takes it less
+//! the signed crossings of the segment between the two representatives (exact: a closed
+//! surface's winding number changes only there, by one per crossing). Typically a few hundred
+//! winding evaluations for a whole grid (the bundled bunny at 64: 153 for 1,209 regions).
 //!
 //! **Open or messy meshes, fast winding numbers**: the holes are capped by cones and the
-//! regions of mesh plus caps are labelled as above, see [`super::caps`] and `sign_capped`;
+//! regions of mesh plus caps are labelled and carried by crossings as above (mesh plus caps is
+//! closed), see [`super::caps`] and `sign_capped`;
 //! where the caps would reach more than a few bricks of the grid, the lattice below runs
 //! instead.
 //!
@@ -302,13 +307,28 @@ fn sign_regions(
 ) -> SignStats {
     let nx = spec.dims.x as usize;
     let regions = label_regions(values, spec);
+    // The mesh is closed: its winding number is an integer off the surface, rounded from the
+    // evaluation where that is near one.
+    let eval = |p: Vec3, _: f32, stack: &mut Vec<u32>| {
+        let w = winding(sdf, method, p, 0.0, stack);
+        ((w - w.round()).abs() < 0.25).then(|| w.round() as i64)
+    };
+    let cross = |a: Vec3, b: Vec3, stack: &mut Vec<u32>| sdf.segment_winding_change(a, b, stack);
+    let off = 1e-3 * spec.voxel_size;
+    let (k, anchors) = anchored(&regions.reps, spec, off, eval, cross);
+    let evaluated = AtomicU64::new(0);
     let inside: Vec<bool> = regions
         .reps
         .par_iter()
-        .map_init(Vec::new, |stack, &(u, s)| {
+        .zip(k.par_iter())
+        .map_init(Vec::new, |stack, (&(u, s), k)| {
             if u == 0.0 {
                 return false; // on the surface: the value is zero either way
             }
+            if let Some(k) = k {
+                return *k >= 1;
+            }
+            evaluated.fetch_add(1, Ordering::Relaxed);
             let c = spec.coords(s);
             winding(sdf, method, spec.position(c.x, c.y, c.z), 0.0, stack) > 0.5
         })
@@ -324,9 +344,84 @@ fn sign_regions(
     });
     SignStats {
         path: SignPath::Regions,
-        winding_evaluations: regions.reps.len() as u64,
+        winding_evaluations: anchors + evaluated.into_inner(),
         regions: regions.reps.len() as u64,
     }
+}
+
+/// Edge, in samples, of the blocks whose free-space regions share one winding number
+/// ([`anchored`]).
+const ANCHOR_BLOCK: u32 = 8;
+
+/// The integer winding numbers of the free-space regions with representatives `reps` (as
+/// [`Regions::reps`]) of a closed surface (the mesh, or mesh plus caps), with one evaluation per
+/// block of [`ANCHOR_BLOCK`]³ samples instead of one per region: `eval(p, u)` gives the
+/// integer at the block's representative farthest from the surface (or `None`), and every other
+/// region of the block gets it less the signed crossings (`crossings(a, b)`, `w(a) - w(b)`) of
+/// the segment from there to its own representative. Exact where the surface is closed (its
+/// integer changes only at crossings, by one each); both ends must be `off` clear of it.
+/// `None` for the regions left to their own evaluation; also the number of evaluations made.
+fn anchored(
+    reps: &[(f32, usize)],
+    spec: &GridSpec,
+    off: f32,
+    eval: impl Fn(Vec3, f32, &mut Vec<u32>) -> Option<i64> + Sync,
+    crossings: impl Fn(Vec3, Vec3, &mut Vec<u32>) -> i32 + Sync,
+) -> (Vec<Option<i64>>, u64) {
+    let bd = (spec.dims + (ANCHOR_BLOCK - 1)) / ANCHOR_BLOCK;
+    let block = |s: usize| {
+        let c = spec.coords(s) / ANCHOR_BLOCK;
+        c.x as usize + bd.x as usize * (c.y as usize + bd.y as usize * c.z as usize)
+    };
+    let mut order: Vec<u32> = (0..reps.len() as u32).collect();
+    order.par_sort_unstable_by_key(|&r| (block(reps[r as usize].1), r));
+    let mut groups: Vec<&[u32]> = Vec::new();
+    let mut rest = &order[..];
+    while let Some(&first) = rest.first() {
+        let b = block(reps[first as usize].1);
+        let n = rest.partition_point(|&r| block(reps[r as usize].1) == b);
+        let (g, r) = rest.split_at(n);
+        groups.push(g);
+        rest = r;
+    }
+    let position = |s: usize| {
+        let c = spec.coords(s);
+        spec.position(c.x, c.y, c.z)
+    };
+    let evaluations = AtomicU64::new(0);
+    let solved: Vec<Vec<(u32, Option<i64>)>> = groups
+        .par_iter()
+        .map_init(Vec::new, |stack, g| {
+            let &a = g
+                .iter()
+                .max_by(|x, y| reps[**x as usize].0.total_cmp(&reps[**y as usize].0))
+                .expect("non-empty");
+            let (ua, sa) = reps[a as usize];
+            let q = position(sa);
+            let k = if ua > off {
+                evaluations.fetch_add(1, Ordering::Relaxed);
+                eval(q, ua, stack)
+            } else {
+                None
+            };
+            g.iter()
+                .map(|&r| {
+                    let (u, s) = reps[r as usize];
+                    let v = match k {
+                        _ if r == a => k,
+                        Some(k) if u > off => Some(k - i64::from(crossings(q, position(s), stack))),
+                        _ => None,
+                    };
+                    (r, v)
+                })
+                .collect()
+        })
+        .collect();
+    let mut out = vec![None; reps.len()];
+    for (r, v) in solved.into_iter().flatten() {
+        out[r as usize] = v;
+    }
+    (out, evaluations.into_inner())
 }
 
 /// Lattice step of the open-mesh path, in samples.
@@ -727,14 +822,29 @@ fn sign_capped(
         let c = spec.coords(s);
         spec.position(c.x, c.y, c.z)
     };
+    // Mesh plus caps is closed: one integer per block of regions, carried by crossings.
+    let eval = |p: Vec3, ur: f32, stack: &mut Vec<u32>| match CapRegion::at(sdf, caps, p, ur, stack)
+    {
+        CapRegion::K(k) => Some(k),
+        CapRegion::Direct => None,
+    };
+    let cross = |a: Vec3, b: Vec3, stack: &mut Vec<u32>| {
+        sdf.segment_winding_change(a, b, stack) + caps.segment_winding_change(a, b, stack)
+    };
+    let (k, anchors) = anchored(&regions.reps, spec, 1e-3 * spec.voxel_size, eval, cross);
+    let evals = AtomicU64::new(anchors);
     let status: Vec<CapRegion> = regions
         .reps
         .par_iter()
-        .map_init(Vec::new, |stack, &(ur, s)| {
-            CapRegion::at(sdf, caps, position(s), ur, stack)
+        .zip(k.par_iter())
+        .map_init(Vec::new, |stack, (&(ur, s), k)| match k {
+            Some(k) => CapRegion::K(*k),
+            None => {
+                evals.fetch_add(u64::from(ur > 0.0), Ordering::Relaxed);
+                CapRegion::at(sdf, caps, position(s), ur, stack)
+            }
         })
         .collect();
-    let evals = AtomicU64::new(0);
     values
         .par_chunks_mut(nx)
         .enumerate()
@@ -759,7 +869,7 @@ fn sign_capped(
         });
     SignStats {
         path: SignPath::Capped,
-        winding_evaluations: regions.reps.len() as u64 + evals.load(Ordering::Relaxed),
+        winding_evaluations: evals.load(Ordering::Relaxed),
         regions: regions.reps.len() as u64,
     }
 }

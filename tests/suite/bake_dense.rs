@@ -90,6 +90,16 @@ fn bundled_bunny_bakes_exactly_at_64() {
     let sdf = MeshSdf::new(&m, SignMethod::FastWinding);
     let (grid, stats) = bake_mesh(&sdf, &spec_for(&m, 64), None);
     assert!(stats.inside_samples > 0);
+    // A closed mesh: free-space regions, one winding number per block of them (the others by
+    // crossings from it): 153 for 1,209 regions; before, one per region.
+    assert!(sdf.is_closed());
+    assert_eq!(stats.sign.path, sdfbake::bake::sign::SignPath::Regions);
+    assert!(
+        stats.sign.winding_evaluations * 4 < stats.sign.regions,
+        "{} winding numbers for {} regions",
+        stats.sign.winding_evaluations,
+        stats.sign.regions
+    );
     check_grid("bunny.obj", &sdf, &grid, true);
 }
 
