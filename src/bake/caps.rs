@@ -58,6 +58,13 @@ impl Caps {
         if edges.is_empty() {
             return None;
         }
+        let mut positions: Vec<Vec3> = pos.clone();
+        let mut cap_tris: Vec<[u32; 3]> = Vec::new();
+        let mut parts = Vec::new();
+        let edges = close_seams(&pos, edges, &mut cap_tris, &mut parts);
+        if edges.is_empty() && cap_tris.is_empty() {
+            return None;
+        }
         let mut parent: Vec<u32> = (0..nweld as u32).collect();
         for &(u, v, _) in &edges {
             super::sign::union(&mut parent, u, v);
@@ -68,9 +75,6 @@ impl Caps {
             .map(|&e| (super::sign::find(&mut parent, e.0), e))
             .collect();
         keyed.sort_unstable();
-        let mut positions: Vec<Vec3> = pos.clone();
-        let mut cap_tris: Vec<[u32; 3]> = Vec::new();
-        let mut parts = Vec::new();
         let mut s = 0;
         while s < keyed.len() {
             let root = keyed[s].0;
@@ -240,6 +244,161 @@ impl Caps {
     }
 }
 
+/// A boundary vertex lying within this fraction of an edge's length of its interior splits it
+/// ([`close_seams`]).
+const SEAM_TOLERANCE: f64 = 1e-4;
+
+/// Closes the seams of the boundary 1-cycle `edges` (`(from, to, multiplicity)` over `pos`):
+/// where boundary vertices lie on a boundary edge `u -> v` (a T-junction: one patch's long edge
+/// against another's short ones, as CAD exports are full of), the edge is replaced by the chain
+/// through them, `u -> w1 -> ... -> v`, and the fan `(v, w_i, w_i+1)` (from `u`) joins the caps:
+/// its boundary is the chain less `u -> v`, so the cycle's class is unchanged and `S + C` stays
+/// closed, exactly, whatever the tolerance. The chains then cancel against the other patch's
+/// edges, and only the real holes remain to be coned. The fans are slivers (their area is the
+/// seam's gap times its length), so they reach nowhere. Returns the remaining net edges; each
+/// split edge's fan becomes one part of `parts`.
+fn close_seams(
+    pos: &[Vec3],
+    edges: Vec<(u32, u32, u32)>,
+    cap_tris: &mut Vec<[u32; 3]>,
+    parts: &mut Vec<CapPart>,
+) -> Vec<(u32, u32, u32)> {
+    let p = |v: u32| pos[v as usize].as_dvec3();
+    let mut verts: Vec<u32> = edges.iter().flat_map(|e| [e.0, e.1]).collect();
+    verts.sort_unstable();
+    verts.dedup();
+    let tree = PointTree::new(verts.iter().map(|&v| (p(v), v)).collect());
+    let mut net: std::collections::BTreeMap<(u32, u32), i64> = std::collections::BTreeMap::new();
+    let mut add = |a: u32, b: u32, m: i64| {
+        let (key, m) = if a < b { ((a, b), m) } else { ((b, a), -m) };
+        *net.entry(key).or_insert(0) += m;
+    };
+    let mut on = Vec::new();
+    for &(u, v, m) in &edges {
+        let (a, b) = (p(u), p(v));
+        let len2 = (b - a).length_squared();
+        on.clear();
+        tree.near_segment(a, b, SEAM_TOLERANCE * len2.sqrt(), &mut on);
+        on.retain(|&(t, w)| w != u && w != v && t > 0.0 && t < 1.0);
+        if on.is_empty() {
+            add(u, v, i64::from(m));
+            continue;
+        }
+        on.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+        on.dedup_by_key(|x| x.1);
+        let mut prev = u;
+        let mut area = 0.0;
+        for &(_, w) in on.iter() {
+            add(prev, w, i64::from(m));
+            for _ in 0..m {
+                cap_tris.push([v, prev, w]);
+            }
+            area += f64::from(m) * 0.5 * (p(prev) - p(v)).cross(p(w) - p(v)).length();
+            prev = w;
+        }
+        add(prev, v, i64::from(m));
+        let center = (a + b) * 0.5;
+        let mut radius: f64 = (a - center).length().max((b - center).length());
+        for &(_, w) in on.iter() {
+            radius = radius.max((p(w) - center).length());
+        }
+        parts.push(CapPart {
+            center,
+            radius: radius * (1.0 + 1e-9) + 1e-30,
+            area,
+        });
+    }
+    net.into_iter()
+        .filter(|&(_, m)| m != 0)
+        .map(|((a, b), m)| {
+            if m > 0 {
+                (a, b, m as u32)
+            } else {
+                (b, a, (-m) as u32)
+            }
+        })
+        .collect()
+}
+
+/// Points in a tree of boxes, for the points near a segment.
+struct PointTree {
+    /// Depth first: `(lo, hi, right child or u32::MAX for a leaf, start, end)`.
+    nodes: Vec<(DVec3, DVec3, u32, u32, u32)>,
+    points: Vec<(DVec3, u32)>,
+}
+
+impl PointTree {
+    fn new(mut points: Vec<(DVec3, u32)>) -> PointTree {
+        let mut nodes = Vec::new();
+        fn split(
+            nodes: &mut Vec<(DVec3, DVec3, u32, u32, u32)>,
+            pts: &mut [(DVec3, u32)],
+            first: u32,
+        ) {
+            let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
+            for &(q, _) in pts.iter() {
+                lo = lo.min(q);
+                hi = hi.max(q);
+            }
+            let me = nodes.len();
+            nodes.push((lo, hi, u32::MAX, first, first + pts.len() as u32));
+            if pts.len() <= 8 {
+                return;
+            }
+            let e = hi - lo;
+            let axis = if e.x >= e.y && e.x >= e.z {
+                0
+            } else if e.y >= e.z {
+                1
+            } else {
+                2
+            };
+            let mid = pts.len() / 2;
+            pts.select_nth_unstable_by(mid, |x, y| {
+                x.0[axis].total_cmp(&y.0[axis]).then(x.1.cmp(&y.1))
+            });
+            let (l, r) = pts.split_at_mut(mid);
+            split(nodes, l, first);
+            nodes[me].2 = nodes.len() as u32;
+            split(nodes, r, first + mid as u32);
+        }
+        split(&mut nodes, &mut points, 0);
+        PointTree { nodes, points }
+    }
+
+    /// Appends `(t, id)` for every point within `tol` of the segment `a b` (`t` its parameter
+    /// on the line through them).
+    fn near_segment(&self, a: DVec3, b: DVec3, tol: f64, out: &mut Vec<(f64, u32)>) {
+        if self.nodes.is_empty() {
+            return;
+        }
+        let (slo, shi) = (a.min(b) - DVec3::splat(tol), a.max(b) + DVec3::splat(tol));
+        let d = b - a;
+        let len2 = d.length_squared();
+        if len2 == 0.0 {
+            return;
+        }
+        let mut stack = vec![0u32];
+        while let Some(n) = stack.pop() {
+            let (lo, hi, right, start, end) = self.nodes[n as usize];
+            if lo.cmpgt(shi).any() || hi.cmplt(slo).any() {
+                continue;
+            }
+            if right == u32::MAX {
+                for &(q, id) in &self.points[start as usize..end as usize] {
+                    let t = (q - a).dot(d) / len2;
+                    if (q - (a + d * t)).length() <= tol {
+                        out.push((t, id));
+                    }
+                }
+            } else {
+                stack.push(right);
+                stack.push(n + 1);
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -314,5 +473,54 @@ mod tests {
             crossed += usize::from(c != 0);
         }
         assert!(crossed > 50, "{crossed}");
+    }
+
+    /// A unit cube whose front face has a vertex a hair off the middle of its bottom edge,
+    /// which the bottom face does not share: a T-junction, the seam CAD exports are full of.
+    fn cube_with_seam() -> TriMesh {
+        let mut v: Vec<Vec3> = (0..8)
+            .map(|i| Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32))
+            .collect();
+        // Corners 0..8 as x + 2y + 4z; the seam vertex 8 on edge 0-1.
+        v.push(Vec3::new(0.5, 5e-5, 0.0));
+        let quad = |a: u32, b: u32, c: u32, d: u32| [[a, b, c], [a, c, d]];
+        let mut t: Vec<[u32; 3]> = Vec::new();
+        for q in [
+            quad(0, 2, 3, 1), // z = 0
+            quad(4, 5, 7, 6), // z = 1
+            quad(2, 6, 7, 3), // y = 1
+            quad(0, 4, 6, 2), // x = 0
+            quad(1, 3, 7, 5), // x = 1
+        ] {
+            t.extend(q);
+        }
+        // y = 0 through the seam vertex.
+        t.extend([[0, 8, 4], [8, 5, 4], [8, 1, 5]]);
+        TriMesh::new(v, t).unwrap()
+    }
+
+    #[test]
+    fn seams_close_with_slivers_and_no_cone() {
+        let m = cube_with_seam();
+        let sdf = crate::query::MeshSdf::new(&m, crate::query::SignMethod::FastWinding);
+        assert!(!sdf.is_closed(), "the seam leaves boundary edges");
+        let caps = Caps::build(sdf.mesh()).expect("a seam is a boundary");
+        // The seam's edge split at the T-vertex cancels against the front face's two edges:
+        // one sliver, no apex (before, a cone over the three edges).
+        assert_eq!(caps.num_parts(), 1);
+        assert_eq!(caps.mesh().num_vertices(), 9);
+        assert_eq!(caps.mesh().num_triangles(), 1);
+        assert!(caps.mesh().surface_area() < 1e-4);
+        let both = TriMesh::concat(&[sdf.mesh(), caps.mesh()]).unwrap();
+        for i in 0..300 {
+            let f = |k: f32| ((i as f32 * k).fract() - 0.5) * 1.6 + 0.5;
+            let p = Vec3::new(f(0.618_034), f(0.414_214), f(0.732_051));
+            let w = winding_number_exact(&both, p);
+            assert!((w - w.round()).abs() < 1e-9, "{p}: {w}");
+            // Away from the seam the caps reach nowhere.
+            if (p - Vec3::new(0.5, 0.0, 0.0)).length() > 0.1 {
+                assert!(caps.bound_in_box(p, p, 0.45) < 1e-3, "{p}");
+            }
+        }
     }
 }
