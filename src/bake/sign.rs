@@ -732,6 +732,52 @@ pub(super) fn mostly_near_caps(bounds: &[f64], fraction: f64) -> bool {
 /// Largest share of bricks near the caps for which the capped path is used.
 const CAP_MAX_NEAR: f64 = 0.12;
 
+/// Largest share of bricks near the caps for which the capped path is used when the lattice
+/// could carry few signs ([`lattice_carries`]).
+const CAP_MAX_NEAR_UNCARRIED: f64 = 0.5;
+
+/// Whether the lattice path could carry the signs of at least a fifth of the bricks of
+/// [`CAP_BRICK`]³ samples that hold surface: the boundary's field bounds the drift over the
+/// brick below [`CARRY_DRIFT`] over the half diagonal of a lattice cell (a bound over the brick
+/// holds over its cells).
+fn lattice_carries(sdf: &MeshSdf, spec: &GridSpec, values: &[f32]) -> bool {
+    let Some(field) = BoundaryField::build(sdf.mesh()) else {
+        return true;
+    };
+    let d = spec.dims;
+    let (nx, ny) = (d.x as usize, d.y as usize);
+    let bd = (d + (CAP_BRICK - 1)) / CAP_BRICK;
+    let h = max_sample_spacing(spec);
+    let half = 0.5 * f64::from(LATTICE) * f64::from(h) * 3f64.sqrt() * (1.0 + 1e-6);
+    let (surface, carried) = (0..bd.x as usize * bd.y as usize * bd.z as usize)
+        .into_par_iter()
+        .map(|n| {
+            let n = n as u32;
+            let b = glam::UVec3::new(n % bd.x, (n / bd.x) % bd.y, n / (bd.x * bd.y));
+            let lo = b * CAP_BRICK;
+            let hi = (lo + CAP_BRICK - 1).min(d - 1);
+            let holds = (lo.z..=hi.z).any(|k| {
+                (lo.y..=hi.y).any(|j| {
+                    let row = (k as usize * ny + j as usize) * nx;
+                    values[row + lo.x as usize..=row + hi.x as usize]
+                        .iter()
+                        .any(|&v| v <= h)
+                })
+            });
+            if !holds {
+                return (0u64, 0u64);
+            }
+            let g = field.gradient_bound(
+                spec.position(lo.x, lo.y, lo.z),
+                spec.position(hi.x, hi.y, hi.z),
+                CARRY_DRIFT / half,
+            );
+            (1, u64::from(g.is_finite()))
+        })
+        .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+    carried * 5 >= surface
+}
+
 /// Brick edge, in samples, of the grid of cap bounds.
 const CAP_BRICK: u32 = 8;
 /// Samples decide by `k` alone where `|w_caps|` is bounded below `0.5 - CAP_MARGIN`, and by
@@ -763,9 +809,16 @@ fn sign_capped(
         .collect();
     // Where the caps reach much of the grid (a hole as big as the mesh, holes all through an
     // assembly), evaluating them there costs more than the lattice path: measured on the
-    // corpus at 128^3, beetle (half the bricks near its caps) and 2CylinderEngine (nearly all)
-    // were 2 to 5 times slower capped, the bunny (3%) and suzanne (9%) 4 to 12 times faster.
-    if !always && mostly_near_caps(&bounds, CAP_MAX_NEAR) {
+    // corpus at 128^3 (before the lattice carried signs), beetle (nearly all bricks near its
+    // caps) was 2 to 5 times slower capped, the bunny (3%) and suzanne (9%) 4 to 12 times
+    // faster. Up to half the grid the capped path still wins where the lattice could carry
+    // nothing (the boundary beside nearly every surface cell, as 2CylinderEngine's 42%: signs
+    // at 256 0.90 s capped against 2.06 s), and loses where it can (teapot, also 42%: 0.59 s
+    // against 0.19 s).
+    if !always
+        && mostly_near_caps(&bounds, CAP_MAX_NEAR)
+        && (mostly_near_caps(&bounds, CAP_MAX_NEAR_UNCARRIED) || lattice_carries(sdf, spec, values))
+    {
         return sign_lattice(sdf, spec, values, SignMethod::FastWinding);
     }
     let h = max_sample_spacing(spec);

@@ -128,6 +128,23 @@ fn capped_signs_of_open_corpus_meshes_match_the_winding_number() {
     }
 }
 
+/// 2CylinderEngine.glb's 13,308 boundary edges are mostly seams (T-junctions between CAD
+/// patches). Closed by slivers (`Caps::build`), its caps reach under half the grid, and since
+/// its boundary runs beside nearly every surface cell (the lattice could carry nothing) the
+/// capped path signs it: the signs still equal the per-sample fast winding number and, on a
+/// subset, the exact one. Before the seams were closed its caps reached nearly every brick
+/// and the lattice path ran.
+#[test]
+fn the_engine_with_its_seams_closed_takes_the_capped_path() {
+    let Some(dir) = common::corpus_dir() else {
+        return;
+    };
+    let (m, _) = sdfbake::mesh::load(dir.join("2CylinderEngine.glb")).unwrap();
+    let (f, e, path) = check("2CylinderEngine.glb", &m, 64, 40);
+    assert_eq!(path, SignPath::Capped);
+    assert!(f > 20_000 && e > 10, "{f} {e}");
+}
+
 /// The caps' coarse-then-full winding number (`Caps::winding_number_about`) answers every
 /// comparison with `level +- CAP_MARGIN`-sized margins as the full evaluation does, near the
 /// caps and away from them, and its coarse pass stays within half the clearance of the exact
