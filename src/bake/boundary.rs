@@ -116,29 +116,14 @@ impl BoundaryField {
     #[must_use]
     pub fn gradient_bound(&self, min: Vec3, max: Vec3, limit: f64) -> f64 {
         let (lo, hi) = (min.as_dvec3(), max.as_dvec3());
-        let mut sum = 0.0;
-        let mut stack = vec![0u32];
-        while let Some(n) = stack.pop() {
+        bounded_sum(limit, |n| {
             let node = self.nodes[n as usize];
-            let gap = (node.lo - hi).max(lo - node.hi).max(DVec3::ZERO);
-            let d2 = gap.length_squared();
-            let leaf = node.right == u32::MAX;
-            if d2 > 0.0 {
-                let c = node.term(d2, lo, hi);
-                if c <= limit / 64.0 || leaf {
-                    sum += c;
-                    if sum >= limit {
-                        return f64::INFINITY;
-                    }
-                    continue;
-                }
-            } else if leaf {
-                return f64::INFINITY;
-            }
-            stack.push(node.right);
-            stack.push(n + 1);
-        }
-        sum
+            let d2 = box_gap2(node.lo, node.hi, lo, hi);
+            Some(Term {
+                value: (d2 > 0.0).then(|| node.term(d2, lo, hi)),
+                children: (node.right != u32::MAX).then_some((n + 1, node.right)),
+            })
+        })
     }
 
     /// The same bound edge by edge, with each edge's exact distance to the box: the slow
@@ -156,6 +141,45 @@ impl BoundaryField {
         }
         sum
     }
+}
+
+/// What [`bounded_sum`] reads of one tree node.
+pub(super) struct Term {
+    /// The node's term, when the query box is clear of the node's box (`None` when they touch).
+    pub value: Option<f64>,
+    /// Left and right child (`None` for a leaf).
+    pub children: Option<(u32, u32)>,
+}
+
+/// A sum of node terms over a tree (root 0) bounding a quantity over a query box: a node's
+/// term is taken when it is at most `limit / 64` or the node is a leaf, else its children are
+/// opened; infinity once the sum reaches `limit` or the box touches a leaf. `node(n)` is
+/// `None` for nodes that contribute nothing.
+pub(super) fn bounded_sum(limit: f64, node: impl Fn(u32) -> Option<Term>) -> f64 {
+    let mut sum = 0.0;
+    let mut stack = vec![0u32];
+    while let Some(n) = stack.pop() {
+        let Some(t) = node(n) else { continue };
+        match (t.value, t.children) {
+            (Some(c), None) => sum += c,
+            (Some(c), Some(_)) if c <= limit / 64.0 => sum += c,
+            (None, None) => return f64::INFINITY,
+            (_, Some((left, right))) => {
+                stack.push(right);
+                stack.push(left);
+                continue;
+            }
+        }
+        if sum >= limit {
+            return f64::INFINITY;
+        }
+    }
+    sum
+}
+
+/// Squared distance between the boxes `[alo, ahi]` and `[blo, bhi]` (0 when they meet).
+pub(super) fn box_gap2(alo: DVec3, ahi: DVec3, blo: DVec3, bhi: DVec3) -> f64 {
+    (alo - bhi).max(blo - ahi).max(DVec3::ZERO).length_squared()
 }
 
 /// Builds the subtree over `edges` into `nodes`: median splits along the longest axis of the midpoints' box.

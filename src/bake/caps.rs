@@ -22,6 +22,7 @@
 
 use glam::{DVec3, Vec3};
 
+use super::boundary::{Term, bounded_sum, box_gap2};
 use crate::mesh::TriMesh;
 use crate::mesh::topology::net_boundary_edges;
 use crate::query::bvh::MeshBvh;
@@ -199,32 +200,18 @@ impl Caps {
     #[must_use]
     pub fn bound_in_box(&self, min: Vec3, max: Vec3, limit: f64) -> f64 {
         let (lo, hi) = (min.as_dvec3(), max.as_dvec3());
-        let mut sum = 0.0;
-        let mut stack = vec![0u32];
-        while let Some(n) = stack.pop() {
+        bounded_sum(limit, |n| {
             let (nlo, nhi, area) = self.node_bounds[n as usize];
             if area == 0.0 {
-                continue;
+                return None;
             }
-            let gap = (nlo - hi).max(lo - nhi).max(DVec3::ZERO);
-            let d2 = gap.length_squared();
+            let d2 = box_gap2(nlo, nhi, lo, hi);
             let node = self.bvh.nodes[n as usize];
-            if d2 > 0.0 {
-                let c = area / (4.0 * std::f64::consts::PI * d2);
-                if c <= limit / 64.0 || node.is_leaf() {
-                    sum += c;
-                    if sum >= limit {
-                        return f64::INFINITY;
-                    }
-                    continue;
-                }
-            } else if node.is_leaf() {
-                return f64::INFINITY;
-            }
-            stack.push(node.right);
-            stack.push(n + 1);
-        }
-        sum
+            Some(Term {
+                value: (d2 > 0.0).then(|| area / (4.0 * std::f64::consts::PI * d2)),
+                children: (!node.is_leaf()).then_some((n + 1, node.right)),
+            })
+        })
     }
 
     /// The same bound by parts (one ball per boundary part), the slow obvious twin of

@@ -131,7 +131,8 @@ pub fn sign_by_winding(
     {
         return sign_capped(sdf, spec, values, &caps, false);
     }
-    sign_lattice(sdf, spec, values, method)
+    let field = BoundaryField::build(sdf.mesh());
+    sign_lattice(sdf, spec, values, method, field.as_ref())
 }
 
 /// The capped path of [`sign_by_winding`] (fast winding numbers), run even where the caps
@@ -460,11 +461,14 @@ fn lattice_coords(n: u32) -> Vec<u32> {
     v
 }
 
+/// The lattice path; `field` is the mesh's [`BoundaryField`] (`None`: no boundary, nothing is
+/// carried).
 fn sign_lattice(
     sdf: &MeshSdf,
     spec: &GridSpec,
     values: &mut [f32],
     method: SignMethod,
+    field: Option<&BoundaryField>,
 ) -> SignStats {
     let d = spec.dims;
     let (lx, ly, lz) = (
@@ -497,7 +501,6 @@ fn sign_lattice(
             values[lx[a] as usize + nx * (ly[b] as usize + ny * lz[c] as usize)]
         })
         .collect();
-    let field = BoundaryField::build(sdf.mesh());
     // One task per z-range of lattice cells: it owns samples k in [lz[c], lz[c+1]) (the last
     // range also owns the final layer), so tasks write disjoint slices.
     let ranges: Vec<(usize, usize)> = (0..cz - 1)
@@ -572,7 +575,6 @@ fn sign_lattice(
                     );
                     let half = 0.5 * f64::from((hi - lo).length()) * (1.0 + 1e-6);
                     let drift = field
-                        .as_ref()
                         .filter(|_| !uniform)
                         .map(|f| f.gradient_bound(lo, hi, CARRY_DRIFT / half) * half)
                         .filter(|e| e.is_finite());
@@ -740,8 +742,8 @@ const CAP_MAX_NEAR_UNCARRIED: f64 = 0.5;
 /// [`CAP_BRICK`]³ samples that hold surface: the boundary's field bounds the drift over the
 /// brick below [`CARRY_DRIFT`] over the half diagonal of a lattice cell (a bound over the brick
 /// holds over its cells).
-fn lattice_carries(sdf: &MeshSdf, spec: &GridSpec, values: &[f32]) -> bool {
-    let Some(field) = BoundaryField::build(sdf.mesh()) else {
+fn lattice_carries(field: Option<&BoundaryField>, spec: &GridSpec, values: &[f32]) -> bool {
+    let Some(field) = field else {
         return true;
     };
     let d = spec.dims;
@@ -815,11 +817,13 @@ fn sign_capped(
     // nothing (the boundary beside nearly every surface cell, as 2CylinderEngine's 42%: signs
     // at 256 0.90 s capped against 2.06 s), and loses where it can (teapot, also 42%: 0.59 s
     // against 0.19 s).
-    if !always
-        && mostly_near_caps(&bounds, CAP_MAX_NEAR)
-        && (mostly_near_caps(&bounds, CAP_MAX_NEAR_UNCARRIED) || lattice_carries(sdf, spec, values))
-    {
-        return sign_lattice(sdf, spec, values, SignMethod::FastWinding);
+    if !always && mostly_near_caps(&bounds, CAP_MAX_NEAR) {
+        let field = BoundaryField::build(sdf.mesh());
+        if mostly_near_caps(&bounds, CAP_MAX_NEAR_UNCARRIED)
+            || lattice_carries(field.as_ref(), spec, values)
+        {
+            return sign_lattice(sdf, spec, values, SignMethod::FastWinding, field.as_ref());
+        }
     }
     let h = max_sample_spacing(spec);
     let reach = 2.0 * h;

@@ -355,10 +355,8 @@ impl MeshSdf {
         winding_number_exact(&self.mesh, p)
     }
 
-    /// Calls `f(t, contribution)` for every crossing of the ray from `origin` along `dir` with
-    /// parameter `0 < t < t_max` (in units of `dir`), in no particular order. Crossings are
-    /// watertight ([`MeshBvh::for_each_crossing`]); `contribution` is the crossing's share of the winding
-    /// number at `origin`.
+    /// [`MeshBvh::for_each_crossing`] over the mesh's tree: `f(t, contribution)` for every
+    /// watertight crossing of the ray from `origin` along `dir` with parameter `0 < t < t_max`.
     pub fn for_each_crossing(
         &self,
         origin: Vec3,
