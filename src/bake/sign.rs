@@ -393,29 +393,16 @@ fn anchored(
     let solved: Vec<Vec<(u32, Option<i64>)>> = groups
         .par_iter()
         .map_init(Vec::new, |stack, g| {
-            let &a = g
+            let group: Vec<(f32, Vec3)> = g
                 .iter()
-                .max_by(|x, y| reps[**x as usize].0.total_cmp(&reps[**y as usize].0))
-                .expect("non-empty");
-            let (ua, sa) = reps[a as usize];
-            let q = position(sa);
-            let k = if ua > off {
-                evaluations.fetch_add(1, Ordering::Relaxed);
-                eval(q, ua, stack)
-            } else {
-                None
-            };
-            g.iter()
                 .map(|&r| {
                     let (u, s) = reps[r as usize];
-                    let v = match k {
-                        _ if r == a => k,
-                        Some(k) if u > off => Some(k - i64::from(crossings(q, position(s), stack))),
-                        _ => None,
-                    };
-                    (r, v)
+                    (u, position(s))
                 })
-                .collect()
+                .collect();
+            let (k, evaluated) = carry_from_farthest(&group, off, &eval, &crossings, stack);
+            evaluations.fetch_add(u64::from(evaluated), Ordering::Relaxed);
+            g.iter().copied().zip(k).collect()
         })
         .collect();
     let mut out = vec![None; reps.len()];
@@ -423,6 +410,39 @@ fn anchored(
         out[r as usize] = v;
     }
     (out, evaluations.into_inner())
+}
+
+/// One group of free-space regions of a closed surface, as `(distance from the surface,
+/// representative)`: the integer winding number `eval` gives at the representative farthest
+/// from the surface (the last of equals), and for every other region that integer less the
+/// signed crossings (`crossings(a, b)`, `w(a) - w(b)`) of the segment between the two
+/// representatives; `None` where either end is within `off` of the surface or `eval` gave
+/// none. Also whether `eval` ran. The shared step of [`anchored`] and of the band's bricks.
+pub(super) fn carry_from_farthest(
+    group: &[(f32, Vec3)],
+    off: f32,
+    eval: impl Fn(Vec3, f32, &mut Vec<u32>) -> Option<i64>,
+    crossings: impl Fn(Vec3, Vec3, &mut Vec<u32>) -> i32,
+    stack: &mut Vec<u32>,
+) -> (Vec<Option<i64>>, bool) {
+    let Some((a, &(ua, q))) = group
+        .iter()
+        .enumerate()
+        .max_by(|x, y| x.1.0.total_cmp(&y.1.0))
+    else {
+        return (Vec::new(), false);
+    };
+    let k = (ua > off).then(|| eval(q, ua, stack)).flatten();
+    let carried = group
+        .iter()
+        .enumerate()
+        .map(|(r, &(u, p))| match k {
+            _ if r == a => k,
+            Some(k) if u > off => Some(k - i64::from(crossings(q, p, stack))),
+            _ => None,
+        })
+        .collect();
+    (carried, ua > off)
 }
 
 /// Lattice step of the open-mesh path, in samples.

@@ -40,7 +40,7 @@ use rayon::prelude::*;
 
 use super::Progress;
 use super::caps::Caps;
-use super::sign::{CapRegion, caps_bound_over, mostly_near_caps};
+use super::sign::{CapRegion, caps_bound_over, carry_from_farthest, mostly_near_caps};
 use super::sign::{find, union, winding};
 use super::unsigned::{UnsignedScratch, unsigned_box};
 use crate::aabb::Aabb;
@@ -804,34 +804,27 @@ fn sign_band_capped(
             // both; the other regions' integers differ from it by the signed crossings of mesh
             // and caps on the segment between the representatives (mesh plus caps is closed:
             // exact, with both ends clear of the surface).
-            let off = 1e-3 * h;
-            let anchor = best
+            let group: Vec<(f32, Vec3)> =
+                best.iter().map(|&(slot, far)| (far, rep(slot))).collect();
+            let eval = |p: Vec3, far: f32, stack: &mut Vec<u32>| match CapRegion::at(
+                sdf, caps, p, far, stack,
+            ) {
+                CapRegion::K(k) => Some(k),
+                CapRegion::Direct => None,
+            };
+            let cross = |a: Vec3, b: Vec3, stack: &mut Vec<u32>| {
+                sdf.segment_winding_change(a, b, stack) + caps.segment_winding_change(a, b, stack)
+            };
+            let (k, evaluated) = carry_from_farthest(&group, 1e-3 * h, eval, cross, stack);
+            n += u64::from(evaluated);
+            let regions: Vec<CapRegion> = group
                 .iter()
-                .enumerate()
-                .max_by(|a, b| a.1.1.total_cmp(&b.1.1))
-                .map(|(r, &(slot, far))| {
-                    n += u64::from(far > 0.0);
-                    (
-                        r,
-                        rep(slot),
-                        far,
-                        CapRegion::at(sdf, caps, rep(slot), far, stack),
-                    )
-                });
-            let regions: Vec<CapRegion> = best
-                .iter()
-                .enumerate()
-                .map(|(r, &(slot, far))| match anchor {
-                    Some((a, ..)) if a == r => anchor.expect("some").3,
-                    Some((_, q, qfar, CapRegion::K(k))) if qfar > off && far > off => {
-                        let p = rep(slot);
-                        let c = sdf.segment_winding_change(q, p, stack)
-                            + caps.segment_winding_change(q, p, stack);
-                        CapRegion::K(k - i64::from(c))
-                    }
-                    _ => {
+                .zip(k)
+                .map(|(&(far, p), k)| match k {
+                    Some(k) => CapRegion::K(k),
+                    None => {
                         n += u64::from(far > 0.0);
-                        CapRegion::at(sdf, caps, rep(slot), far, stack)
+                        CapRegion::at(sdf, caps, p, far, stack)
                     }
                 })
                 .collect();
