@@ -3,22 +3,27 @@
 //!
 //! The boundary of a mesh `S` (its edges whose uses in the two directions do not cancel, with
 //! their net direction and multiplicity, over the exact weld) is a 1-cycle: at every vertex as
-//! many boundary edges arrive as leave. A cone from one apex over each connected part of that
-//! cycle (triangle `(apex, v, u)` for every boundary edge `u -> v`) is a surface `C` whose
-//! boundary is the opposite cycle, so `S + C` has no boundary at all and its winding number is
-//! an integer off `S` and `C`. Winding numbers add over surfaces, so everywhere off both
+//! many boundary edges arrive as leave. Seams (T-junctions) are first closed by slivers
+//! (`close_seams`); what remains is split into simple cycles, and each cycle is capped by
+//! triangles whose boundary is the opposite cycle: a cone from one apex over it (triangle
+//! `(apex, v, u)` for every edge `u -> v`), or, where that is less than half the cone's area,
+//! the cycle's ears clipped shortest first (`cap_cycle`). Either way `S + C` has no boundary
+//! at all and its winding number is an integer off `S` and `C`. Winding numbers add over
+//! surfaces, so everywhere off both
 //!
 //! ```text
 //! w_S(p) = k(p) - w_C(p),   k(p) = w_{S+C}(p), an integer, constant in every free-space
 //!                           region of S + C.
 //! ```
 //!
-//! `|w_C|` is small away from the caps (a cone of area `A` whose corners lie in a ball of radius
+//! `|w_C|` is small away from the caps (a cap of area `A` whose corners lie in a ball of radius
 //! `r` around `c` subtends at most `A / (|p - c| - r)^2` steradians), so away from the caps the
 //! sign is `k >= 1`; near them `w_C` is evaluated, over the caps only, which are far fewer and
 //! simpler triangles than the mesh. This is the capping idea of the issue 3 notes ("cap each
-//! hole with a cone and propagate the closed part"); the identity is exact for any apex, the
-//! apex (the mean of the part's vertices) only decides how far the caps reach.
+//! hole with a cone and propagate the closed part"); the identity is exact for any surface the
+//! cycle bounds, and the choice of surface only decides how far the caps reach: a cone over a
+//! long thin gap (the seams between CAD parts) spans the whole part from the gap's middle,
+//! where the clipped ears zip it shut with the gap's own area.
 
 use glam::{DVec3, Vec3};
 
@@ -28,18 +33,19 @@ use crate::mesh::topology::net_boundary_edges;
 use crate::query::bvh::MeshBvh;
 use crate::query::winding_number::{FastWinding, winding_number_exact};
 
-/// One connected part of the boundary and its cone.
+/// One connected part of the boundary and its caps.
 #[derive(Clone, Copy, Debug)]
 struct CapPart {
-    /// Centre of the ball holding every corner of the cone's triangles.
+    /// Centre of the ball holding every corner of the part's cap triangles (every apex is a
+    /// mean of boundary vertices, inside their hull).
     center: DVec3,
     /// Its radius.
     radius: f64,
-    /// Sum of the cone triangles' (unsigned) areas.
+    /// Sum of the cap triangles' (unsigned) areas.
     area: f64,
 }
 
-/// The cones over a mesh's holes, with a fast winding number over them.
+/// The caps over a mesh's holes, with a fast winding number over them.
 #[derive(Clone, Debug)]
 pub struct Caps {
     mesh: TriMesh,
@@ -56,10 +62,10 @@ impl Caps {
     pub fn build(mesh: &TriMesh) -> Option<Caps> {
         let (pos, edges) = net_boundary_edges(mesh);
         let nweld = pos.len();
+        let mut positions = pos.clone();
         if edges.is_empty() {
             return None;
         }
-        let mut positions: Vec<Vec3> = pos.clone();
         let mut cap_tris: Vec<[u32; 3]> = Vec::new();
         let mut parts = Vec::new();
         let edges = close_seams(&pos, edges, &mut cap_tris, &mut parts);
@@ -83,32 +89,30 @@ impl Caps {
             while e < keyed.len() && keyed[e].0 == root {
                 e += 1;
             }
-            let group = &keyed[s..e];
-            let mut verts: Vec<u32> = group.iter().flat_map(|g| [g.1.0, g.1.1]).collect();
+            let group: Vec<(u32, u32, u32)> = keyed[s..e].iter().map(|g| g.1).collect();
+            let before = cap_tris.len();
+            for cycle in simple_cycles(&group) {
+                cap_cycle(&mut positions, &cycle, &mut cap_tris);
+            }
+            let mut verts: Vec<u32> = group.iter().flat_map(|g| [g.0, g.1]).collect();
             verts.sort_unstable();
             verts.dedup();
-            let mean = verts
+            let c = verts
                 .iter()
                 .map(|&v| pos[v as usize].as_dvec3())
                 .sum::<DVec3>()
                 / verts.len() as f64;
-            let apex = mean.as_vec3();
-            let apex_id = positions.len() as u32;
-            positions.push(apex);
-            let c = apex.as_dvec3();
             let mut radius: f64 = 0.0;
             for &v in &verts {
                 radius = radius.max((pos[v as usize].as_dvec3() - c).length());
             }
-            let mut area = 0.0;
-            for &(_, (u, v, m)) in group {
-                let (pu, pv) = (pos[u as usize].as_dvec3(), pos[v as usize].as_dvec3());
-                let a = 0.5 * (pv - c).cross(pu - c).length();
-                for _ in 0..m {
-                    cap_tris.push([apex_id, v, u]);
-                    area += a;
-                }
-            }
+            let area = cap_tris[before..]
+                .iter()
+                .map(|t| {
+                    let [a, b, cc] = t.map(|v| positions[v as usize].as_dvec3());
+                    0.5 * (b - a).cross(cc - a).length()
+                })
+                .sum();
             parts.push(CapPart {
                 center: c,
                 // Rounding of the corners to f32 is already in `pos`; a relative hair more
@@ -150,7 +154,7 @@ impl Caps {
         &self.mesh
     }
 
-    /// Connected parts of the boundary (one cone each).
+    /// Connected parts of the boundary (and seams closed by slivers), one ball bound each.
     #[must_use]
     pub fn num_parts(&self) -> usize {
         self.parts.len()
@@ -228,6 +232,145 @@ impl Caps {
             sum += part.area / (4.0 * std::f64::consts::PI * d * d);
         }
         sum
+    }
+}
+
+/// The 1-cycle `edges` (`(from, to, multiplicity)`, as many edges into every vertex as out of
+/// it) as simple cycles `[v0, v1, ...]` (edges `v0 -> v1 -> ... -> v0`), each copy of a
+/// multiple edge in one of them, in an order fixed by the vertex numbers. A walk along unused
+/// edges closes a cycle whenever it returns to a vertex on its path; in a 1-cycle it can only
+/// stop where it started.
+fn simple_cycles(edges: &[(u32, u32, u32)]) -> Vec<Vec<u32>> {
+    let mut copies: Vec<(u32, u32)> = edges
+        .iter()
+        .flat_map(|&(u, v, m)| std::iter::repeat_n((u, v), m as usize))
+        .collect();
+    copies.sort_unstable();
+    // Out-edges of vertex `copies[i].0` from `i`; `first[v]` the next unused one.
+    let mut first: std::collections::BTreeMap<u32, usize> = std::collections::BTreeMap::new();
+    for (i, &(u, _)) in copies.iter().enumerate().rev() {
+        first.insert(u, i);
+    }
+    let take = |first: &mut std::collections::BTreeMap<u32, usize>, u: u32| {
+        let i = first.get_mut(&u)?;
+        if *i >= copies.len() || copies[*i].0 != u {
+            return None;
+        }
+        *i += 1;
+        Some(copies[*i - 1].1)
+    };
+    let starts: Vec<u32> = first.keys().copied().collect();
+    let mut cycles = Vec::new();
+    let mut on_path: std::collections::HashMap<u32, usize> = std::collections::HashMap::new();
+    let mut path: Vec<u32> = Vec::new();
+    for start in starts {
+        while let Some(w) = take(&mut first, start) {
+            path.clear();
+            on_path.clear();
+            path.push(start);
+            on_path.insert(start, 0);
+            let mut next = Some(w);
+            while let Some(w) = next {
+                if let Some(&i) = on_path.get(&w) {
+                    cycles.push(path[i..].to_vec());
+                    for x in path.drain(i + 1..) {
+                        on_path.remove(&x);
+                    }
+                } else {
+                    on_path.insert(w, path.len());
+                    path.push(w);
+                }
+                next = take(&mut first, w);
+            }
+            debug_assert_eq!(path.len(), 1, "a 1-cycle's walk stops where it started");
+        }
+    }
+    cycles
+}
+
+/// Caps the simple cycle `cycle` (edges `v0 -> v1 -> ... -> v0` of the mesh's boundary,
+/// vertices in `positions`) with the smaller of two surfaces: a cone from the mean of its
+/// vertices (an apex appended to `positions`), or [`clip_ears`]' triangles where their area is
+/// under half the cone's. Planar holes keep the cone (the same area, and well-shaped
+/// triangles); long thin gaps, which a cone spans from their middle, are zipped shut.
+fn cap_cycle(positions: &mut Vec<Vec3>, cycle: &[u32], out: &mut Vec<[u32; 3]>) {
+    if cycle.len() < 3 {
+        return;
+    }
+    let area = |positions: &[Vec3], tris: &[[u32; 3]]| -> f64 {
+        tris.iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|v| positions[v as usize].as_dvec3());
+                0.5 * (b - a).cross(c - a).length()
+            })
+            .sum()
+    };
+    let mut ears = Vec::with_capacity(cycle.len() - 2);
+    clip_ears(positions, cycle, &mut ears);
+    let apex = (cycle
+        .iter()
+        .map(|&v| positions[v as usize].as_dvec3())
+        .sum::<DVec3>()
+        / cycle.len() as f64)
+        .as_vec3();
+    let apex_id = positions.len() as u32;
+    positions.push(apex);
+    let n = cycle.len();
+    let cone: Vec<[u32; 3]> = (0..n)
+        .map(|i| [apex_id, cycle[(i + 1) % n], cycle[i]])
+        .collect();
+    if area(positions, &ears) < 0.5 * area(positions, &cone) {
+        positions.pop();
+        out.extend(ears);
+    } else {
+        out.extend(cone);
+    }
+}
+
+/// Triangulates the simple cycle `cycle` (edges `v0 -> v1 -> ... -> v0` of the mesh's
+/// boundary) by clipping ears, the ear with the shortest new edge first: triangle
+/// `(a, b, v)` for the ear `a -> v -> b`, whose boundary `a -> b -> v -> a` cancels the
+/// cycle's two edges and leaves it `a -> b` (a cone from `a`, one triangle at a time). The
+/// triangles' boundary is the opposite of the cycle whatever the geometry; the order only
+/// keeps the surface small: a long thin gap is zipped shut from its ends instead of being
+/// coned from its middle, across the whole part.
+fn clip_ears(pos: &[Vec3], cycle: &[u32], out: &mut Vec<[u32; 3]>) {
+    let n = cycle.len();
+    if n < 3 {
+        return;
+    }
+    let p = |i: usize| pos[cycle[i] as usize].as_dvec3();
+    let mut prev: Vec<usize> = (0..n).map(|i| (i + n - 1) % n).collect();
+    let mut next: Vec<usize> = (0..n).map(|i| (i + 1) % n).collect();
+    let mut version = vec![0u32; n];
+    let mut alive = vec![true; n];
+    // Squared lengths are finite and non-negative: their bits order as the values do.
+    let key = |prev: &[usize], next: &[usize], i: usize| {
+        (p(prev[i]) - p(next[i])).length_squared().to_bits()
+    };
+    let mut heap: std::collections::BinaryHeap<std::cmp::Reverse<(u64, usize, u32)>> = (0..n)
+        .map(|i| std::cmp::Reverse((key(&prev, &next, i), i, 0)))
+        .collect();
+    let mut remaining = n;
+    while remaining > 2 {
+        let Some(std::cmp::Reverse((_, i, v))) = heap.pop() else {
+            break;
+        };
+        if !alive[i] || v != version[i] {
+            continue;
+        }
+        let (a, b) = (prev[i], next[i]);
+        out.push([cycle[a], cycle[b], cycle[i]]);
+        alive[i] = false;
+        next[a] = b;
+        prev[b] = a;
+        remaining -= 1;
+        if remaining > 2 {
+            for x in [a, b] {
+                version[x] += 1;
+                heap.push(std::cmp::Reverse((key(&prev, &next, x), x, version[x])));
+            }
+        }
     }
 }
 
@@ -434,6 +577,83 @@ mod tests {
         }
         assert!(fractional > 100, "{fractional}");
         assert!(Caps::build(&icosphere(1.0, 1).unwrap()).is_none());
+    }
+
+    /// A figure eight with a doubled edge: every copy of every edge lands in exactly one
+    /// simple cycle, and each cycle is closed.
+    #[test]
+    fn a_one_cycle_splits_into_simple_cycles() {
+        // 0 -> 1 -> 2 -> 0 and 0 -> 3 -> 4 -> 0 share vertex 0; 5 -> 6 twice, 6 -> 5 via 7 twice.
+        let edges = [
+            (0, 1, 1),
+            (1, 2, 1),
+            (2, 0, 1),
+            (0, 3, 1),
+            (3, 4, 1),
+            (4, 0, 1),
+            (5, 6, 2),
+            (6, 7, 2),
+            (7, 5, 2),
+        ];
+        let cycles = simple_cycles(&edges);
+        let mut used: Vec<(u32, u32)> = Vec::new();
+        for c in &cycles {
+            let mut seen = c.clone();
+            seen.sort_unstable();
+            seen.dedup();
+            assert_eq!(seen.len(), c.len(), "simple: {c:?}");
+            used.extend((0..c.len()).map(|i| (c[i], c[(i + 1) % c.len()])));
+        }
+        used.sort_unstable();
+        let mut want: Vec<(u32, u32)> = edges
+            .iter()
+            .flat_map(|&(u, v, m)| std::iter::repeat_n((u, v), m as usize))
+            .collect();
+        want.sort_unstable();
+        assert_eq!(used, want);
+        assert_eq!(cycles.len(), 4);
+    }
+
+    /// A sphere with a long thin slit along half a meridian: a cone from the middle of the
+    /// slit's loop (inside the sphere) would span the half disc; the caps zip the slit shut
+    /// instead, with about the slit's own area, and mesh plus caps is still closed.
+    #[test]
+    fn long_thin_gaps_are_zipped_not_coned() {
+        let s = icosphere(1.0, 4).unwrap();
+        let slit = |t: usize| {
+            let c = s.triangle(t).iter().copied().sum::<Vec3>() / 3.0;
+            c.z.abs() < 0.04 && c.x > 0.0
+        };
+        let (mut kept, mut removed) = (Vec::new(), 0.0);
+        for t in 0..s.num_triangles() {
+            if slit(t) {
+                let [a, b, c] = s.triangle(t).map(Vec3::as_dvec3);
+                removed += 0.5 * (b - a).cross(c - a).length();
+            } else {
+                kept.push(s.triangles()[t]);
+            }
+        }
+        let m = TriMesh::new(s.positions().to_vec(), kept).unwrap();
+        let caps = Caps::build(&m).expect("open");
+        assert_eq!(caps.num_parts(), 1);
+        let area = caps.mesh().surface_area();
+        // The half disc a cone would take is pi / 2; the slit itself about 0.25.
+        assert!(
+            area < 1.5 * removed,
+            "caps {area} against the slit's {removed}"
+        );
+        let both = TriMesh::concat(&[&m, caps.mesh()]).unwrap();
+        for i in 0..300 {
+            let f = |k: f32| ((i as f32 * k).fract() - 0.5) * 2.6;
+            let p = Vec3::new(f(0.618_034), f(0.414_214), f(0.732_051));
+            let w = winding_number_exact(&both, p);
+            assert!((w - w.round()).abs() < 1e-9, "{p}: {w}");
+            let wc = caps.winding_number_exact(p).abs();
+            assert!(wc <= caps.bound_in_box(p, p, 0.45) + 1e-12);
+        }
+        // Half a unit from the slit the caps are bounded small: the cone reached there.
+        let far = Vec3::new(0.3, 0.0, 0.5);
+        assert!(caps.bound_in_box(far, far, 0.45) < 0.05);
     }
 
     /// The band path's propagation between free-space regions: the integer `w_{S+C}` changes
