@@ -656,6 +656,49 @@ mod tests {
         assert!(caps.bound_in_box(far, far, 0.45) < 0.05);
     }
 
+    /// The fine bounds within a brick near the caps hold the caps' exact winding number at
+    /// every sample of their boxes, and they let some samples of such bricks off.
+    #[test]
+    fn fine_bounds_hold_and_refine_the_bricks_near_the_caps() {
+        use crate::bake::sign::{CAP_BOUND, caps_bound_fine, caps_bound_over, fine_index};
+        use crate::grid::GridSpec;
+        use glam::UVec3;
+        let m = holed_sphere();
+        let caps = Caps::build(&m).expect("open");
+        let spec = GridSpec::from_bounds_res(m.bounds(), 40, 2.0).unwrap();
+        let d = spec.dims;
+        let (mut near, mut freed) = (0, 0);
+        for bz in 0..d.z.div_ceil(8) {
+            for by in 0..d.y.div_ceil(8) {
+                for bx in 0..d.x.div_ceil(8) {
+                    let lo = UVec3::new(bx, by, bz) * 8;
+                    let size = (lo + 8).min(d) - lo;
+                    let coarse = caps_bound_over(&caps, &spec, lo, lo + size - 1);
+                    if coarse < CAP_BOUND {
+                        continue;
+                    }
+                    near += 1;
+                    let fine = caps_bound_fine(&caps, &spec, lo, size, coarse);
+                    for z in 0..size.z {
+                        for y in 0..size.y {
+                            for x in 0..size.x {
+                                let o = UVec3::new(x, y, z);
+                                let s = lo + o;
+                                let p = spec.position(s.x, s.y, s.z);
+                                let b = fine[fine_index(o)];
+                                let w = caps.winding_number_exact(p).abs();
+                                assert!(w <= b + 1e-12, "{p}: |w_caps| {w} above {b}");
+                                freed += usize::from(b < CAP_BOUND);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        assert!(near > 10, "{near} bricks near the caps");
+        assert!(freed > 1000, "{freed} samples freed");
+    }
+
     /// The band path's propagation between free-space regions: the integer `w_{S+C}` changes
     /// along a segment by exactly the signed crossings of mesh and caps. Checked against exact
     /// winding numbers on segments that cross the sphere, the caps, both or neither.

@@ -744,6 +744,42 @@ pub(super) fn caps_bound_over(
     )
 }
 
+/// The caps' bounds over the boxes of [`FINE_BRICK`]³ samples that tile `lo..lo + size` (a
+/// brick of [`CAP_BRICK`]³ samples or less, clipped to the grid), x fastest, given the
+/// brick's own bound `coarse`: the brick's bound where it is below [`CAP_BOUND`], the fine
+/// boxes' own where it is not. Near the caps most of a brick's samples are still far from them
+/// (the caps pass one corner): on 2CylinderEngine.glb at 256 the winding evaluations fell
+/// from 648,006 to 189,598.
+pub(super) fn caps_bound_fine(
+    caps: &Caps,
+    spec: &GridSpec,
+    lo: glam::UVec3,
+    size: glam::UVec3,
+    coarse: f64,
+) -> [f64; FINE_PER * FINE_PER * FINE_PER] {
+    let mut out = [coarse; FINE_PER * FINE_PER * FINE_PER];
+    if coarse < CAP_BOUND {
+        return out;
+    }
+    let per = FINE_PER as u32;
+    for (f, b) in out.iter_mut().enumerate() {
+        let f = f as u32;
+        let o = glam::UVec3::new(f % per, (f / per) % per, f / (per * per)) * FINE_BRICK;
+        if o.cmpge(size).any() {
+            continue;
+        }
+        let hi = (o + FINE_BRICK - 1).min(size - 1);
+        *b = caps_bound_over(caps, spec, lo + o, lo + hi);
+    }
+    out
+}
+
+/// The index in [`caps_bound_fine`]'s array of the sample at `o` within its brick.
+pub(super) fn fine_index(o: glam::UVec3) -> usize {
+    let f = o / FINE_BRICK;
+    (f.x as usize) + FINE_PER * (f.y as usize + FINE_PER * f.z as usize)
+}
+
 /// Whether more than `fraction` of the boxes bounded by [`caps_bound_over`] are near the caps
 /// (their bound reached [`CAP_BOUND`]): where the capped paths step aside.
 pub(super) fn mostly_near_caps(bounds: &[f64], fraction: f64) -> bool {
@@ -802,6 +838,13 @@ fn lattice_carries(field: Option<&BoundaryField>, spec: &GridSpec, values: &[f32
 
 /// Brick edge, in samples, of the grid of cap bounds.
 const CAP_BRICK: u32 = 8;
+/// Box edge, in samples, of the finer cap bounds within the bricks near the caps (divides
+/// [`CAP_BRICK`] and the band's bricks).
+const FINE_BRICK: u32 = 2;
+// The band's bricks use the fine bounds too.
+const _: () = assert!(CAP_BRICK == crate::grid::sparse::BRICK);
+/// Fine boxes per brick edge.
+const FINE_PER: usize = (CAP_BRICK / FINE_BRICK) as usize;
 /// Samples decide by `k` alone where `|w_caps|` is bounded below `0.5 - CAP_MARGIN`, and by
 /// `k - w_caps` where that is farther than `CAP_MARGIN` from 0.5 (the fast winding numbers'
 /// error is below 0.02); elsewhere the mesh's winding number is evaluated.
@@ -922,12 +965,34 @@ fn sign_capped(
             }
         })
         .collect();
+    // Within the bricks near the caps (only there: a box per brick would be a gigabyte at
+    // 1024^3), the bound again over boxes of FINE_BRICK^3 samples.
+    type Fine = Option<Box<[f64; FINE_PER * FINE_PER * FINE_PER]>>;
+    let fine: Vec<Fine> = bounds
+        .par_iter()
+        .enumerate()
+        .map(|(n, &coarse)| {
+            (coarse >= CAP_BOUND).then(|| {
+                let n = n as u32;
+                let b = glam::UVec3::new(n % bd.x, (n / bd.x) % bd.y, n / (bd.x * bd.y));
+                let lo = b * CAP_BRICK;
+                Box::new(caps_bound_fine(
+                    caps,
+                    spec,
+                    lo,
+                    (lo + CAP_BRICK).min(d) - lo,
+                    coarse,
+                ))
+            })
+        })
+        .collect();
     values
         .par_chunks_mut(nx)
         .enumerate()
         .for_each_init(Vec::new, |stack, (r, row)| {
             let (j, k) = ((r % ny) as u32, (r / ny) as u32);
             let brick_row = (j / CAP_BRICK + bd.y * (k / CAP_BRICK)) * bd.x;
+            let inner = glam::UVec3::new(0, j % CAP_BRICK, k % CAP_BRICK);
             let mut e = 0u64;
             regions.for_each_run(r, nx, |range, region| {
                 let st = status[region as usize];
@@ -936,7 +1001,13 @@ fn sign_capped(
                         continue;
                     }
                     let p = spec.position(i as u32, j, k);
-                    let bound = bounds[(brick_row + i as u32 / CAP_BRICK) as usize];
+                    let b = (brick_row + i as u32 / CAP_BRICK) as usize;
+                    let bound = match &fine[b] {
+                        None => bounds[b],
+                        Some(f) => {
+                            f[fine_index(inner + glam::UVec3::new(i as u32 % CAP_BRICK, 0, 0))]
+                        }
+                    };
                     if st.inside(sdf, caps, bound, p, stack, &mut e) {
                         row[i] = -row[i];
                     }

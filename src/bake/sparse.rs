@@ -40,7 +40,9 @@ use rayon::prelude::*;
 
 use super::Progress;
 use super::caps::Caps;
-use super::sign::{CapRegion, caps_bound_over, carry_from_farthest, mostly_near_caps};
+use super::sign::{
+    CapRegion, caps_bound_fine, caps_bound_over, carry_from_farthest, fine_index, mostly_near_caps,
+};
 use super::sign::{find, union, winding};
 use super::unsigned::{UnsignedScratch, unsigned_box};
 use crate::aabb::Aabb;
@@ -828,6 +830,7 @@ fn sign_band_capped(
                     }
                 })
                 .collect();
+            let fine = caps_bound_fine(caps, spec, lo, size, bound);
             for (l, v) in values.iter_mut().enumerate() {
                 let (o, s) = slot_pos(l);
                 if o.cmpge(size).any() || *v == 0.0 {
@@ -838,7 +841,7 @@ fn sign_band_capped(
                     lab => regions[lab as usize],
                 };
                 let p = spec.position(s.x, s.y, s.z);
-                let inside = region.inside(sdf, caps, bound, p, stack, &mut n);
+                let inside = region.inside(sdf, caps, fine[fine_index(o)], p, stack, &mut n);
                 if inside {
                     *v = -*v;
                 }
