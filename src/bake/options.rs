@@ -12,7 +12,7 @@ use crate::grid::io::{GridFormat, GridMeta, ValueType};
 use crate::grid::sparse::MIN_BAND;
 use crate::grid::{Grid, GridSpec};
 use crate::mesh::TriMesh;
-use crate::query::{MeshSdf, SignMethod};
+use crate::query::{MeshSdf, SignMethod, SignOptions};
 use crate::{Aabb, memory};
 
 /// Padding around the mesh's bounding box, in voxels, unless a bake says otherwise: two voxels,
@@ -295,7 +295,16 @@ pub fn bake_with_progress(
     let t0 = Instant::now();
     let (grid, detail, prepare_seconds) = with_threads(opts.threads, || -> Result<_> {
         let tp = Instant::now();
-        let sdf = MeshSdf::new(mesh, opts.sign);
+        // A dense bake defers the cut winding tree to the sign pass that needs it; a band's
+        // open-mesh corners need it from the start.
+        let sign = SignOptions {
+            method: opts.sign,
+            ..SignOptions::default()
+        };
+        let sdf = match opts.band {
+            Some(_) => MeshSdf::with_options(mesh, sign),
+            None => MeshSdf::for_bake(mesh, sign),
+        };
         let prepare = tp.elapsed().as_secs_f64();
         Ok(match opts.band {
             Some(band) => {

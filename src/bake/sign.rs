@@ -490,6 +490,10 @@ fn sign_lattice(
     method: SignMethod,
     field: Option<&BoundaryField>,
 ) -> SignStats {
+    // Winding numbers near the whole surface: the cut tree pays for itself.
+    if method == SignMethod::FastWinding {
+        sdf.prepare_winding_numbers();
+    }
     let d = spec.dims;
     let (lx, ly, lz) = (
         lattice_coords(d.x),

@@ -19,7 +19,7 @@ use sdfbake::grid::io::native::AnyGrid;
 use sdfbake::grid::io::{self, GridMeta, ValueType};
 use sdfbake::grid::sparse::MIN_BAND;
 use sdfbake::mesh;
-use sdfbake::query::{MeshSdf, SignMethod};
+use sdfbake::query::{MeshSdf, SignMethod, SignOptions};
 
 /// The examples of `sdfbake bake --help`.
 const EXAMPLES: &str = "Examples:
@@ -141,7 +141,14 @@ pub fn run(args: Args) -> Result<Outcome> {
     progress.phase("building the BVH and winding data");
     let (grid, stats, prepare) = with_threads(args.threads, || {
         let tp = Instant::now();
-        let sdf = MeshSdf::new(&m, args.sign);
+        // The cut winding tree waits for a sign pass that needs it (`MeshSdf::for_bake`).
+        let sdf = MeshSdf::for_bake(
+            &m,
+            SignOptions {
+                method: args.sign,
+                ..SignOptions::default()
+            },
+        );
         let prepare = tp.elapsed().as_secs_f64();
         progress.phase("baking distances (slabs), then signs");
         let (g, s) = bake_mesh(&sdf, &spec, Some(&progress.callback()));

@@ -259,7 +259,15 @@ pub struct MeshSdf {
     mesh: TriMesh,
     bvh: MeshBvh,
     packed: Vec<PackedTri>,
+    /// The winding tree: the cut one, or, where nothing is long enough to cut or the cut is
+    /// deferred ([`MeshSdf::for_bake`]), the mesh tree's.
     fast: FastWinding,
+    /// A deferred cut tree, once [`MeshSdf::prepare_winding_numbers`] built it (`None` inside:
+    /// nothing to cut).
+    cut: std::sync::OnceLock<Option<FastWinding>>,
+    /// Whether the cut was deferred, and which triangles the repair reversed (empty: none),
+    /// to plan it from the mesh as given, exactly as the full preparation does.
+    deferred: Option<Vec<bool>>,
     pseudo: Option<PseudoNormals>,
     method: SignMethod,
     orient: OrientReport,
@@ -283,7 +291,49 @@ impl MeshSdf {
     /// Prepares `mesh` with explicit options.
     #[must_use]
     pub fn with_options(mesh: &TriMesh, options: SignOptions) -> MeshSdf {
-        prepare_beside(mesh, mesh.bounds(), options, |_, _| ()).0
+        prepare_beside(mesh, mesh.bounds(), options, false, |_, _| ()).0
+    }
+
+    /// [`MeshSdf::with_options`] for a grid bake, which evaluates few winding numbers on most
+    /// paths (one per free-space region of a closed mesh, or of an open mesh with its caps):
+    /// the cut winding tree, the longest part of a CAD mesh's preparation (on
+    /// 2CylinderEngine.glb 0.3 s of 0.35 s), waits until a sign pass that evaluates many asks
+    /// for it ([`MeshSdf::prepare_winding_numbers`]). Until then fast winding numbers use the
+    /// mesh tree's expansion: the same accuracy, slower only near long triangles.
+    #[must_use]
+    pub fn for_bake(mesh: &TriMesh, options: SignOptions) -> MeshSdf {
+        prepare_beside(mesh, mesh.bounds(), options, true, |_, _| ()).0
+    }
+
+    /// Builds the cut winding tree that [`MeshSdf::for_bake`] deferred (nothing otherwise):
+    /// for a sign pass about to evaluate many fast winding numbers. The tree is the one
+    /// [`MeshSdf::with_options`] builds, so from here on winding numbers equal its.
+    pub fn prepare_winding_numbers(&self) {
+        let Some(flipped) = &self.deferred else {
+            return;
+        };
+        self.cut.get_or_init(|| {
+            // The mesh as given: the repair reversed `flipped` ([a, b, c] to [a, c, b]).
+            let raw: Vec<[Vec3; 3]> = (0..self.mesh.num_triangles())
+                .map(|t| {
+                    let [a, b, c] = self.mesh.triangle(t);
+                    if flipped.get(t).copied().unwrap_or(false) {
+                        [a, c, b]
+                    } else {
+                        [a, b, c]
+                    }
+                })
+                .collect();
+            CutPlan::new(&raw).map(|p| p.finish(flipped))
+        });
+    }
+
+    /// The winding tree in use.
+    fn fast(&self) -> &FastWinding {
+        match self.cut.get() {
+            Some(Some(cut)) => cut,
+            _ => &self.fast,
+        }
     }
 
     /// The (orientation-repaired) mesh the queries run on.
@@ -338,7 +388,7 @@ impl MeshSdf {
     /// Fast winding number at `p` (exact near the surface).
     #[must_use]
     pub fn winding_number(&self, p: Vec3, stack: &mut Vec<u32>) -> f64 {
-        self.fast.winding_number(p, stack)
+        self.fast().winding_number(p, stack)
     }
 
     /// [`FastWinding::winding_number_for_side`]: a fast winding number that answers every
@@ -346,7 +396,7 @@ impl MeshSdf {
     /// fraction of its cost away from 1/2.
     #[must_use]
     pub fn winding_number_for_side(&self, p: Vec3, margin: f64, stack: &mut Vec<u32>) -> f64 {
-        self.fast.winding_number_for_side(p, margin, stack)
+        self.fast().winding_number_for_side(p, margin, stack)
     }
 
     /// Exact winding number at `p` (O(triangles)).
@@ -521,7 +571,7 @@ impl MeshSdf {
         // The repair keeps the positions, so the bounds and the batch order are the given mesh's.
         let bounds = mesh.bounds();
         let order = batch_order(points, bounds);
-        let (sdf, blocks) = prepare_beside(mesh, bounds, options, |bvh, packed| {
+        let (sdf, blocks) = prepare_beside(mesh, bounds, options, false, |bvh, packed| {
             distance_blocks(bvh, packed, bounds, points, &order)
         });
         sdf.sign_blocks(points, blocks, distances, winding);
@@ -613,6 +663,7 @@ fn prepare_beside<T: Send>(
     given: &TriMesh,
     bounds: Aabb,
     options: SignOptions,
+    defer_cut: bool,
     after_tree: impl FnOnce(&MeshBvh, &[PackedTri]) -> T + Send,
 ) -> (MeshSdf, T) {
     let raw = given.triangle_corners();
@@ -661,7 +712,7 @@ fn prepare_beside<T: Send>(
         },
         // The cut tree's shape, beside all of that: the longest part of a CAD mesh's
         // preparation.
-        || CutPlan::new(&raw),
+        || if defer_cut { None } else { CutPlan::new(&raw) },
     );
     let cut = plan.map(|p| p.finish(&flipped));
     let fast = cut.unwrap_or_else(|| FastWinding::over_mesh_tree(&bvh));
@@ -670,6 +721,8 @@ fn prepare_beside<T: Send>(
         bvh,
         packed,
         fast,
+        cut: std::sync::OnceLock::new(),
+        deferred: defer_cut.then_some(flipped),
         pseudo,
         method: options.method,
         orient,
@@ -971,7 +1024,7 @@ mod tests {
         let sdf = MeshSdf::new(&mixed, SignMethod::FastWinding);
         assert!(sdf.orient_report().flipped_triangles > 0);
         assert!(
-            sdf.fast.triangle_counts().1 > mixed.num_triangles(),
+            sdf.fast().triangle_counts().1 > mixed.num_triangles(),
             "the bar's triangles are cut"
         );
         let direct = MeshSdf::with_options(
@@ -1013,6 +1066,61 @@ mod tests {
                 (wd - we).abs() < 0.02,
                 "{p}: {wd} prepared directly vs exact {we}"
             );
+        }
+    }
+
+    /// A bake's preparation defers the cut tree: until a sign pass asks for it, winding
+    /// numbers come from the mesh tree (as accurate); once asked, they equal the full
+    /// preparation's bit for bit, flipped pieces turned as there.
+    #[test]
+    fn a_deferred_cut_tree_is_the_full_preparations() {
+        use crate::mesh::shapes::{cuboid, icosphere};
+        let sphere = icosphere(1.0, 3).unwrap();
+        let bar = cuboid(Vec3::new(6.0, 0.05, 0.05)).unwrap();
+        let both = TriMesh::concat(&[&sphere, &bar]).unwrap();
+        let tris: Vec<[u32; 3]> = both
+            .triangles()
+            .iter()
+            .enumerate()
+            .map(|(i, &[a, b, c])| if i % 7 == 3 { [a, c, b] } else { [a, b, c] })
+            .collect();
+        let mixed = TriMesh::new(both.positions().to_vec(), tris).unwrap();
+        let options = SignOptions {
+            method: SignMethod::FastWinding,
+            ..SignOptions::default()
+        };
+        let full = MeshSdf::with_options(&mixed, options);
+        let bake = MeshSdf::for_bake(&mixed, options);
+        assert!(full.orient_report().flipped_triangles > 0);
+        assert_eq!(bake.mesh().triangles(), full.mesh().triangles());
+        let cut = full.fast().triangle_counts().1;
+        assert!(cut > mixed.num_triangles(), "the bar's triangles are cut");
+        assert_eq!(bake.fast().triangle_counts().1, 0, "nothing cut yet");
+        let mut rng = crate::measure::rng::SplitMix64::new(9);
+        let points: Vec<Vec3> = (0..300)
+            .map(|_| {
+                let u = Vec3::new(
+                    rng.next_f64() as f32,
+                    rng.next_f64() as f32,
+                    rng.next_f64() as f32,
+                );
+                (u - 0.5) * Vec3::new(7.0, 3.0, 3.0)
+            })
+            .collect();
+        let mut stack = Vec::new();
+        for &p in &points {
+            let we = winding_number_exact(full.mesh(), p);
+            let w = bake.winding_number(p, &mut stack);
+            assert!((w - we).abs() < 0.02, "{p}: deferred {w} vs exact {we}");
+        }
+        bake.prepare_winding_numbers();
+        assert_eq!(bake.fast().triangle_counts().1, cut);
+        for &p in &points {
+            let (w, wf) = (
+                bake.winding_number(p, &mut stack),
+                full.winding_number(p, &mut stack),
+            );
+            assert_eq!(w.to_bits(), wf.to_bits(), "{p}: {w} vs {wf}");
         }
     }
 }
