@@ -131,6 +131,47 @@ fn capped_signs_of_open_corpus_meshes_match_the_winding_number() {
     }
 }
 
+/// The capped path steps aside where the caps' work would dwarf the lattice's: beetle's holes
+/// are as large as the mesh, so at 128³ (under half its bricks near the caps, and a lattice
+/// that carries nothing) 841,904 samples lie near its caps against 21,348 by its surface. It
+/// once took the capped path there, 3 times slower than the lattice. The engine at 128³, whose
+/// gaps are zipped shut, stays capped. Either way the signs equal the capped path's wherever
+/// the fast winding number is clear of 1/2.
+#[test]
+fn the_capped_path_steps_aside_where_the_caps_outweigh_the_surface() {
+    let Some(dir) = common::corpus_dir() else {
+        return;
+    };
+    for (name, want) in [
+        ("beetle.obj", SignPath::Lattice),
+        ("2CylinderEngine.glb", SignPath::Capped),
+    ] {
+        let (m, _) = sdfbake::mesh::load(dir.join(name)).unwrap();
+        let sdf = MeshSdf::new(&m, SignMethod::FastWinding);
+        let spec = GridSpec::from_bounds_dims(m.bounds(), glam::UVec3::splat(128), 2.0).unwrap();
+        let (g, stats) = bake_mesh(&sdf, &spec, None);
+        assert_eq!(stats.sign.path, want, "{name}");
+        if want == SignPath::Lattice {
+            let mut capped: Vec<f32> = g.values().iter().map(|v| v.abs()).collect();
+            let cs = sign_capped_always(&sdf, &spec, &mut capped).expect("open");
+            assert!(
+                stats.sign.winding_evaluations < cs.winding_evaluations,
+                "{name}: lattice {} against capped {} winding numbers",
+                stats.sign.winding_evaluations,
+                cs.winding_evaluations
+            );
+            let mut stack = Vec::new();
+            for (s, (&v, &vc)) in g.values().iter().zip(&capped).enumerate().step_by(7) {
+                let c = spec.coords(s);
+                let w = sdf.winding_number(spec.position(c.x, c.y, c.z), &mut stack);
+                if v != 0.0 && (w - 0.5).abs() > 0.02 {
+                    assert_eq!(v < 0.0, vc < 0.0, "{name}: sample {c}, w = {w}");
+                }
+            }
+        }
+    }
+}
+
 /// 2CylinderEngine.glb's 13,308 boundary edges are mostly seams (T-junctions between CAD
 /// patches). Closed by slivers (`Caps::build`), its caps reach under half the grid, and since
 /// its boundary runs beside nearly every surface cell (the lattice could carry nothing) the
