@@ -794,17 +794,27 @@ pub(super) fn mostly_near_caps(bounds: &[f64], fraction: f64) -> bool {
 /// Largest share of bricks near the caps for which the capped path is used.
 const CAP_MAX_NEAR: f64 = 0.12;
 
-/// Most samples near the caps (in a fine box whose bound reached [`CAP_BOUND`]) per sample by
-/// the surface for which the capped path is used where the lattice could carry few signs.
+/// Most samples in bricks near the caps ([`near_caps_samples`]) per sample by the surface for
+/// which the capped path is used beyond [`CAP_MAX_NEAR`] of the bricks.
 const CAP_MAX_WORK: usize = 2;
 
-/// Samples in the fine boxes near the caps ([`caps_bound_fine`]), boxes at the grid's edge
-/// counted whole.
-fn near_caps_samples(fine: &[Option<Box<[f64; FINE_PER * FINE_PER * FINE_PER]>>]) -> usize {
-    let per_box = (FINE_BRICK * FINE_BRICK * FINE_BRICK) as usize;
-    fine.par_iter()
-        .flatten()
-        .map(|f| f.iter().filter(|&&b| b >= CAP_BOUND).count() * per_box)
+/// Samples in the bricks of [`CAP_BRICK`]³ samples whose bound reached [`CAP_BOUND`]: at most
+/// the samples that evaluate the caps (the fine boxes let some off), and cheap to count
+/// before choosing a path.
+fn near_caps_samples(bounds: &[f64], spec: &GridSpec) -> usize {
+    let d = spec.dims;
+    let bd = (d + (CAP_BRICK - 1)) / CAP_BRICK;
+    bounds
+        .par_iter()
+        .enumerate()
+        .filter(|(_, b)| **b >= CAP_BOUND)
+        .map(|(n, _)| {
+            let n = n as u32;
+            let b = glam::UVec3::new(n % bd.x, (n / bd.x) % bd.y, n / (bd.x * bd.y));
+            let lo = b * CAP_BRICK;
+            let size = (lo + CAP_BRICK).min(d) - lo;
+            (size.x * size.y * size.z) as usize
+        })
         .sum()
 }
 
@@ -900,45 +910,37 @@ fn sign_capped(
     // against 0.19 s). Since the caps zip gaps shut and are bounded over 2^3 boxes, the
     // engine's caps reach 4% to 7% of its bricks at 128 and 256, but still 38% at 64; beetle's
     // and SimpleSparseAccessor's (holes as large as the mesh) 41% to 48%. What tells them
-    // apart is the work: samples whose fine box is near the caps (each evaluates them) against
-    // samples by the surface (what the lattice evaluates where it carries nothing). At 128^3:
-    // the engine 28,696 against 93,815; beetle 841,904 against 21,348 (capped 0.72 s, lattice
-    // 0.15 s).
-    // Within the bricks near the caps (only there: a box per brick would be a gigabyte at
-    // 1024^3), the bound again over boxes of FINE_BRICK^3 samples.
-    type Fine = Option<Box<[f64; FINE_PER * FINE_PER * FINE_PER]>>;
-    let fine_bounds = || -> Vec<Fine> {
-        bounds
-            .par_iter()
-            .enumerate()
-            .map(|(n, &coarse)| {
-                (coarse >= CAP_BOUND).then(|| {
-                    let n = n as u32;
-                    let b = glam::UVec3::new(n % bd.x, (n / bd.x) % bd.y, n / (bd.x * bd.y));
-                    let lo = b * CAP_BRICK;
-                    let size = (lo + CAP_BRICK).min(d) - lo;
-                    Box::new(caps_bound_fine(caps, spec, lo, size, coarse))
-                })
-            })
-            .collect()
-    };
-    let fine = if !always && mostly_near_caps(&bounds, CAP_MAX_NEAR) {
+    // apart is the work: samples in bricks near the caps (each may evaluate them) against
+    // samples by the surface (what the lattice evaluates where it carries nothing): beetle at
+    // 128^3 about a million against 21,348 (capped 0.72 s, lattice 0.25 s), the engine at 64
+    // 16,000 against 14,984. Counted before the lattice's carry test, which costs more.
+    if !always && mostly_near_caps(&bounds, CAP_MAX_NEAR) {
         let field = BoundaryField::build(sdf.mesh());
+        let h = max_sample_spacing(spec);
         if mostly_near_caps(&bounds, CAP_MAX_NEAR_UNCARRIED)
+            || near_caps_samples(&bounds, spec)
+                > CAP_MAX_WORK * values.par_iter().filter(|&&v| v <= h).count()
             || lattice_carries(field.as_ref(), spec, values)
         {
             return sign_lattice(sdf, spec, values, SignMethod::FastWinding, field.as_ref());
         }
-        let fine = fine_bounds();
-        let h = max_sample_spacing(spec);
-        let by_surface = values.par_iter().filter(|&&v| v <= h).count();
-        if near_caps_samples(&fine) > CAP_MAX_WORK * by_surface {
-            return sign_lattice(sdf, spec, values, SignMethod::FastWinding, field.as_ref());
-        }
-        fine
-    } else {
-        fine_bounds()
-    };
+    }
+    // Within the bricks near the caps (only there: a box per brick would be a gigabyte at
+    // 1024^3), the bound again over boxes of FINE_BRICK^3 samples.
+    type Fine = Option<Box<[f64; FINE_PER * FINE_PER * FINE_PER]>>;
+    let fine: Vec<Fine> = bounds
+        .par_iter()
+        .enumerate()
+        .map(|(n, &coarse)| {
+            (coarse >= CAP_BOUND).then(|| {
+                let n = n as u32;
+                let b = glam::UVec3::new(n % bd.x, (n / bd.x) % bd.y, n / (bd.x * bd.y));
+                let lo = b * CAP_BRICK;
+                let size = (lo + CAP_BRICK).min(d) - lo;
+                Box::new(caps_bound_fine(caps, spec, lo, size, coarse))
+            })
+        })
+        .collect();
     let h = max_sample_spacing(spec);
     let reach = 2.0 * h;
     let mut u: Vec<f32> = values.par_iter().map(|&v| v.min(reach)).collect();
