@@ -802,17 +802,13 @@ const CAP_MAX_WORK: usize = 2;
 /// the samples that evaluate the caps (the fine boxes let some off), and cheap to count
 /// before choosing a path.
 fn near_caps_samples(bounds: &[f64], spec: &GridSpec) -> usize {
-    let d = spec.dims;
-    let bd = (d + (CAP_BRICK - 1)) / CAP_BRICK;
     bounds
         .par_iter()
         .enumerate()
         .filter(|(_, b)| **b >= CAP_BOUND)
         .map(|(n, _)| {
-            let n = n as u32;
-            let b = glam::UVec3::new(n % bd.x, (n / bd.x) % bd.y, n / (bd.x * bd.y));
-            let lo = b * CAP_BRICK;
-            let size = (lo + CAP_BRICK).min(d) - lo;
+            let (lo, hi) = cap_brick(n, spec.dims);
+            let size = hi - lo + 1;
             (size.x * size.y * size.z) as usize
         })
         .sum()
@@ -838,10 +834,7 @@ fn lattice_carries(field: Option<&BoundaryField>, spec: &GridSpec, values: &[f32
     let (surface, carried) = (0..bd.x as usize * bd.y as usize * bd.z as usize)
         .into_par_iter()
         .map(|n| {
-            let n = n as u32;
-            let b = glam::UVec3::new(n % bd.x, (n / bd.x) % bd.y, n / (bd.x * bd.y));
-            let lo = b * CAP_BRICK;
-            let hi = (lo + CAP_BRICK - 1).min(d - 1);
+            let (lo, hi) = cap_brick(n, d);
             let holds = (lo.z..=hi.z).any(|k| {
                 (lo.y..=hi.y).any(|j| {
                     let row = (k as usize * ny + j as usize) * nx;
@@ -866,6 +859,15 @@ fn lattice_carries(field: Option<&BoundaryField>, spec: &GridSpec, values: &[f32
 
 /// Brick edge, in samples, of the grid of cap bounds.
 const CAP_BRICK: u32 = 8;
+
+/// Brick `n` (x fastest) of the bricks of [`CAP_BRICK`]³ samples over `dims`: its first and
+/// last samples (the last brick of a row may be smaller).
+fn cap_brick(n: usize, dims: glam::UVec3) -> (glam::UVec3, glam::UVec3) {
+    let bd = (dims + (CAP_BRICK - 1)) / CAP_BRICK;
+    let n = n as u32;
+    let lo = glam::UVec3::new(n % bd.x, (n / bd.x) % bd.y, n / (bd.x * bd.y)) * CAP_BRICK;
+    (lo, (lo + CAP_BRICK - 1).min(dims - 1))
+}
 /// Box edge, in samples, of the finer cap bounds within the bricks near the caps (divides
 /// [`CAP_BRICK`] and the band's bricks).
 const FINE_BRICK: u32 = 2;
@@ -894,10 +896,8 @@ fn sign_capped(
     let bounds: Vec<f64> = (0..bd.x as usize * bd.y as usize * bd.z as usize)
         .into_par_iter()
         .map(|n| {
-            let n = n as u32;
-            let b = glam::UVec3::new(n % bd.x, (n / bd.x) % bd.y, n / (bd.x * bd.y));
-            let lo = b * CAP_BRICK;
-            caps_bound_over(caps, spec, lo, (lo + CAP_BRICK - 1).min(d - 1))
+            let (lo, hi) = cap_brick(n, d);
+            caps_bound_over(caps, spec, lo, hi)
         })
         .collect();
     // Where the caps reach much of the grid (a hole as big as the mesh, holes all through an
@@ -914,9 +914,9 @@ fn sign_capped(
     // samples by the surface (what the lattice evaluates where it carries nothing): beetle at
     // 128^3 about a million against 21,348 (capped 0.72 s, lattice 0.25 s), the engine at 64
     // 16,000 against 14,984. Counted before the lattice's carry test, which costs more.
+    let h = max_sample_spacing(spec);
     if !always && mostly_near_caps(&bounds, CAP_MAX_NEAR) {
         let field = BoundaryField::build(sdf.mesh());
-        let h = max_sample_spacing(spec);
         if mostly_near_caps(&bounds, CAP_MAX_NEAR_UNCARRIED)
             || near_caps_samples(&bounds, spec)
                 > CAP_MAX_WORK * values.par_iter().filter(|&&v| v <= h).count()
@@ -933,15 +933,11 @@ fn sign_capped(
         .enumerate()
         .map(|(n, &coarse)| {
             (coarse >= CAP_BOUND).then(|| {
-                let n = n as u32;
-                let b = glam::UVec3::new(n % bd.x, (n / bd.x) % bd.y, n / (bd.x * bd.y));
-                let lo = b * CAP_BRICK;
-                let size = (lo + CAP_BRICK).min(d) - lo;
-                Box::new(caps_bound_fine(caps, spec, lo, size, coarse))
+                let (lo, hi) = cap_brick(n, d);
+                Box::new(caps_bound_fine(caps, spec, lo, hi - lo + 1, coarse))
             })
         })
         .collect();
-    let h = max_sample_spacing(spec);
     let reach = 2.0 * h;
     let mut u: Vec<f32> = values.par_iter().map(|&v| v.min(reach)).collect();
     let cm = caps.mesh();
