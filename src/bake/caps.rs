@@ -62,10 +62,10 @@ impl Caps {
     pub fn build(mesh: &TriMesh) -> Option<Caps> {
         let (pos, edges) = net_boundary_edges(mesh);
         let nweld = pos.len();
-        let mut positions = pos.clone();
         if edges.is_empty() {
             return None;
         }
+        let mut positions = pos.clone();
         let mut cap_tris: Vec<[u32; 3]> = Vec::new();
         let mut parts = Vec::new();
         let edges = close_seams(&pos, edges, &mut cap_tris, &mut parts);
@@ -90,10 +90,10 @@ impl Caps {
                 e += 1;
             }
             let group: Vec<(u32, u32, u32)> = keyed[s..e].iter().map(|g| g.1).collect();
-            let before = cap_tris.len();
-            for cycle in simple_cycles(&group) {
-                cap_cycle(&mut positions, &cycle, &mut cap_tris);
-            }
+            let area = simple_cycles(&group)
+                .iter()
+                .map(|cycle| cap_cycle(&mut positions, cycle, &mut cap_tris))
+                .sum();
             let mut verts: Vec<u32> = group.iter().flat_map(|g| [g.0, g.1]).collect();
             verts.sort_unstable();
             verts.dedup();
@@ -106,13 +106,6 @@ impl Caps {
             for &v in &verts {
                 radius = radius.max((pos[v as usize].as_dvec3() - c).length());
             }
-            let area = cap_tris[before..]
-                .iter()
-                .map(|t| {
-                    let [a, b, cc] = t.map(|v| positions[v as usize].as_dvec3());
-                    0.5 * (b - a).cross(cc - a).length()
-                })
-                .sum();
             parts.push(CapPart {
                 center: c,
                 // Rounding of the corners to f32 is already in `pos`; a relative hair more
@@ -292,10 +285,11 @@ fn simple_cycles(edges: &[(u32, u32, u32)]) -> Vec<Vec<u32>> {
 /// vertices in `positions`) with the smaller of two surfaces: a cone from the mean of its
 /// vertices (an apex appended to `positions`), or [`clip_ears`]' triangles where their area is
 /// under half the cone's. Planar holes keep the cone (the same area, and well-shaped
-/// triangles); long thin gaps, which a cone spans from their middle, are zipped shut.
-fn cap_cycle(positions: &mut Vec<Vec3>, cycle: &[u32], out: &mut Vec<[u32; 3]>) {
+/// triangles); long thin gaps, which a cone spans from their middle, are zipped shut. Returns
+/// the area of the triangles added.
+fn cap_cycle(positions: &mut Vec<Vec3>, cycle: &[u32], out: &mut Vec<[u32; 3]>) -> f64 {
     if cycle.len() < 3 {
-        return;
+        return 0.0;
     }
     let area = |positions: &[Vec3], tris: &[[u32; 3]]| -> f64 {
         tris.iter()
@@ -319,11 +313,14 @@ fn cap_cycle(positions: &mut Vec<Vec3>, cycle: &[u32], out: &mut Vec<[u32; 3]>) 
     let cone: Vec<[u32; 3]> = (0..n)
         .map(|i| [apex_id, cycle[(i + 1) % n], cycle[i]])
         .collect();
-    if area(positions, &ears) < 0.5 * area(positions, &cone) {
+    let (ears_area, cone_area) = (area(positions, &ears), area(positions, &cone));
+    if ears_area < 0.5 * cone_area {
         positions.pop();
         out.extend(ears);
+        ears_area
     } else {
         out.extend(cone);
+        cone_area
     }
 }
 
