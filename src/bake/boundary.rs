@@ -221,14 +221,7 @@ fn split(nodes: &mut Vec<Node>, edges: &mut [(DVec3, DVec3, f64)]) {
     if edges.len() <= LEAF_EDGES {
         return;
     }
-    let e = mhi - mlo;
-    let axis = if e.x >= e.y && e.x >= e.z {
-        0
-    } else if e.y >= e.z {
-        1
-    } else {
-        2
-    };
+    let axis = (mhi - mlo).max_position();
     let mid = edges.len() / 2;
     edges.select_nth_unstable_by(mid, |p, q| {
         (p.0[axis] + p.1[axis]).total_cmp(&(q.0[axis] + q.1[axis]))

@@ -472,14 +472,7 @@ impl PointTree {
             if pts.len() <= 8 {
                 return;
             }
-            let e = hi - lo;
-            let axis = if e.x >= e.y && e.x >= e.z {
-                0
-            } else if e.y >= e.z {
-                1
-            } else {
-                2
-            };
+            let axis = (hi - lo).max_position();
             let mid = pts.len() / 2;
             pts.select_nth_unstable_by(mid, |x, y| {
                 x.0[axis].total_cmp(&y.0[axis]).then(x.1.cmp(&y.1))
