@@ -993,15 +993,9 @@ mod tests {
         assert!(!hits_box(Vec3::new(-0.5, -0.5, 1.5), d.recip(), min, max));
     }
 
-    /// The preparation plans the cut winding tree from the mesh as given and turns the pieces
-    /// of the triangles the repair reversed. On a mesh with long triangles (a long thin box
-    /// beside a fine sphere, so the box's faces are cut) and faces flipped in both parts, the
-    /// winding numbers must match the exact winding number of the repaired mesh as closely as
-    /// those of the repaired mesh prepared directly (a piece left unturned is off by its solid
-    /// angle: up to 1/2 beside the bar). The two trees need not be equal: where two edges of a
-    /// triangle are equally long, the cut takes the first, and the corners' order differs.
-    #[test]
-    fn cut_tree_planned_before_the_repair_turns_the_flipped_pieces() {
+    /// An icosphere and, beside it (at y = 2), a long thin bar whose triangles the cut tree
+    /// bisects; every seventh triangle reversed, for the orientation repair to turn back.
+    fn sphere_and_bar_partly_reversed() -> TriMesh {
         use crate::mesh::shapes::{cuboid, icosphere};
         let sphere = icosphere(1.0, 3).unwrap();
         let bar = cuboid(Vec3::new(6.0, 0.05, 0.05)).unwrap();
@@ -1020,7 +1014,19 @@ mod tests {
             .enumerate()
             .map(|(i, &[a, b, c])| if i % 7 == 3 { [a, c, b] } else { [a, b, c] })
             .collect();
-        let mixed = TriMesh::new(both.positions().to_vec(), tris).unwrap();
+        TriMesh::new(both.positions().to_vec(), tris).unwrap()
+    }
+
+    /// The preparation plans the cut winding tree from the mesh as given and turns the pieces
+    /// of the triangles the repair reversed. On a mesh with long triangles (a long thin box
+    /// beside a fine sphere, so the box's faces are cut) and faces flipped in both parts, the
+    /// winding numbers must match the exact winding number of the repaired mesh as closely as
+    /// those of the repaired mesh prepared directly (a piece left unturned is off by its solid
+    /// angle: up to 1/2 beside the bar). The two trees need not be equal: where two edges of a
+    /// triangle are equally long, the cut takes the first, and the corners' order differs.
+    #[test]
+    fn cut_tree_planned_before_the_repair_turns_the_flipped_pieces() {
+        let mixed = sphere_and_bar_partly_reversed();
         let sdf = MeshSdf::new(&mixed, SignMethod::FastWinding);
         assert!(sdf.orient_report().flipped_triangles > 0);
         assert!(
@@ -1074,17 +1080,7 @@ mod tests {
     /// preparation's bit for bit, flipped pieces turned as there.
     #[test]
     fn a_deferred_cut_tree_is_the_full_preparations() {
-        use crate::mesh::shapes::{cuboid, icosphere};
-        let sphere = icosphere(1.0, 3).unwrap();
-        let bar = cuboid(Vec3::new(6.0, 0.05, 0.05)).unwrap();
-        let both = TriMesh::concat(&[&sphere, &bar]).unwrap();
-        let tris: Vec<[u32; 3]> = both
-            .triangles()
-            .iter()
-            .enumerate()
-            .map(|(i, &[a, b, c])| if i % 7 == 3 { [a, c, b] } else { [a, b, c] })
-            .collect();
-        let mixed = TriMesh::new(both.positions().to_vec(), tris).unwrap();
+        let mixed = sphere_and_bar_partly_reversed();
         let options = SignOptions {
             method: SignMethod::FastWinding,
             ..SignOptions::default()
@@ -1104,7 +1100,8 @@ mod tests {
                     rng.next_f64() as f32,
                     rng.next_f64() as f32,
                 );
-                (u - 0.5) * Vec3::new(7.0, 3.0, 3.0)
+                // Around the sphere and along the bar.
+                (u - 0.5) * Vec3::new(7.0, 4.5, 3.0) + Vec3::new(0.0, 0.75, 0.0)
             })
             .collect();
         let mut stack = Vec::new();
