@@ -342,7 +342,11 @@ impl CornerSums {
 /// projections of the corners.
 fn fit_obb(tris: &[[Vec3; 3]], node: &Node, sums: &CornerSums) -> Obb {
     let (mean, cov) = sums.mean_and_scatter();
-    let axes = symmetric_eigenvectors(cov);
+    let axes = if tris.len() <= SURFACE_FRAME {
+        surface_frame(tris, &cov).unwrap_or_else(|| symmetric_eigenvectors(cov))
+    } else {
+        symmetric_eigenvectors(cov)
+    };
     let mut lo = DVec3::splat(f64::INFINITY);
     let mut hi = DVec3::splat(f64::NEG_INFINITY);
     for t in tris {
@@ -373,6 +377,48 @@ fn fit_obb(tris: &[[Vec3; 3]], node: &Node, sums: &CornerSums) -> Obb {
     }
 }
 
+/// Nodes with up to this many triangles (the leaves) take their box's frame from their
+/// surface ([`surface_frame`]): as tight as the covariance's eigenvectors on the near-flat
+/// patches leaves hold (distance passes unchanged), without the Jacobi rotations, which were a
+/// tenth of a 120k-triangle mesh's preparation. (Closed-form frames for larger nodes, or
+/// boxes of larger nodes fitted to their children's boxes instead of their corners, made the
+/// distance passes slower by more than they saved.)
+const SURFACE_FRAME: usize = 4;
+
+/// A box frame for a few triangles, in closed form: the normal of their area-weighted sum
+/// (each turned to agree with the largest, so a fold does not cancel), then across it the
+/// principal axes of the corners' covariance `cov` within the plane. `None` when the normals
+/// sum to nothing (no area).
+fn surface_frame(tris: &[[Vec3; 3]], cov: &[[f64; 3]; 3]) -> Option<DMat3> {
+    let cross = |t: &[Vec3; 3]| {
+        let [a, b, c] = t.map(Vec3::as_dvec3);
+        (b - a).cross(c - a)
+    };
+    let largest = tris
+        .iter()
+        .map(cross)
+        .max_by(|m, n| m.length_squared().total_cmp(&n.length_squared()))?;
+    let normal = tris
+        .iter()
+        .map(|t| {
+            let n = cross(t);
+            if n.dot(largest) < 0.0 { -n } else { n }
+        })
+        .sum::<DVec3>()
+        .try_normalize()?;
+    let (e1, e2) = normal.any_orthonormal_pair();
+    let c = DMat3::from_cols_array_2d(cov);
+    let (a, b, d) = (e1.dot(c * e1), e1.dot(c * e2), e2.dot(c * e2));
+    let angle = 0.5 * (2.0 * b).atan2(a - d);
+    let x = e1 * angle.cos() + e2 * angle.sin();
+    let y = normal.cross(x);
+    Some(DMat3::from_cols(x, y, normal))
+}
+
+/// Off-diagonal size, relative to the diagonal, at which [`symmetric_eigenvectors`] stops: a
+/// box's axes need only be close to the principal ones (any frame bounds the corners).
+const EIGEN_TOLERANCE: f64 = 1e-6;
+
 /// Orthonormal eigenvectors (as matrix columns) of a symmetric 3x3 matrix, by cyclic Jacobi
 /// rotations. Any orthonormal basis is a valid box frame, so accuracy only affects tightness.
 #[allow(clippy::needless_range_loop)] // textbook index form of the rotation
@@ -382,7 +428,7 @@ fn symmetric_eigenvectors(m: [[f64; 3]; 3]) -> DMat3 {
     for _sweep in 0..16 {
         let off = a[0][1].abs() + a[0][2].abs() + a[1][2].abs();
         let diag = a[0][0].abs() + a[1][1].abs() + a[2][2].abs();
-        if off <= 1e-15 * diag || off == 0.0 {
+        if off <= EIGEN_TOLERANCE * diag || off == 0.0 {
             break;
         }
         for (p, q) in [(0usize, 1usize), (0, 2), (1, 2)] {

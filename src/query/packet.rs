@@ -16,6 +16,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use glam::Vec3;
+use rayon::prelude::*;
 
 use super::bvh::{BOUND_SLACK, MeshBvh};
 
@@ -227,7 +228,7 @@ impl MeshBvh {
     #[must_use]
     pub fn packed_triangles(&self) -> Vec<PackedTri> {
         self.tris
-            .iter()
+            .par_iter()
             .map(|&[a, b, c]| PackedTri::new(a, b, c))
             .collect()
     }
