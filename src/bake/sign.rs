@@ -942,12 +942,12 @@ fn sign_capped(
     let mut u: Vec<f32> = values.par_iter().map(|&v| v.min(reach)).collect();
     let cm = caps.mesh();
     let cap_tris: Vec<[Vec3; 3]> = (0..cm.num_triangles()).map(|t| cm.triangle(t)).collect();
-    let boxes: Vec<(Vec3, Vec3)> = cap_tris
+    // Each triangle's own box (exact: its corners' coordinates) and that box `reach` wider.
+    let boxes: Vec<(Vec3, Vec3, Vec3, Vec3)> = cap_tris
         .iter()
         .map(|t| {
-            let lo = t[0].min(t[1]).min(t[2]) - Vec3::splat(reach);
-            let hi = t[0].max(t[1]).max(t[2]) + Vec3::splat(reach);
-            (lo, hi)
+            let (tlo, thi) = (t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2]));
+            (tlo - Vec3::splat(reach), thi + Vec3::splat(reach), tlo, thi)
         })
         .collect();
     let inv = 1.0 / spec.voxel_size;
@@ -963,7 +963,7 @@ fn sign_capped(
         .enumerate()
         .for_each(|(k, layer)| {
             let z = spec.position(0, 0, k as u32).z;
-            for (&[a, b, c], &(lo, hi)) in cap_tris.iter().zip(&boxes) {
+            for (&[a, b, c], &(lo, hi, tlo, thi)) in cap_tris.iter().zip(&boxes) {
                 if z < lo.z || z > hi.z {
                     continue;
                 }
@@ -973,11 +973,19 @@ fn sign_capped(
                     lo_idx(lo.y, 1),
                     hi_idx(hi.y, 1),
                 );
+                // The triangle's box bounds its distance from below (to a rounding, which
+                // FREE_MARGIN covers): samples already that near the mesh or another cap skip
+                // the exact distance. Near the seams of a CAD mesh that is most of them
+                // (2CylinderEngine.glb at 128^3: signs 0.160 s to 0.139 s).
                 for j in j0..=j1 {
                     for i in i0..=i1 {
-                        let p = spec.position(i, j, k as u32);
-                        let dist = closest_point_triangle(p, a, b, c).distance_squared.sqrt();
                         let x = &mut layer[j as usize * nx + i as usize];
+                        let p = spec.position(i, j, k as u32);
+                        let gap = (tlo - p).max(p - thi).max(Vec3::ZERO);
+                        if gap.length_squared() >= *x * *x {
+                            continue;
+                        }
+                        let dist = closest_point_triangle(p, a, b, c).distance_squared.sqrt();
                         if dist < *x {
                             *x = dist;
                         }
