@@ -147,6 +147,12 @@ impl Caps {
         &self.mesh
     }
 
+    /// Total (unsigned) area of the cap triangles.
+    #[must_use]
+    pub fn area(&self) -> f64 {
+        self.parts.iter().map(|p| p.area).sum()
+    }
+
     /// Connected parts of the boundary (and seams closed by slivers), one ball bound each.
     #[must_use]
     pub fn num_parts(&self) -> usize {
@@ -180,6 +186,17 @@ impl Caps {
         let mut sum = 0;
         self.bvh
             .for_each_crossing(a, b - a, 1.0, stack, |_, s| sum += s);
+        sum
+    }
+
+    /// The signed crossings of the caps by the ray from `origin` along `dir` (watertight, as
+    /// [`MeshSdf::ray_crossings`](crate::query::MeshSdf::ray_crossings) for the mesh): with
+    /// the mesh's, the integer `w_{S+C}` at `origin`.
+    #[must_use]
+    pub fn ray_winding(&self, origin: Vec3, dir: Vec3, stack: &mut Vec<u32>) -> i32 {
+        let mut sum = 0;
+        self.bvh
+            .for_each_crossing(origin, dir, f32::INFINITY, stack, |_, s| sum += s);
         sum
     }
 

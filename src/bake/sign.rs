@@ -670,7 +670,7 @@ fn sign_lattice(
 
 /// What a region of mesh plus caps tells about its samples.
 #[derive(Clone, Copy)]
-pub(super) enum CapRegion {
+pub(crate) enum CapRegion {
     /// The integer winding number `k` of mesh plus caps: `w = k - w_caps` in the region.
     K(i64),
     /// No reliable `k` (the representative lies on the caps, or its winding number was not
@@ -681,7 +681,7 @@ pub(super) enum CapRegion {
 impl CapRegion {
     /// The region whose sample farthest from mesh and caps is `p`, `far` from them (0: on
     /// them). One winding number of mesh plus caps, rounded where it is near an integer.
-    pub(super) fn at(sdf: &MeshSdf, caps: &Caps, p: Vec3, far: f32, stack: &mut Vec<u32>) -> Self {
+    pub(crate) fn at(sdf: &MeshSdf, caps: &Caps, p: Vec3, far: f32, stack: &mut Vec<u32>) -> Self {
         if far <= 0.0 {
             return CapRegion::Direct;
         }
@@ -698,7 +698,7 @@ impl CapRegion {
     /// bounded over the sample's brick ([`Caps::bound_in_box`]): by `k` alone where that bound
     /// is small, by `k - w_caps` where that is clear of 1/2, else by the mesh's own winding
     /// number. Counts the winding numbers evaluated in `evals`.
-    pub(super) fn inside(
+    pub(crate) fn inside(
         self,
         sdf: &MeshSdf,
         caps: &Caps,
@@ -731,7 +731,7 @@ impl CapRegion {
 
 /// The bound on `|w_caps|` below which a sample's sign is `k`'s (the `limit` to pass to
 /// [`Caps::bound_in_box`]).
-pub(super) const CAP_BOUND: f64 = 0.5 - CAP_MARGIN;
+pub(crate) const CAP_BOUND: f64 = 0.5 - CAP_MARGIN;
 
 /// The caps' winding number bounded over the samples `lo..=hi` of `spec`
 /// ([`Caps::bound_in_box`] up to [`CAP_BOUND`]): the per-brick test of both capped paths.

@@ -12,7 +12,7 @@ use super::common::with_threads;
 use super::progress::Progress;
 use sdfbake::grid::io::{check_writable, npy};
 use sdfbake::mesh;
-use sdfbake::query::{MeshSdf, SignMethod};
+use sdfbake::query::{MeshSdf, SignMethod, SignOptions};
 
 /// The examples of `sdfbake query --help`.
 const EXAMPLES: &str = "Examples:
@@ -60,7 +60,13 @@ pub fn run(args: Args) -> Result<Outcome> {
     let progress = Progress::new(!args.json, "building the BVH and winding data");
     let t0 = Instant::now();
     let (sdf, prepare, d, w, seconds) = with_threads(args.threads, || {
-        let sdf = MeshSdf::new(&m, args.sign);
+        // The cut winding tree waits until a per-point sign pass needs it (`MeshSdf::for_bake`),
+        // exactly as in the library's one-shot `query`: the same results, bit for bit.
+        let options = SignOptions {
+            method: args.sign,
+            ..SignOptions::default()
+        };
+        let sdf = MeshSdf::for_bake(&m, options);
         let prepare = t0.elapsed().as_secs_f64();
         progress.phase("querying points");
         let t1 = Instant::now();
@@ -93,19 +99,21 @@ pub fn run(args: Args) -> Result<Outcome> {
             "prepare_seconds": prepare,
             "points_per_second": pps,
             "sign_method": args.sign.name(),
+            "sign_path": sdf.batch_sign_path(args.winding.is_some()).name(),
             "triangles": m.num_triangles(),
             "flipped_triangles": sdf.orient_report().flipped_triangles,
         }));
     } else {
         println!(
-            "{} points ({} inside) against {} triangles in {:.3} s ({:.2} M points/s; BVH and winding data built in {:.3} s), sign: {}",
+            "{} points ({} inside) against {} triangles in {:.3} s ({:.2} M points/s; BVH and winding data built in {:.3} s), sign: {} ({})",
             points.len(),
             inside,
             m.num_triangles(),
             seconds,
             pps / 1e6,
             prepare,
-            args.sign
+            args.sign,
+            sdf.batch_sign_path(args.winding.is_some()).name()
         );
         if sdf.orient_report().flipped_triangles > 0 {
             println!(

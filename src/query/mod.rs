@@ -13,5 +13,5 @@ pub mod winding_number;
 pub use bvh::MeshBvh;
 pub use closest_point_mesh::{MeshClosest, QueryScratch, QueryStats, closest_point_mesh_brute};
 pub use closest_point_triangle::{Feature, TriangleClosest, closest_point_triangle};
-pub use sign::{MeshSdf, PseudoNormals, SignMethod, SignOptions};
+pub use sign::{BatchSignPath, MeshSdf, PseudoNormals, SignMethod, SignOptions};
 pub use winding_number::{FastWinding, solid_angle, winding_number_exact};

@@ -265,6 +265,9 @@ pub struct MeshSdf {
     /// A deferred cut tree, once [`MeshSdf::prepare_winding_numbers`] built it (`None` inside:
     /// nothing to cut).
     cut: std::sync::OnceLock<Option<FastWinding>>,
+    /// The caps of an open mesh (built on first use by a batch query's capped signs; `None`
+    /// inside: closed, or nothing to cap).
+    caps: std::sync::OnceLock<Option<crate::bake::caps::Caps>>,
     /// Whether the cut was deferred, and which triangles the repair reversed (empty: none),
     /// to plan it from the mesh as given, exactly as the full preparation does.
     deferred: Option<Vec<bool>>,
@@ -294,9 +297,9 @@ impl MeshSdf {
         prepare_beside(mesh, mesh.bounds(), options, false, |_, _| ()).0
     }
 
-    /// [`MeshSdf::with_options`] for a grid bake, which evaluates few winding numbers on most
-    /// paths (one per free-space region of a closed mesh, or of an open mesh with its caps):
-    /// the cut winding tree, the longest part of a CAD mesh's preparation (on
+    /// [`MeshSdf::with_options`] for a grid bake or a one-shot batch query, which evaluate few
+    /// winding numbers on most paths (one per free-space region of a closed mesh, or of an
+    /// open mesh with its caps; a batch query, one per run of 32 points): the cut winding tree, the longest part of a CAD mesh's preparation (on
     /// 2CylinderEngine.glb 0.3 s of 0.35 s), waits until a sign pass that evaluates many asks
     /// for it ([`MeshSdf::prepare_winding_numbers`]). Until then fast winding numbers use the
     /// mesh tree's expansion: the same accuracy, slower only near long triangles.
@@ -556,10 +559,11 @@ impl MeshSdf {
         self.sign_blocks(points, blocks, distances, winding);
     }
 
-    /// [`MeshSdf::with_options`] then [`MeshSdf::query_batch`] on `points`, with the same
+    /// [`MeshSdf::for_bake`] then [`MeshSdf::query_batch`] on `points`, with the same
     /// results, but the batch's distance pass (which needs only the mesh tree) runs beside the
-    /// build of the winding tree: a one-shot query (Python's `sdfbake.query`) waits for the
-    /// longer of the two instead of their sum. Returns the prepared field for further queries.
+    /// rest of the preparation: what a one-shot query (Python's `sdfbake.query`, the CLI's
+    /// `query`) waits for. The cut winding tree is built only if the signs evaluate a winding
+    /// number per point. Returns the prepared field for further queries.
     pub fn prepare_and_query(
         mesh: &TriMesh,
         options: SignOptions,
@@ -571,7 +575,7 @@ impl MeshSdf {
         // The repair keeps the positions, so the bounds and the batch order are the given mesh's.
         let bounds = mesh.bounds();
         let order = batch_order(points, bounds);
-        let (sdf, blocks) = prepare_beside(mesh, bounds, options, false, |bvh, packed| {
+        let (sdf, blocks) = prepare_beside(mesh, bounds, options, true, |bvh, packed| {
             distance_blocks(bvh, packed, bounds, points, &order)
         });
         sdf.sign_blocks(points, blocks, distances, winding);
@@ -587,12 +591,17 @@ impl MeshSdf {
         mut winding: Option<&mut [f32]>,
     ) {
         let want_w = winding.is_some();
-        // On a closed mesh the winding number is an integer that changes only where the surface
-        // is crossed: along the Morton order each point's value is its predecessor's plus the
-        // signed crossings of the short segment between them (watertight, so exact), with a
-        // full evaluation to anchor every run and to check it.
-        let propagate = self.is_closed()
-            && matches!(self.method, SignMethod::Winding | SignMethod::FastWinding);
+        let path = self.batch_sign_path(want_w);
+        let propagate = path == BatchSignPath::Propagated;
+        let capped = if path == BatchSignPath::Capped {
+            self.query_caps()
+        } else {
+            None
+        };
+        // Everything else evaluates a winding number per point: on the cut tree.
+        if path == BatchSignPath::PerPoint && (self.method == SignMethod::FastWinding || want_w) {
+            self.prepare_winding_numbers();
+        }
         let results: Vec<Vec<(u32, f32, f32)>> = blocks
             .par_iter_mut()
             .map(|(out, closest)| {
@@ -600,6 +609,8 @@ impl MeshSdf {
                 let mut out = std::mem::take(out);
                 if propagate {
                     self.sign_by_propagation(points, &mut out, &mut stack);
+                } else if let Some(caps) = capped {
+                    self.sign_capped_run(caps, points, &mut out, &mut stack);
                 } else {
                     for (o, c) in out.iter_mut().zip(closest.iter()) {
                         let Some(mc) = c else { continue };
@@ -722,6 +733,7 @@ fn prepare_beside<T: Send>(
         packed,
         fast,
         cut: std::sync::OnceLock::new(),
+        caps: std::sync::OnceLock::new(),
         deferred: defer_cut.then_some(flipped),
         pseudo,
         method: options.method,
@@ -843,6 +855,150 @@ impl MeshSdf {
         .round()
     }
 
+    /// How [`MeshSdf::query_batch`] signs its points, with or without winding numbers asked
+    /// for (on an open mesh this builds the caps, if not yet built, to see their size).
+    #[must_use]
+    pub fn batch_sign_path(&self, winding: bool) -> BatchSignPath {
+        if self.is_closed() && matches!(self.method, SignMethod::Winding | SignMethod::FastWinding)
+        {
+            BatchSignPath::Propagated
+        } else if !winding && self.method == SignMethod::FastWinding && self.query_caps().is_some()
+        {
+            BatchSignPath::Capped
+        } else {
+            BatchSignPath::PerPoint
+        }
+    }
+
+    /// The caps a batch query signs with ([`MeshSdf::sign_capped_run`]), built on first use:
+    /// `None` for a closed mesh, one with nothing to cap, or caps of more than
+    /// [`CAP_QUERY_AREA`] of the mesh's area. Large caps (holes as large as the mesh:
+    /// beetle.obj's 92% of its area, TestScene.gltf's 69%, teapot.obj's 24%) put most points
+    /// near them, where their winding number is evaluated besides the crossings: on those,
+    /// per-point winding numbers were faster (50,000 points: beetle 0.050 s against 0.112 s);
+    /// on small ones (2CylinderEngine.glb 1.3%, featuretype.obj 1.6%, stanford-bunny.obj 2.2%,
+    /// suzanne.obj 4.9%) as fast or faster, and the cut winding tree is never built.
+    fn query_caps(&self) -> Option<&crate::bake::caps::Caps> {
+        self.caps
+            .get_or_init(|| {
+                let caps = crate::bake::caps::Caps::build(&self.mesh)?;
+                let area: f64 = (0..self.mesh.num_triangles())
+                    .map(|t| {
+                        let [a, b, c] = self.mesh.triangle(t).map(Vec3::as_dvec3);
+                        0.5 * (b - a).cross(c - a).length()
+                    })
+                    .sum();
+                (caps.area() <= CAP_QUERY_AREA * area).then_some(caps)
+            })
+            .as_ref()
+    }
+
+    /// Signs of a run of `(index, unsigned distance, _)` entries of an open mesh with its
+    /// `caps`. Mesh plus caps is closed, so its winding number is an integer `k` off both:
+    /// - `k` propagates along the run by the signed crossings of mesh and caps between
+    ///   successive points, from anchors every `ANCHOR_EVERY` points: the signed crossings of a
+    ///   ray to infinity. Each anchor checks the run before it (and a winding number checks the
+    ///   last run's end); where they disagree (a segment or ray through an edge, an end on a
+    ///   cap) the run's points take `k` from their own winding numbers ([`CapRegion::at`]).
+    /// - The mesh's winding number is `k - w_caps`: `k` alone decides where the caps are far,
+    ///   else the caps' winding number and, within a margin of 1/2, the mesh's own
+    ///   ([`CapRegion::inside`]), as the dense bake's capped path does.
+    ///
+    /// Points on the surface, or without a `k`, evaluate the mesh's winding number. No winding
+    /// number over the whole mesh is needed elsewhere, so the cut winding tree is never built;
+    /// where |w - 1/2| is under about 0.01 the sign may differ from a per-point query's (both are
+    /// within the fast winding number's guarantee).
+    fn sign_capped_run(
+        &self,
+        caps: &crate::bake::caps::Caps,
+        points: &[Vec3],
+        run: &mut [(u32, f32, f32)],
+        stack: &mut Vec<u32>,
+    ) {
+        use crate::bake::sign::{CAP_BOUND, CapRegion};
+        let robust =
+            |p: Vec3, u: f32, stack: &mut Vec<u32>| match CapRegion::at(self, caps, p, u, stack) {
+                CapRegion::K(k) => Some(k),
+                CapRegion::Direct => None,
+            };
+        // Anchors: the signed crossings of a ray to infinity through mesh and caps (exact where
+        // the ray misses every edge; the checks below catch the rest).
+        let anchor = |p: Vec3, _: f32, stack: &mut Vec<u32>| {
+            let on_mesh = self.ray_crossings(p, ANCHOR_RAY, stack).1;
+            Some(i64::from(on_mesh + caps.ray_winding(p, ANCHOR_RAY, stack)))
+        };
+        let crossings = |a: Vec3, b: Vec3, stack: &mut Vec<u32>| {
+            i64::from(
+                self.segment_winding_change(a, b, stack) + caps.segment_winding_change(a, b, stack),
+            )
+        };
+        let at = |e: &(u32, f32, f32)| points[e.0 as usize];
+        let mut k: Vec<Option<i64>> = vec![None; run.len()];
+        // The last entry with a `k` and the anchor its run started from.
+        let mut prev: Option<usize> = None;
+        let mut start = 0usize;
+        let mut since = 0usize;
+        for i in 0..run.len() {
+            let u = run[i].1;
+            // On the surface (0) or not a point (NaN): evaluated on its own below.
+            if u.is_nan() || u <= 0.0 {
+                continue;
+            }
+            let p = at(&run[i]);
+            match prev {
+                Some(j) if since < ANCHOR_EVERY => {
+                    k[i] = k[j].map(|kj| kj + crossings(p, at(&run[j]), stack));
+                    since += 1;
+                    prev = Some(i);
+                }
+                _ => {
+                    let a = anchor(p, u, stack);
+                    if let (Some(j), Some(a)) = (prev, a) {
+                        let propagated = k[j].map(|kj| kj + crossings(p, at(&run[j]), stack));
+                        if propagated != Some(a) {
+                            for m in start..i {
+                                if k[m].is_some() {
+                                    k[m] = robust(at(&run[m]), run[m].1, stack);
+                                }
+                            }
+                        }
+                    }
+                    k[i] = a;
+                    prev = a.map(|_| i);
+                    start = i;
+                    since = 0;
+                }
+            }
+        }
+        // The last run has no anchor after it: check its end by a winding number.
+        if let Some(j) = prev
+            && robust(at(&run[j]), run[j].1, stack) != k[j]
+        {
+            for m in start..=j {
+                if k[m].is_some() {
+                    k[m] = robust(at(&run[m]), run[m].1, stack);
+                }
+            }
+        }
+        let mut evals = 0u64;
+        for (e, k) in run.iter_mut().zip(&k) {
+            if e.1.is_nan() {
+                continue;
+            }
+            let p = points[e.0 as usize];
+            let inside = match k {
+                Some(k) => {
+                    let bound = caps.bound_in_box(p, p, CAP_BOUND);
+                    CapRegion::K(*k).inside(self, caps, bound, p, stack, &mut evals)
+                }
+                None => self.winding_number_for_side(p, 0.0, stack) > 0.5,
+            };
+            if inside {
+                e.1 = -e.1;
+            }
+        }
+    }
+
     /// Signs (and integer winding numbers) of a run of `(index, unsigned distance, _)` entries
     /// on a closed mesh by propagation along the run: each value is the previous one plus the
     /// signed crossings between the two points. Every `ANCHOR_EVERY` points the propagated value
@@ -904,6 +1060,38 @@ impl MeshSdf {
         }
     }
 }
+
+/// How a batch query ([`MeshSdf::query_batch`]) signs its points.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BatchSignPath {
+    /// A closed mesh (winding methods): the integer winding number is carried along the points
+    /// in Morton order by the signed crossings between them, from an evaluation every 32.
+    Propagated,
+    /// An open mesh with small caps (fast winding, no winding numbers asked for): the integer of
+    /// mesh plus caps carried the same way, less the caps' winding number where they are near.
+    Capped,
+    /// Every point on its own by the sign method.
+    PerPoint,
+}
+
+impl BatchSignPath {
+    /// The name the CLI reports (`sign_path` in `sdfbake query --json`).
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            BatchSignPath::Propagated => "Propagated",
+            BatchSignPath::Capped => "Capped",
+            BatchSignPath::PerPoint => "PerPoint",
+        }
+    }
+}
+
+/// Caps of at most this fraction of the mesh's area sign batch queries ([`MeshSdf::query_caps`]).
+const CAP_QUERY_AREA: f64 = 0.1;
+
+/// Direction of the rays that anchor a capped run ([`MeshSdf::sign_capped_run`]): off every
+/// axis and diagonal, so that rays along grid rows and mesh edges are rare.
+const ANCHOR_RAY: Vec3 = Vec3::new(0.30142, 0.88911, 0.34442);
 
 /// Indices of `points` sorted along a Morton (Z-order) curve over `bounds` (points outside are
 /// clamped; non-finite points go last). Stable for equal keys, so the order is deterministic.

@@ -319,3 +319,91 @@ fn prepare_and_query_equals_new_then_query_batch() {
         }
     }
 }
+
+/// The triangles of a unit icosphere (3 subdivisions) whose centroids `keep` accepts.
+fn sphere_part(keep: impl Fn(Vec3) -> bool) -> TriMesh {
+    let s = sdfbake::mesh::shapes::icosphere(1.0, 3).unwrap();
+    let tris: Vec<[u32; 3]> = (0..s.num_triangles())
+        .filter(|&t| keep(s.triangle(t).iter().copied().sum::<Vec3>() / 3.0))
+        .map(|t| s.triangles()[t])
+        .collect();
+    TriMesh::new(s.positions().to_vec(), tris).unwrap()
+}
+
+/// Batch queries of open meshes with small caps sign by mesh plus caps
+/// (`BatchSignPath::Capped`: crossings, ray anchors, the caps' winding number near them). Its
+/// slow twins: the per-point fast winding number (a batch that asks for winding numbers signs
+/// every point on its own), at every point where that is 0.02 or more from 1/2, and the exact
+/// winding number (f64 solid angles) on a subset, same margin. Large caps (the cup's mouth,
+/// beetle's holes) keep per-point signs. Distances are the same either way.
+#[test]
+fn capped_batch_queries_sign_like_the_winding_number() {
+    use sdfbake::query::BatchSignPath::{Capped, PerPoint};
+    let holed = sphere_part(|c| c.y < 0.9 && !(c.x > 0.9 && c.z.abs() < 0.2 && c.y.abs() < 0.2));
+    let cup = sphere_part(|c| c.y < 0.05);
+    let mut cases = vec![
+        ("holed sphere".to_string(), holed, Capped, 20_000),
+        ("cup".to_string(), cup, PerPoint, 5_000),
+    ];
+    match common::corpus_dir() {
+        Some(dir) => {
+            for (name, path) in [
+                ("stanford-bunny.obj", Capped),
+                ("featuretype.obj", Capped),
+                ("2CylinderEngine.glb", Capped),
+                ("beetle.obj", PerPoint),
+            ] {
+                let (m, _) = sdfbake::mesh::load(dir.join(name)).unwrap();
+                cases.push((name.to_string(), m, path, 5_000));
+            }
+        }
+        None => common::skip("capped batch queries of corpus meshes"),
+    }
+    for (name, mesh, path, n) in &cases {
+        let sdf = MeshSdf::new(mesh, SignMethod::FastWinding);
+        assert_eq!(sdf.batch_sign_path(false), *path, "{name}");
+        assert_eq!(sdf.batch_sign_path(true), PerPoint, "{name}");
+        let pts = near_and_far_points(mesh, *n, 53);
+        let mut d = vec![0.0f32; pts.len()];
+        sdf.query_batch(&pts, &mut d, None);
+        let (mut dw, mut w) = (vec![0.0f32; pts.len()], vec![0.0f32; pts.len()]);
+        sdf.query_batch(&pts, &mut dw, Some(&mut w));
+        let mut checked = 0;
+        for i in 0..pts.len() {
+            assert_eq!(d[i].abs(), dw[i].abs(), "{name}: point {}", pts[i]);
+            if d[i] != 0.0 && (w[i] - 0.5).abs() > 0.02 {
+                checked += 1;
+                assert_eq!(
+                    d[i] < 0.0,
+                    w[i] > 0.5,
+                    "{name}: point {} has {} but fast w = {}",
+                    pts[i],
+                    d[i],
+                    w[i]
+                );
+            }
+        }
+        assert!(checked > pts.len() / 2, "{name}: only {checked} checked");
+        // The exact winding number within a budget of solid angles (debug builds).
+        let subset = (4_000_000 / mesh.num_triangles()).clamp(20, 500);
+        let exact: usize = (0..pts.len())
+            .into_par_iter()
+            .step_by(pts.len() / subset)
+            .filter(|&i| {
+                let we = common::winding_f64(sdf.mesh(), pts[i].as_dvec3());
+                if d[i] == 0.0 || (we - 0.5).abs() <= 0.02 {
+                    return false;
+                }
+                assert_eq!(
+                    d[i] < 0.0,
+                    we > 0.5,
+                    "{name}: point {} has {} but exact w = {we}",
+                    pts[i],
+                    d[i]
+                );
+                true
+            })
+            .count();
+        assert!(exact >= subset / 2, "{name}: only {exact} exact checks");
+    }
+}
