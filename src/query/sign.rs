@@ -981,20 +981,41 @@ impl MeshSdf {
             }
         }
         let mut evals = 0u64;
-        for (e, k) in run.iter_mut().zip(&k) {
-            if e.1.is_nan() {
-                continue;
-            }
-            let p = points[e.0 as usize];
-            let inside = match k {
-                Some(k) => {
-                    let bound = caps.bound_in_box(p, p, CAP_BOUND);
-                    CapRegion::K(*k).inside(self, caps, bound, p, stack, &mut evals)
+        // The caps' bound over the box of a few successive points first (near one another in
+        // Morton order), each point's own only where that box comes near the caps: the same
+        // decisions, a tenth of the bounds where the caps are far.
+        for (entries, ks) in run.chunks_mut(CAP_GROUP).zip(k.chunks(CAP_GROUP)) {
+            let (mut lo, mut hi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
+            for (e, k) in entries.iter().zip(ks) {
+                if k.is_some() {
+                    let p = points[e.0 as usize];
+                    (lo, hi) = (lo.min(p), hi.max(p));
                 }
-                None => self.winding_number_for_side(p, 0.0, stack) > 0.5,
+            }
+            let group = if lo.cmple(hi).all() {
+                caps.bound_in_box(lo, hi, CAP_BOUND)
+            } else {
+                f64::INFINITY
             };
-            if inside {
-                e.1 = -e.1;
+            for (e, k) in entries.iter_mut().zip(ks) {
+                if e.1.is_nan() {
+                    continue;
+                }
+                let p = points[e.0 as usize];
+                let inside = match k {
+                    Some(k) => {
+                        let bound = if group < CAP_BOUND {
+                            group
+                        } else {
+                            caps.bound_in_box(p, p, CAP_BOUND)
+                        };
+                        CapRegion::K(*k).inside(self, caps, bound, p, stack, &mut evals)
+                    }
+                    None => self.winding_number_for_side(p, 0.0, stack) > 0.5,
+                };
+                if inside {
+                    e.1 = -e.1;
+                }
             }
         }
     }
@@ -1088,6 +1109,9 @@ impl BatchSignPath {
 
 /// Caps of at most this fraction of the mesh's area sign batch queries ([`MeshSdf::query_caps`]).
 const CAP_QUERY_AREA: f64 = 0.1;
+
+/// Successive points whose box the caps' bound is tried on first ([`MeshSdf::sign_capped_run`]).
+const CAP_GROUP: usize = 16;
 
 /// Direction of the rays that anchor a capped run ([`MeshSdf::sign_capped_run`]): off every
 /// axis and diagonal, so that rays along grid rows and mesh edges are rare.
