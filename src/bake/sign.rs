@@ -127,9 +127,9 @@ pub fn sign_by_winding(
         return sign_regions(sdf, spec, values, method);
     }
     if method == SignMethod::FastWinding
-        && let Some(caps) = Caps::build(sdf.mesh())
+        && let Some(caps) = sdf.caps()
     {
-        return sign_capped(sdf, spec, values, &caps, false);
+        return sign_capped(sdf, spec, values, caps, false);
     }
     let field = BoundaryField::build(sdf.mesh());
     sign_lattice(sdf, spec, values, method, field.as_ref())
@@ -139,8 +139,8 @@ pub fn sign_by_winding(
 /// reach much of the grid and the lattice path would be chosen: for tests and comparisons.
 /// `None` (and `values` untouched) when the mesh has no boundary.
 pub fn sign_capped_always(sdf: &MeshSdf, spec: &GridSpec, values: &mut [f32]) -> Option<SignStats> {
-    let caps = Caps::build(sdf.mesh())?;
-    Some(sign_capped(sdf, spec, values, &caps, true))
+    let caps = sdf.caps()?;
+    Some(sign_capped(sdf, spec, values, caps, true))
 }
 
 /// Root of `x` in a union-find forest (path halving).

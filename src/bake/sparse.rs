@@ -578,13 +578,13 @@ pub fn bake_mesh_sparse(
                 d.labels = Vec::new();
             });
     } else if let Some(n) = (method == SignMethod::FastWinding)
-        .then(|| Caps::build(sdf.mesh()))
+        .then(|| sdf.caps())
         .flatten()
         .and_then(|caps| {
             sign_band_capped(
                 sdf,
                 spec,
-                &caps,
+                caps,
                 &mut band_values,
                 &dense,
                 &slot_of,

@@ -19,6 +19,7 @@ use super::closest_point_triangle::{Feature, closest_point_triangle};
 use super::packet::{LANES, PackedTri, PacketScratch, PointPacket};
 use super::winding_number::{CutPlan, FastWinding, winding_number_exact};
 use crate::aabb::Aabb;
+use crate::bake::caps::Caps;
 use crate::error::{Error, Result};
 use crate::mesh::orient::{OrientReport, orient_outward};
 use crate::mesh::topology::{has_no_area, weld_exact, welded_triangles};
@@ -265,9 +266,11 @@ pub struct MeshSdf {
     /// A deferred cut tree, once [`MeshSdf::prepare_winding_numbers`] built it (`None` inside:
     /// nothing to cut).
     cut: std::sync::OnceLock<Option<FastWinding>>,
-    /// The caps of an open mesh (built on first use by a batch query's capped signs; `None`
-    /// inside: closed, or nothing to cap).
-    caps: std::sync::OnceLock<Option<crate::bake::caps::Caps>>,
+    /// The caps of an open mesh (built beside the mesh tree for the fast winding number, else
+    /// on first use; `None` inside: closed, or nothing to cap).
+    caps: std::sync::OnceLock<Option<Caps>>,
+    /// Whether batch queries sign with the caps ([`MeshSdf::query_caps`]).
+    query_caps: std::sync::OnceLock<bool>,
     /// Whether the cut was deferred, and which triangles the repair reversed (empty: none),
     /// to plan it from the mesh as given, exactly as the full preparation does.
     deferred: Option<Vec<bool>>,
@@ -678,19 +681,26 @@ fn prepare_beside<T: Send>(
     after_tree: impl FnOnce(&MeshBvh, &[PackedTri]) -> T + Send,
 ) -> (MeshSdf, T) {
     let raw = given.triangle_corners();
-    let (((mesh, orient, topology, pseudo), flipped, bvh, packed, after), plan) = rayon::join(
+    let (((mesh, orient, topology, pseudo, caps), flipped, bvh, packed, after), plan) = rayon::join(
         || {
-            let ((mesh, orient, topology, pseudo), tree) = rayon::join(
+            let ((mesh, orient, topology, pseudo, caps), tree) = rayon::join(
                 || {
                     let (mesh, orient) = repaired(given, options);
-                    let (topology, pseudo) = rayon::join(
-                        || Topology::compute(&mesh),
+                    // The caps of an open mesh, for the fast winding number's capped paths: on
+                    // this side, beside the mesh tree's (serial) build.
+                    let ((topology, pseudo), caps) = rayon::join(
                         || {
-                            (options.method == SignMethod::PseudoNormal)
-                                .then(|| PseudoNormals::build(&mesh))
+                            rayon::join(
+                                || Topology::compute(&mesh),
+                                || {
+                                    (options.method == SignMethod::PseudoNormal)
+                                        .then(|| PseudoNormals::build(&mesh))
+                                },
+                            )
                         },
+                        || (options.method == SignMethod::FastWinding).then(|| Caps::build(&mesh)),
                     );
-                    (mesh, orient, topology, pseudo)
+                    (mesh, orient, topology, pseudo, caps)
                 },
                 || tree_over(&raw),
             );
@@ -714,7 +724,7 @@ fn prepare_beside<T: Send>(
             let packed = bvh.packed_triangles();
             let after = after_tree(&bvh, &packed);
             (
-                (mesh, orient, topology, pseudo),
+                (mesh, orient, topology, pseudo, caps),
                 flipped,
                 bvh,
                 packed,
@@ -733,7 +743,8 @@ fn prepare_beside<T: Send>(
         packed,
         fast,
         cut: std::sync::OnceLock::new(),
-        caps: std::sync::OnceLock::new(),
+        caps: caps.map(std::sync::OnceLock::from).unwrap_or_default(),
+        query_caps: std::sync::OnceLock::new(),
         deferred: defer_cut.then_some(flipped),
         pseudo,
         method: options.method,
@@ -878,19 +889,27 @@ impl MeshSdf {
     /// per-point winding numbers were faster (50,000 points: beetle 0.050 s against 0.112 s);
     /// on small ones (2CylinderEngine.glb 1.3%, featuretype.obj 1.6%, stanford-bunny.obj 2.2%,
     /// suzanne.obj 4.9%) as fast or faster, and the cut winding tree is never built.
-    fn query_caps(&self) -> Option<&crate::bake::caps::Caps> {
-        self.caps
-            .get_or_init(|| {
-                let caps = crate::bake::caps::Caps::build(&self.mesh)?;
-                let area: f64 = (0..self.mesh.num_triangles())
-                    .map(|t| {
-                        let [a, b, c] = self.mesh.triangle(t).map(Vec3::as_dvec3);
-                        0.5 * (b - a).cross(c - a).length()
-                    })
-                    .sum();
-                (caps.area() <= CAP_QUERY_AREA * area).then_some(caps)
-            })
-            .as_ref()
+    fn query_caps(&self) -> Option<&Caps> {
+        let caps = self.caps()?;
+        let small = *self.query_caps.get_or_init(|| {
+            let area: f64 = (0..self.mesh.num_triangles())
+                .into_par_iter()
+                .map(|t| {
+                    let [a, b, c] = self.mesh.triangle(t).map(Vec3::as_dvec3);
+                    0.5 * (b - a).cross(c - a).length()
+                })
+                .sum();
+            caps.area() <= CAP_QUERY_AREA * area
+        });
+        small.then_some(caps)
+    }
+
+    /// The caps over the holes of the (repaired) mesh ([`Caps::build`]): `None` when it is
+    /// closed or nothing is left to cap. Built beside the mesh tree when the sign method is the
+    /// fast winding number (its capped paths use them), else on first use.
+    #[must_use]
+    pub fn caps(&self) -> Option<&Caps> {
+        self.caps.get_or_init(|| Caps::build(&self.mesh)).as_ref()
     }
 
     /// Signs of a run of `(index, unsigned distance, _)` entries of an open mesh with its
@@ -910,7 +929,7 @@ impl MeshSdf {
     /// within the fast winding number's guarantee).
     fn sign_capped_run(
         &self,
-        caps: &crate::bake::caps::Caps,
+        caps: &Caps,
         points: &[Vec3],
         run: &mut [(u32, f32, f32)],
         stack: &mut Vec<u32>,
