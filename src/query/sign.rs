@@ -681,62 +681,77 @@ fn prepare_beside<T: Send>(
     after_tree: impl FnOnce(&MeshBvh, &[PackedTri]) -> T + Send,
 ) -> (MeshSdf, T) {
     let raw = given.triangle_corners();
-    let (((mesh, orient, topology, pseudo, caps), flipped, bvh, packed, after), plan) = rayon::join(
-        || {
-            let ((mesh, orient, topology, pseudo, caps), tree) = rayon::join(
-                || {
-                    let (mesh, orient) = repaired(given, options);
-                    // The caps of an open mesh, for the fast winding number's capped paths: on
-                    // this side, beside the mesh tree's (serial) build.
-                    let ((topology, pseudo), caps) = rayon::join(
-                        || {
-                            rayon::join(
-                                || Topology::compute(&mesh),
-                                || {
-                                    (options.method == SignMethod::PseudoNormal)
-                                        .then(|| PseudoNormals::build(&mesh))
-                                },
-                            )
-                        },
-                        || (options.method == SignMethod::FastWinding).then(|| Caps::build(&mesh)),
+    let (((mesh, orient, topology, pseudo, caps), flipped, bvh, packed, (after, mesh_fast)), plan) =
+        rayon::join(
+            || {
+                let ((mesh, orient, topology, pseudo, caps), tree) = rayon::join(
+                    || {
+                        let (mesh, orient) = repaired(given, options);
+                        let (topology, pseudo) = rayon::join(
+                            || Topology::compute(&mesh),
+                            || {
+                                (options.method == SignMethod::PseudoNormal)
+                                    .then(|| PseudoNormals::build(&mesh))
+                            },
+                        );
+                        // The caps of an open mesh, for the fast winding number's capped
+                        // paths: on this side, beside the mesh tree's (serial) build.
+                        let caps = (options.method == SignMethod::FastWinding).then(|| {
+                            (topology.unbalanced_edges > 0)
+                                .then(|| Caps::build(&mesh))
+                                .flatten()
+                        });
+                        (mesh, orient, topology, pseudo, caps)
+                    },
+                    || tree_over(&raw),
+                );
+                // The repair only reverses windings ([a, b, c] to [a, c, b]); positions and order
+                // stay.
+                let flipped: Vec<bool> = if orient.flipped_triangles == 0 {
+                    Vec::new()
+                } else {
+                    given
+                        .triangles()
+                        .iter()
+                        .zip(mesh.triangles())
+                        .map(|(a, b)| a != b)
+                        .collect()
+                };
+                let bvh = if flipped.is_empty() {
+                    MeshBvh::from_tree(tree, &raw)
+                } else {
+                    MeshBvh::from_tree(tree, &mesh.triangle_corners())
+                };
+                let packed = bvh.packed_triangles();
+                // A deferred cut leaves the mesh tree's expansion as the winding tree: its moments
+                // (serial merges up the tree among them) beside `after_tree`'s work.
+                let (after, mesh_fast) = if defer_cut {
+                    let (a, f) = rayon::join(
+                        || after_tree(&bvh, &packed),
+                        || FastWinding::over_mesh_tree(&bvh),
                     );
-                    (mesh, orient, topology, pseudo, caps)
-                },
-                || tree_over(&raw),
-            );
-            // The repair only reverses windings ([a, b, c] to [a, c, b]); positions and order
-            // stay.
-            let flipped: Vec<bool> = if orient.flipped_triangles == 0 {
-                Vec::new()
-            } else {
-                given
-                    .triangles()
-                    .iter()
-                    .zip(mesh.triangles())
-                    .map(|(a, b)| a != b)
-                    .collect()
-            };
-            let bvh = if flipped.is_empty() {
-                MeshBvh::from_tree(tree, &raw)
-            } else {
-                MeshBvh::from_tree(tree, &mesh.triangle_corners())
-            };
-            let packed = bvh.packed_triangles();
-            let after = after_tree(&bvh, &packed);
-            (
-                (mesh, orient, topology, pseudo, caps),
-                flipped,
-                bvh,
-                packed,
-                after,
-            )
-        },
-        // The cut tree's shape, beside all of that: the longest part of a CAD mesh's
-        // preparation.
-        || if defer_cut { None } else { CutPlan::new(&raw) },
-    );
-    let cut = plan.map(|p| p.finish(&flipped));
-    let fast = cut.unwrap_or_else(|| FastWinding::over_mesh_tree(&bvh));
+                    (a, Some(f))
+                } else {
+                    (after_tree(&bvh, &packed), None)
+                };
+                (
+                    (mesh, orient, topology, pseudo, caps),
+                    flipped,
+                    bvh,
+                    packed,
+                    (after, mesh_fast),
+                )
+            },
+            // The cut tree's shape, beside all of that: the longest part of a CAD mesh's
+            // preparation.
+            || if defer_cut { None } else { CutPlan::new(&raw) },
+        );
+    let fast = match mesh_fast {
+        Some(fast) => fast,
+        None => plan
+            .map(|p| p.finish(&flipped))
+            .unwrap_or_else(|| FastWinding::over_mesh_tree(&bvh)),
+    };
     let sdf = MeshSdf {
         mesh,
         bvh,
