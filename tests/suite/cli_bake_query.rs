@@ -252,3 +252,73 @@ fn absurd_bakes_are_refused_before_work_starts() {
     assert!(err.contains("does not exist"), "{err}");
     assert!(!out.exists());
 }
+
+/// `query --json` reports how the batch was signed (`sign_path`): `Propagated` on a closed
+/// mesh, `Capped` on an open one with small caps under the default sign and no `--winding`
+/// (its signs those of the exact winding number wherever that is 0.02 or more from 1/2),
+/// `PerPoint` otherwise.
+#[test]
+fn query_reports_its_sign_path() {
+    let dir = tempfile::tempdir().unwrap();
+    let closed = common::data_dir().join("icosphere.obj");
+    let (ico, _) = sdfbake::mesh::load(&closed).unwrap();
+    // The icosphere with a hole at its top, as an OBJ file.
+    let mut obj = String::new();
+    for p in ico.positions() {
+        obj.push_str(&format!("v {} {} {}\n", p.x, p.y, p.z));
+    }
+    let mut kept = Vec::new();
+    for (t, tri) in ico.triangles().iter().enumerate() {
+        if ico.triangle(t).iter().map(|p| p.y).sum::<f32>() / 3.0 < 0.9 {
+            obj.push_str(&format!("f {} {} {}\n", tri[0] + 1, tri[1] + 1, tri[2] + 1));
+            kept.push(*tri);
+        }
+    }
+    assert!(kept.len() < ico.num_triangles(), "no hole cut");
+    let open = dir.path().join("holed.obj");
+    std::fs::write(&open, obj).unwrap();
+    let holed = sdfbake::mesh::TriMesh::new(ico.positions().to_vec(), kept).unwrap();
+    let mut r = common::Rng::new(61);
+    let pts: Vec<Vec3> = (0..3000).map(|_| r.v(1.3)).collect();
+    let flat: Vec<f32> = pts.iter().flat_map(|p| p.to_array()).collect();
+    let input = dir.path().join("p.npy");
+    npy::write_npy(&input, &[pts.len(), 3], &flat, io::ValueType::F32).unwrap();
+    let (out, wout) = (dir.path().join("d.npy"), dir.path().join("w.npy"));
+    let run = |mesh: &std::path::Path, extra: &[&str]| {
+        let mut args = vec![
+            "query",
+            mesh.to_str().unwrap(),
+            "--points",
+            input.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        let (code, j, err) = sdfbake(&args);
+        assert_eq!(code, 0, "{err}");
+        j["sign_path"].as_str().unwrap().to_string()
+    };
+    assert_eq!(run(&closed, &[]), "Propagated");
+    assert_eq!(run(&closed, &["--sign", "pseudo-normal"]), "PerPoint");
+    assert_eq!(
+        run(&open, &["--winding", wout.to_str().unwrap()]),
+        "PerPoint"
+    );
+    assert_eq!(run(&open, &[]), "Capped");
+    let d = npy::read_npy(&out).unwrap();
+    let mut checked = 0;
+    for (i, &p) in pts.iter().enumerate() {
+        let w = common::winding_f64(&holed, p.as_dvec3());
+        if (w - 0.5).abs() > 0.02 {
+            checked += 1;
+            assert_eq!(
+                d.values[i] < 0.0,
+                w > 0.5,
+                "point {p}: {} but w = {w}",
+                d.values[i]
+            );
+        }
+    }
+    assert!(checked > 2500, "only {checked} checked");
+}
