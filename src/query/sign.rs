@@ -957,9 +957,9 @@ impl MeshSdf {
             };
         // Anchors: the signed crossings of a ray to infinity through mesh and caps (exact where
         // the ray misses every edge; the checks below catch the rest).
-        let anchor = |p: Vec3, _: f32, stack: &mut Vec<u32>| {
+        let anchor = |p: Vec3, stack: &mut Vec<u32>| {
             let on_mesh = self.ray_crossings(p, ANCHOR_RAY, stack).1;
-            Some(i64::from(on_mesh + caps.ray_winding(p, ANCHOR_RAY, stack)))
+            i64::from(on_mesh + caps.ray_winding(p, ANCHOR_RAY, stack))
         };
         let crossings = |a: Vec3, b: Vec3, stack: &mut Vec<u32>| {
             i64::from(
@@ -986,8 +986,8 @@ impl MeshSdf {
                     prev = Some(i);
                 }
                 _ => {
-                    let a = anchor(p, u, stack);
-                    if let (Some(j), Some(a)) = (prev, a) {
+                    let a = anchor(p, stack);
+                    if let Some(j) = prev {
                         let propagated = k[j].map(|kj| kj + crossings(p, at(&run[j]), stack));
                         if propagated != Some(a) {
                             for m in start..i {
@@ -997,8 +997,8 @@ impl MeshSdf {
                             }
                         }
                     }
-                    k[i] = a;
-                    prev = a.map(|_| i);
+                    k[i] = Some(a);
+                    prev = Some(i);
                     start = i;
                     since = 0;
                 }

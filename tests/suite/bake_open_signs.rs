@@ -9,7 +9,6 @@ use sdfbake::bake::bake_mesh;
 use sdfbake::bake::sign::{SignPath, sign_capped_always};
 use sdfbake::grid::GridSpec;
 use sdfbake::mesh::TriMesh;
-use sdfbake::mesh::shapes::icosphere;
 use sdfbake::query::{MeshSdf, SignMethod};
 
 /// Bakes `m` at `res` and checks every sample's sign against the per-sample fast winding number
@@ -69,20 +68,10 @@ fn check(name: &str, m: &TriMesh, res: u32, exact: usize) -> (usize, usize, Sign
     (fast_checked, exact_checked, stats.sign.path)
 }
 
-/// The triangles of a unit icosphere (`subdivisions` levels) whose centroids `keep` accepts.
-fn sphere_part(subdivisions: u32, keep: &dyn Fn(Vec3) -> bool) -> TriMesh {
-    let s = icosphere(1.0, subdivisions).unwrap();
-    let tris: Vec<[u32; 3]> = (0..s.num_triangles())
-        .filter(|&t| keep(s.triangle(t).iter().copied().sum::<Vec3>() / 3.0))
-        .map(|t| s.triangles()[t])
-        .collect();
-    TriMesh::new(s.positions().to_vec(), tris).unwrap()
-}
-
 #[test]
 fn capped_signs_of_open_spheres_match_the_winding_number() {
     // An icosphere with a top hole and a side window, and a hemisphere cup.
-    let keep = |f: &dyn Fn(Vec3) -> bool| sphere_part(3, f);
+    let keep = |f: &dyn Fn(Vec3) -> bool| common::sphere_part(3, f);
     // Small holes (the capped path), and the cup's mouth, as wide as the mesh (the lattice
     // path: the caps would reach most of the grid).
     let holed = keep(&|c| c.y < 0.9 && !(c.x > 0.9 && c.z.abs() < 0.2 && c.y.abs() < 0.2));
@@ -267,7 +256,7 @@ fn caps_winding_about_a_level_agrees_with_the_full_evaluation() {
 #[test]
 fn lattice_signs_carried_from_the_corners_match_per_sample_winding_numbers() {
     use sdfbake::bake::boundary::BoundaryField;
-    let keep = |f: &dyn Fn(Vec3) -> bool| sphere_part(4, f);
+    let keep = |f: &dyn Fn(Vec3) -> bool| common::sphere_part(4, f);
     let cup = keep(&|c| c.y < 0.05);
     let holed = keep(&|c| c.y < 0.95);
     for (name, m, method) in [

@@ -261,23 +261,12 @@ fn absurd_bakes_are_refused_before_work_starts() {
 fn query_reports_its_sign_path() {
     let dir = tempfile::tempdir().unwrap();
     let closed = common::data_dir().join("icosphere.obj");
-    let (ico, _) = sdfbake::mesh::load(&closed).unwrap();
-    // The icosphere with a hole at its top, as an OBJ file.
-    let mut obj = String::new();
-    for p in ico.positions() {
-        obj.push_str(&format!("v {} {} {}\n", p.x, p.y, p.z));
-    }
-    let mut kept = Vec::new();
-    for (t, tri) in ico.triangles().iter().enumerate() {
-        if ico.triangle(t).iter().map(|p| p.y).sum::<f32>() / 3.0 < 0.9 {
-            obj.push_str(&format!("f {} {} {}\n", tri[0] + 1, tri[1] + 1, tri[2] + 1));
-            kept.push(*tri);
-        }
-    }
-    assert!(kept.len() < ico.num_triangles(), "no hole cut");
+    // An icosphere with a hole at its top, as an OBJ file.
+    let holed = common::sphere_part(3, &|c| c.y < 0.9);
+    let whole = sdfbake::mesh::shapes::icosphere(1.0, 3).unwrap();
+    assert!(holed.num_triangles() < whole.num_triangles(), "no hole cut");
     let open = dir.path().join("holed.obj");
-    std::fs::write(&open, obj).unwrap();
-    let holed = sdfbake::mesh::TriMesh::new(ico.positions().to_vec(), kept).unwrap();
+    sdfbake::mesh::export::save(&holed, &open).unwrap();
     let mut r = common::Rng::new(61);
     let pts: Vec<Vec3> = (0..3000).map(|_| r.v(1.3)).collect();
     let flat: Vec<f32> = pts.iter().flat_map(|p| p.to_array()).collect();

@@ -320,16 +320,6 @@ fn prepare_and_query_equals_new_then_query_batch() {
     }
 }
 
-/// The triangles of a unit icosphere (3 subdivisions) whose centroids `keep` accepts.
-fn sphere_part(keep: impl Fn(Vec3) -> bool) -> TriMesh {
-    let s = sdfbake::mesh::shapes::icosphere(1.0, 3).unwrap();
-    let tris: Vec<[u32; 3]> = (0..s.num_triangles())
-        .filter(|&t| keep(s.triangle(t).iter().copied().sum::<Vec3>() / 3.0))
-        .map(|t| s.triangles()[t])
-        .collect();
-    TriMesh::new(s.positions().to_vec(), tris).unwrap()
-}
-
 /// Batch queries of open meshes with small caps sign by mesh plus caps
 /// (`BatchSignPath::Capped`: crossings, ray anchors, the caps' winding number near them). Its
 /// slow twins: the per-point fast winding number (a batch that asks for winding numbers signs
@@ -339,8 +329,10 @@ fn sphere_part(keep: impl Fn(Vec3) -> bool) -> TriMesh {
 #[test]
 fn capped_batch_queries_sign_like_the_winding_number() {
     use sdfbake::query::BatchSignPath::{Capped, PerPoint};
-    let holed = sphere_part(|c| c.y < 0.9 && !(c.x > 0.9 && c.z.abs() < 0.2 && c.y.abs() < 0.2));
-    let cup = sphere_part(|c| c.y < 0.05);
+    let holed = common::sphere_part(3, &|c| {
+        c.y < 0.9 && !(c.x > 0.9 && c.z.abs() < 0.2 && c.y.abs() < 0.2)
+    });
+    let cup = common::sphere_part(3, &|c| c.y < 0.05);
     let mut cases = vec![
         ("holed sphere".to_string(), holed, Capped, 20_000),
         ("cup".to_string(), cup, PerPoint, 5_000),

@@ -745,3 +745,14 @@ pub fn winding_f64(m: &sdfbake::mesh::TriMesh, p: DVec3) -> f64 {
     }
     s / (4.0 * std::f64::consts::PI)
 }
+
+/// The triangles of a unit icosphere (`subdivisions` levels) whose centroids `keep` accepts:
+/// spheres with holes, cups, for the open-mesh tests.
+pub fn sphere_part(subdivisions: u32, keep: &dyn Fn(glam::Vec3) -> bool) -> sdfbake::mesh::TriMesh {
+    let s = sdfbake::mesh::shapes::icosphere(1.0, subdivisions).unwrap();
+    let tris: Vec<[u32; 3]> = (0..s.num_triangles())
+        .filter(|&t| keep(s.triangle(t).iter().copied().sum::<glam::Vec3>() / 3.0))
+        .map(|t| s.triangles()[t])
+        .collect();
+    sdfbake::mesh::TriMesh::new(s.positions().to_vec(), tris).unwrap()
+}
