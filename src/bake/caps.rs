@@ -30,7 +30,8 @@ use glam::{DVec3, Vec3};
 use super::boundary::{Term, bounded_sum, box_gap2};
 use crate::mesh::TriMesh;
 use crate::mesh::topology::net_boundary_edges;
-use crate::query::bvh::MeshBvh;
+use crate::query::bvh::{MeshBvh, aabb_distance_squared};
+use crate::query::closest_point_triangle::closest_point_triangle;
 use crate::query::winding_number::{FastWinding, winding_number_exact};
 
 /// One connected part of the boundary and its caps.
@@ -198,6 +199,36 @@ impl Caps {
         self.bvh
             .for_each_crossing(origin, dir, f32::INFINITY, stack, |_, s| sum += s);
         sum
+    }
+
+    /// Whether some cap triangle comes within `r` of `p` (the mesh's own winding number, not
+    /// `k - w_C`, signs such points: `w_C` jumps by one across a cap and `k` with it, and a
+    /// point on a cap can have the `k` of one side with the `w_C` of the other).
+    #[must_use]
+    pub fn touches(&self, p: Vec3, r: f32, stack: &mut Vec<u32>) -> bool {
+        let r2 = r * r;
+        stack.clear();
+        stack.push(0);
+        while let Some(n) = stack.pop() {
+            let node = &self.bvh.nodes[n as usize];
+            if aabb_distance_squared(p, node.min, node.max) > r2 {
+                continue;
+            }
+            if node.is_leaf() {
+                let tris = &self.bvh.tris[node.start as usize..node.end as usize];
+                if tris
+                    .iter()
+                    .any(|&[a, b, c]| closest_point_triangle(p, a, b, c).distance_squared <= r2)
+                {
+                    stack.clear();
+                    return true;
+                }
+            } else {
+                stack.push(n + 1);
+                stack.push(node.right);
+            }
+        }
+        false
     }
 
     /// Exact winding number of the caps at `p`.
@@ -779,5 +810,84 @@ mod tests {
                 assert!(caps.bound_in_box(p, p, 0.45) < 1e-3, "{p}");
             }
         }
+    }
+
+    #[test]
+    fn touches_is_the_caps_distance_within_a_radius() {
+        let m = holed_sphere();
+        let caps = Caps::build(&m).expect("open");
+        let cm = caps.mesh();
+        let mut stack = Vec::new();
+        let (mut near, mut far) = (0, 0);
+        for i in 0..600 {
+            let f = |k: f32| ((i as f32 * k).fract() - 0.5) * 2.4;
+            let p = Vec3::new(f(0.618_034), f(0.414_214), f(0.732_051));
+            // The slow twin: every cap triangle.
+            let d2 = (0..cm.num_triangles())
+                .map(|t| {
+                    let [a, b, c] = cm.triangle(t);
+                    closest_point_triangle(p, a, b, c).distance_squared
+                })
+                .fold(f32::INFINITY, f32::min);
+            let r = 0.2;
+            assert_eq!(caps.touches(p, r, &mut stack), d2 <= r * r, "{p}: {d2}");
+            if d2 <= r * r { near += 1 } else { far += 1 }
+        }
+        assert!(near > 20 && far > 20, "{near} {far}");
+        // On a cap: a corner of a cap triangle, and its centroid.
+        let [a, b, c] = cm.triangle(0);
+        assert!(caps.touches(a, 0.0, &mut stack));
+        assert!(caps.touches((a + b + c) / 3.0, 1e-6, &mut stack));
+    }
+
+    /// The regions' `k` by opposite rays, with no winding tree of the mesh: the exact winding
+    /// number of mesh plus caps, at points on and around both (on a cap, or nearer either than
+    /// the rays' clearance, the region is left to its samples).
+    #[test]
+    fn regions_counted_by_rays_have_the_winding_number_of_mesh_plus_caps() {
+        use crate::bake::sign::{CapRegion, ray_clearance};
+        use crate::query::{MeshSdf, SignOptions};
+        let m = holed_sphere();
+        let sdf = MeshSdf::for_bake(&m, SignOptions::default());
+        let caps = sdf.caps().expect("open");
+        assert!(!sdf.winding_tree_built(), "left for first use");
+        let both = TriMesh::concat(&[sdf.mesh(), caps.mesh()]).unwrap();
+        let mut stack = Vec::new();
+        let mut scratch = crate::query::QueryScratch::default();
+        let (mut counted, mut left) = (0, 0);
+        let cm = caps.mesh();
+        let mut points: Vec<Vec3> = (0..500)
+            .map(|i| {
+                let f = |k: f32| ((i as f32 * k).fract() - 0.5) * 2.6;
+                Vec3::new(f(0.618_034), f(0.414_214), f(0.732_051))
+            })
+            .collect();
+        // On the caps, and a hair off them.
+        let on = cm.num_triangles().min(40);
+        for t in 0..on {
+            let [a, b, c] = cm.triangle(t);
+            let g = (a + b + c) / 3.0;
+            points.extend([g, g * (1.0 + 1e-7), g * 1.01]);
+        }
+        for p in points {
+            let mesh_d = sdf.closest_point(p, &mut scratch).distance_squared.sqrt();
+            let cap_d = (0..cm.num_triangles())
+                .map(|t| {
+                    let [a, b, c] = cm.triangle(t);
+                    closest_point_triangle(p, a, b, c).distance_squared.sqrt()
+                })
+                .fold(f32::INFINITY, f32::min);
+            match CapRegion::at(&sdf, caps, p, mesh_d.min(cap_d), &mut stack) {
+                CapRegion::K(k) => {
+                    counted += 1;
+                    let w = winding_number_exact(&both, p);
+                    assert_eq!(k as f64, w.round(), "{p}: w = {w}");
+                    assert!(mesh_d.min(cap_d) > ray_clearance(&sdf, p));
+                }
+                CapRegion::Direct => left += 1,
+            }
+        }
+        assert!(counted > 450 && left >= 2 * on, "{counted} {left}");
+        assert!(!sdf.winding_tree_built(), "no region needed it");
     }
 }

@@ -680,9 +680,24 @@ pub(crate) enum CapRegion {
 
 impl CapRegion {
     /// The region whose sample farthest from mesh and caps is `p`, `far` from them (0: on
-    /// them). One winding number of mesh plus caps, rounded where it is near an integer.
+    /// them). Mesh plus caps is closed, so its winding number at `p` is the signed crossings
+    /// of any ray from `p` to infinity: where the two opposite [`CAP_RAYS`] agree, that is `k`,
+    /// with no winding tree of the mesh. Else, or within [`ray_clearance`] of mesh and caps,
+    /// one winding number of mesh plus caps, rounded where it is near an integer; but where
+    /// the winding tree was left for first use ([`MeshSdf::winding_tree_built`]) the region is
+    /// left to its samples' own winding numbers, so that no pass builds the tree on one thread
+    /// (the capped bake builds it in parallel first, if any region needs it).
     pub(crate) fn at(sdf: &MeshSdf, caps: &Caps, p: Vec3, far: f32, stack: &mut Vec<u32>) -> Self {
         if far <= 0.0 {
+            return CapRegion::Direct;
+        }
+        if far > ray_clearance(sdf, p) {
+            let k = ray_k(sdf, caps, p, CAP_RAYS[0], stack);
+            if k == ray_k(sdf, caps, p, CAP_RAYS[1], stack) {
+                return CapRegion::K(k);
+            }
+        }
+        if !sdf.winding_tree_built() {
             return CapRegion::Direct;
         }
         let w = sdf.winding_number(p, stack) + caps.winding_number(p, stack);
@@ -696,8 +711,11 @@ impl CapRegion {
 
     /// Whether sample `p` of this region is inside, with `bound` the caps' winding number
     /// bounded over the sample's brick ([`Caps::bound_in_box`]): by `k` alone where that bound
-    /// is small, by `k - w_caps` where that is clear of 1/2, else by the mesh's own winding
-    /// number. Counts the winding numbers evaluated in `evals`.
+    /// is small, else by `w = k - w_caps`. The caps' fast winding number is the mesh's method
+    /// on the caps' own tree, as accurate, so `w` decides as the mesh's own fast winding number
+    /// would within the same guarantee; it is evaluated in full within [`CAP_MARGIN`] of 1/2.
+    /// `p` must be off the caps (a region's sample: the free-space test counts the caps).
+    /// Counts the winding numbers evaluated in `evals`.
     pub(crate) fn inside(
         self,
         sdf: &MeshSdf,
@@ -717,17 +735,40 @@ impl CapRegion {
                 *evals += 1;
                 // w = k - w_caps is compared with 0.5 +- CAP_MARGIN: w_caps with k - 0.5.
                 let level = k as f64 - 0.5;
-                let w = k as f64 - caps.winding_number_about(p, level, CAP_MARGIN, stack);
-                if (w - 0.5).abs() > CAP_MARGIN {
-                    w > 0.5
-                } else {
-                    *evals += 1;
-                    sdf.winding_number_for_side(p, 0.0, stack) > 0.5
-                }
+                k as f64 - caps.winding_number_about(p, level, CAP_MARGIN, stack) > 0.5
             }
         }
     }
 }
+
+/// Directions of the rays that count mesh plus caps ([`CapRegion::at`], and the anchors of
+/// capped batch queries): off every axis and diagonal, so that rays along grid rows and mesh
+/// edges are rare. The two are opposite: a crossing of either is exact unless it passes
+/// through an edge or lies at its start (within rounding), and at the start of one it is at
+/// the start of the other too, counted by exactly one of them only if the two agree on the
+/// point's side; a miscounted edge is rarely on both.
+pub(crate) const CAP_RAYS: [Vec3; 2] = [
+    Vec3::new(0.30142, 0.88911, 0.34442),
+    Vec3::new(-0.30142, -0.88911, -0.34442),
+];
+
+/// The signed crossings of mesh and caps by the ray from `p` along `dir`: the integer winding
+/// number of mesh plus caps at `p`, where the ray misses every edge.
+pub(crate) fn ray_k(sdf: &MeshSdf, caps: &Caps, p: Vec3, dir: Vec3, stack: &mut Vec<u32>) -> i64 {
+    i64::from(sdf.ray_crossings(p, dir, stack).1 + caps.ray_winding(p, dir, stack))
+}
+
+/// How far from mesh and caps a point must be for crossings from it to count: the rounding of
+/// f32 coordinates of that magnitude (mesh and point, 2^-24 relative) by a wide margin. Nearer,
+/// a crossing at the ray's start may fall on the wrong side of it for both rays at once, and
+/// `k` be the other side's while the caps' winding number (f64) is this side's.
+pub(crate) fn ray_clearance(sdf: &MeshSdf, p: Vec3) -> f32 {
+    let b = sdf.bounds();
+    RAY_CLEAR * p.abs().max(b.min.abs()).max(b.max.abs()).max_element()
+}
+
+/// [`ray_clearance`] relative to the coordinates' magnitude: about 17 f32 ulps.
+const RAY_CLEAR: f32 = 1e-6;
 
 /// The bound on `|w_caps|` below which a sample's sign is `k`'s (the `limit` to pass to
 /// [`Caps::bound_in_box`]).
@@ -875,9 +916,9 @@ const FINE_BRICK: u32 = 2;
 const _: () = assert!(CAP_BRICK == crate::grid::sparse::BRICK);
 /// Fine boxes per brick edge.
 const FINE_PER: usize = (CAP_BRICK / FINE_BRICK) as usize;
-/// Samples decide by `k` alone where `|w_caps|` is bounded below `0.5 - CAP_MARGIN`, and by
-/// `k - w_caps` where that is farther than `CAP_MARGIN` from 0.5 (the fast winding numbers'
-/// error is below 0.02); elsewhere the mesh's winding number is evaluated.
+/// Samples decide by `k` alone where `|w_caps|` is bounded below `0.5 - CAP_MARGIN` (the fast
+/// winding numbers' error is below 0.02), else by `k - w_caps`, the caps' winding number in full
+/// where the coarse estimate comes within `CAP_MARGIN` of deciding.
 const CAP_MARGIN: f64 = 0.05;
 
 /// The open-mesh path of the fast winding method: regions of mesh plus caps (see
@@ -1022,6 +1063,11 @@ fn sign_capped(
             }
         })
         .collect();
+    // Regions left to their samples' own winding numbers: the mesh's winding tree, if the
+    // preparation left it out, in parallel before the pass that evaluates them.
+    if status.iter().any(|s| matches!(s, CapRegion::Direct)) {
+        sdf.build_winding_tree();
+    }
     values
         .par_chunks_mut(nx)
         .enumerate()

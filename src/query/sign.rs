@@ -261,8 +261,10 @@ pub struct MeshSdf {
     bvh: MeshBvh,
     packed: Vec<PackedTri>,
     /// The winding tree: the cut one, or, where nothing is long enough to cut or the cut is
-    /// deferred ([`MeshSdf::for_bake`]), the mesh tree's.
-    fast: FastWinding,
+    /// deferred ([`MeshSdf::for_bake`]), the mesh tree's. Empty until first use where only the
+    /// capped paths are expected to sign (deferred, an open mesh with caps, the fast winding
+    /// number): they count mesh plus caps by crossings and need no winding tree of the mesh.
+    fast: std::sync::OnceLock<FastWinding>,
     /// A deferred cut tree, once [`MeshSdf::prepare_winding_numbers`] built it (`None` inside:
     /// nothing to cut).
     cut: std::sync::OnceLock<Option<FastWinding>>,
@@ -332,14 +334,47 @@ impl MeshSdf {
                 .collect();
             CutPlan::new(&raw).map(|p| p.finish(flipped))
         });
+        if let Some(None) = self.cut.get() {
+            // Nothing to cut: the mesh tree's expansion, if the capped paths' preparation left
+            // it out.
+            self.build_winding_tree();
+        }
     }
 
-    /// The winding tree in use.
+    /// Builds the mesh tree's winding expansion (in parallel) if the preparation left it for
+    /// first use ([`MeshSdf::winding_tree_built`]): for a pass about to evaluate winding
+    /// numbers, so that its first evaluation does not build it on one thread. Call it outside
+    /// parallel passes over this field.
+    pub fn build_winding_tree(&self) {
+        if !matches!(self.cut.get(), Some(Some(_))) {
+            self.fast
+                .get_or_init(|| FastWinding::over_mesh_tree(&self.bvh));
+        }
+    }
+
+    /// Whether the winding tree is built: always, except after [`MeshSdf::for_bake`] of an open
+    /// mesh with caps (fast winding number), until a sign path needs it. The capped paths
+    /// (dense, and batch queries) need it only where a point lies on the surface or its
+    /// crossings cannot be trusted.
+    #[must_use]
+    pub fn winding_tree_built(&self) -> bool {
+        matches!(self.cut.get(), Some(Some(_))) || self.fast.get().is_some()
+    }
+
+    /// The winding tree in use (built on first use, on the calling thread, where the
+    /// preparation left it out).
     fn fast(&self) -> &FastWinding {
         match self.cut.get() {
             Some(Some(cut)) => cut,
-            _ => &self.fast,
+            _ => self
+                .fast
+                .get_or_init(|| FastWinding::over_mesh_tree_serial(&self.bvh)),
         }
+    }
+
+    /// The mesh's bounds (the repair keeps the positions).
+    pub(crate) fn bounds(&self) -> Aabb {
+        self.bounds
     }
 
     /// The (orientation-repaired) mesh the queries run on.
@@ -724,8 +759,10 @@ fn prepare_beside<T: Send>(
                 };
                 let packed = bvh.packed_triangles();
                 // A deferred cut leaves the mesh tree's expansion as the winding tree: its moments
-                // (serial merges up the tree among them) beside `after_tree`'s work.
-                let (after, mesh_fast) = if defer_cut {
+                // (serial merges up the tree among them) beside `after_tree`'s work. Not where
+                // the capped paths will sign (they need no winding tree of the mesh).
+                let capped = matches!(caps, Some(Some(_)));
+                let (after, mesh_fast) = if defer_cut && !capped {
                     let (a, f) = rayon::join(
                         || after_tree(&bvh, &packed),
                         || FastWinding::over_mesh_tree(&bvh),
@@ -747,10 +784,13 @@ fn prepare_beside<T: Send>(
             || if defer_cut { None } else { CutPlan::new(&raw) },
         );
     let fast = match mesh_fast {
-        Some(fast) => fast,
-        None => plan
-            .map(|p| p.finish(&flipped))
-            .unwrap_or_else(|| FastWinding::over_mesh_tree(&bvh)),
+        Some(fast) => std::sync::OnceLock::from(fast),
+        // Deferred for the capped paths: built on first use.
+        None if defer_cut => std::sync::OnceLock::new(),
+        None => std::sync::OnceLock::from(
+            plan.map(|p| p.finish(&flipped))
+                .unwrap_or_else(|| FastWinding::over_mesh_tree(&bvh)),
+        ),
     };
     let sdf = MeshSdf {
         mesh,
@@ -935,12 +975,13 @@ impl MeshSdf {
     ///   last run's end); where they disagree (a segment or ray through an edge, an end on a
     ///   cap) the run's points take `k` from their own winding numbers ([`CapRegion::at`]).
     /// - The mesh's winding number is `k - w_caps`: `k` alone decides where the caps are far,
-    ///   else the caps' winding number and, within a margin of 1/2, the mesh's own
-    ///   ([`CapRegion::inside`]), as the dense bake's capped path does.
+    ///   else the caps' winding number ([`CapRegion::inside`]), as the dense bake's capped path
+    ///   does.
     ///
-    /// Points on the surface, or without a `k`, evaluate the mesh's winding number. No winding
-    /// number over the whole mesh is needed elsewhere, so the cut winding tree is never built;
-    /// where |w - 1/2| is under about 0.01 the sign may differ from a per-point query's (both are
+    /// Points on the surface or on a cap (within [`ray_clearance`](crate::bake::sign::ray_clearance)), or without a `k`, evaluate
+    /// the mesh's winding number, the only use of its winding tree here, so a preparation for
+    /// the capped paths leaves that tree for first use ([`MeshSdf::winding_tree_built`]). Where
+    /// |w - 1/2| is under about 0.01 the sign may differ from a per-point query's (both are
     /// within the fast winding number's guarantee).
     fn sign_capped_run(
         &self,
@@ -949,18 +990,20 @@ impl MeshSdf {
         run: &mut [(u32, f32, f32)],
         stack: &mut Vec<u32>,
     ) {
-        use crate::bake::sign::{CAP_BOUND, CapRegion};
-        let robust =
-            |p: Vec3, u: f32, stack: &mut Vec<u32>| match CapRegion::at(self, caps, p, u, stack) {
+        use crate::bake::sign::{CAP_BOUND, CAP_RAYS, CapRegion, ray_clearance, ray_k};
+        let on_cap = |p: Vec3, stack: &mut Vec<u32>| caps.touches(p, ray_clearance(self, p), stack);
+        let robust = |p: Vec3, u: f32, stack: &mut Vec<u32>| {
+            if on_cap(p, stack) {
+                return None;
+            }
+            match CapRegion::at(self, caps, p, u, stack) {
                 CapRegion::K(k) => Some(k),
                 CapRegion::Direct => None,
-            };
+            }
+        };
         // Anchors: the signed crossings of a ray to infinity through mesh and caps (exact where
         // the ray misses every edge; the checks below catch the rest).
-        let anchor = |p: Vec3, stack: &mut Vec<u32>| {
-            let on_mesh = self.ray_crossings(p, ANCHOR_RAY, stack).1;
-            i64::from(on_mesh + caps.ray_winding(p, ANCHOR_RAY, stack))
-        };
+        let anchor = |p: Vec3, stack: &mut Vec<u32>| ray_k(self, caps, p, CAP_RAYS[0], stack);
         let crossings = |a: Vec3, b: Vec3, stack: &mut Vec<u32>| {
             i64::from(
                 self.segment_winding_change(a, b, stack) + caps.segment_winding_change(a, b, stack),
@@ -1036,16 +1079,16 @@ impl MeshSdf {
                     continue;
                 }
                 let p = points[e.0 as usize];
+                let bound = match k {
+                    Some(_) if group < CAP_BOUND => group,
+                    Some(_) => caps.bound_in_box(p, p, CAP_BOUND),
+                    None => f64::INFINITY,
+                };
                 let inside = match k {
-                    Some(k) => {
-                        let bound = if group < CAP_BOUND {
-                            group
-                        } else {
-                            caps.bound_in_box(p, p, CAP_BOUND)
-                        };
+                    Some(k) if bound < CAP_BOUND || !on_cap(p, stack) => {
                         CapRegion::K(*k).inside(self, caps, bound, p, stack, &mut evals)
                     }
-                    None => self.winding_number_for_side(p, 0.0, stack) > 0.5,
+                    _ => self.winding_number_for_side(p, 0.0, stack) > 0.5,
                 };
                 if inside {
                     e.1 = -e.1;
@@ -1146,10 +1189,6 @@ const CAP_QUERY_AREA: f64 = 0.1;
 
 /// Successive points whose box the caps' bound is tried on first ([`MeshSdf::sign_capped_run`]).
 const CAP_GROUP: usize = 16;
-
-/// Direction of the rays that anchor a capped run ([`MeshSdf::sign_capped_run`]): off every
-/// axis and diagonal, so that rays along grid rows and mesh edges are rare.
-const ANCHOR_RAY: Vec3 = Vec3::new(0.30142, 0.88911, 0.34442);
 
 /// Indices of `points` sorted along a Morton (Z-order) curve over `bounds` (points outside are
 /// clamped; non-finite points go last). Stable for equal keys, so the order is deterministic.

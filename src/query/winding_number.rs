@@ -236,9 +236,21 @@ impl FastWinding {
 
     /// The fast winding number over the mesh tree as it is, nothing cut.
     pub(crate) fn over_mesh_tree(bvh: &MeshBvh) -> FastWinding {
+        FastWinding::over_mesh_tree_in(bvh, 1)
+    }
+
+    /// [`FastWinding::over_mesh_tree`] on the calling thread alone: for a build on first use
+    /// from inside a parallel pass, which must not wait on rayon jobs (the waiting thread could
+    /// take another job of the same pass, which would wait on the same build).
+    pub(crate) fn over_mesh_tree_serial(bvh: &MeshBvh) -> FastWinding {
+        FastWinding::over_mesh_tree_in(bvh, usize::MAX)
+    }
+
+    /// The mesh tree's expansion, its parallel passes split no finer than `min_len` nodes.
+    fn over_mesh_tree_in(bvh: &MeshBvh, min_len: usize) -> FastWinding {
         let far = bvh.nodes.iter().map(|n| Far::of(n, 0)).collect();
         let ranges = bvh.nodes.iter().map(|n| [n.start, n.end, 0, 0]).collect();
-        FastWinding::finish(far, ranges, bvh.tris.clone(), Vec::new())
+        FastWinding::finish(far, ranges, bvh.tris.clone(), Vec::new(), min_len)
     }
 
     /// [`FastWinding::build`] for triangles with some to cut, from the triangles alone (so it
@@ -249,18 +261,21 @@ impl FastWinding {
         CutPlan::new(triangles).map(|plan| plan.finish(&[]))
     }
 
-    /// Moments of every node (in parallel, in f64) for a laid-out tree.
+    /// Moments of every node (in parallel, in f64) for a laid-out tree; parallel passes split
+    /// no finer than `min_len` nodes (`usize::MAX`: all on the calling thread).
     fn finish(
         mut far: Vec<Far>,
         ranges: Vec<[u32; 4]>,
         tris: Vec<[Vec3; 3]>,
         pieces: Vec<[DVec3; 3]>,
+        min_len: usize,
     ) -> FastWinding {
         // Leaves directly, in parallel; inner nodes from their children, children first
         // (depth-first order puts them after their parent).
         let mut moments: Vec<Moments> = far
             .par_iter()
             .zip(ranges.par_iter())
+            .with_min_len(min_len)
             .map(|(f, &[s, e, ps, pe])| {
                 if f.right == LEAF {
                     leaf_moments(
@@ -277,10 +292,15 @@ impl FastWinding {
                 moments[i] = merge_moments(&moments[i + 1], &moments[far[i].right as usize]);
             }
         }
-        let coefficients: Vec<Coefficients> = moments.par_iter().map(reduce).collect();
+        let coefficients: Vec<Coefficients> = moments
+            .par_iter()
+            .with_min_len(min_len)
+            .map(reduce)
+            .collect();
         far.par_iter_mut()
             .zip(ranges.par_iter())
             .zip(moments.par_iter())
+            .with_min_len(min_len)
             .for_each(|((f, &[s, e, ps, pe]), m)| {
                 f.center = m.center;
                 f.radius2 = radius2(
@@ -487,7 +507,7 @@ impl CutPlan {
             .par_iter()
             .map(|n| [0, 0, n.start, n.end])
             .collect();
-        FastWinding::finish(far, ranges, Vec::new(), pieces)
+        FastWinding::finish(far, ranges, Vec::new(), pieces, 1)
     }
 }
 

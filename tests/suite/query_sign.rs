@@ -399,3 +399,91 @@ fn capped_batch_queries_sign_like_the_winding_number() {
         assert!(exact >= subset / 2, "{name}: only {exact} exact checks");
     }
 }
+
+/// A preparation for the capped paths (`MeshSdf::for_bake` of an open mesh with small caps)
+/// leaves the mesh's winding tree out: capped batch queries and dense bakes count mesh plus
+/// caps by rays and crossings instead, and take the caps' winding number near them. Their
+/// slow twin is the fully prepared field (with the tree): the same distances, and the same
+/// signs wherever its fast winding number is 0.02 or more from 1/2. A point on the surface
+/// builds the tree on first use.
+#[test]
+fn capped_paths_need_no_winding_tree_of_the_mesh() {
+    use sdfbake::bake::bake_mesh;
+    use sdfbake::bake::sign::{SignPath, sign_capped_always};
+    use sdfbake::grid::GridSpec;
+    use sdfbake::query::{BatchSignPath, SignOptions};
+    let holed = common::sphere_part(3, &|c| {
+        c.y < 0.9 && !(c.x > 0.9 && c.z.abs() < 0.2 && c.y.abs() < 0.2)
+    });
+    let mut cases = vec![("holed sphere".to_string(), holed)];
+    match common::corpus_dir() {
+        Some(dir) => {
+            let (m, _) = sdfbake::mesh::load(dir.join("stanford-bunny.obj")).unwrap();
+            cases.push(("stanford-bunny.obj".to_string(), m));
+        }
+        None => common::skip("the capped paths without a winding tree, on the bunny"),
+    }
+    for (name, mesh) in &cases {
+        let full = MeshSdf::new(mesh, SignMethod::FastWinding);
+        let lean = MeshSdf::for_bake(mesh, SignOptions::default());
+        assert!(full.winding_tree_built(), "{name}");
+        assert!(!lean.winding_tree_built(), "{name}: left for first use");
+        assert_eq!(lean.batch_sign_path(false), BatchSignPath::Capped, "{name}");
+        let pts = near_and_far_points(mesh, 20_000, 71);
+        let mut d = vec![0.0f32; pts.len()];
+        lean.query_batch(&pts, &mut d, None);
+        assert!(
+            !lean.winding_tree_built(),
+            "{name}: the capped query built it"
+        );
+        let (mut df, mut w) = (vec![0.0f32; pts.len()], vec![0.0f32; pts.len()]);
+        full.query_batch(&pts, &mut df, Some(&mut w));
+        let mut checked = 0;
+        for i in 0..pts.len() {
+            assert_eq!(d[i].abs(), df[i].abs(), "{name}: point {}", pts[i]);
+            if d[i] != 0.0 && (w[i] - 0.5).abs() > 0.02 {
+                checked += 1;
+                assert_eq!(
+                    d[i] < 0.0,
+                    w[i] > 0.5,
+                    "{name}: {} has {}, w = {}",
+                    pts[i],
+                    d[i],
+                    w[i]
+                );
+            }
+        }
+        assert!(
+            checked > pts.len() * 9 / 10,
+            "{name}: only {checked} checked"
+        );
+        // The dense capped path on the lean field, on the bake's distances (whatever path the
+        // bake chose).
+        let spec = GridSpec::from_bounds_res(mesh.bounds(), 32, 2.0).unwrap();
+        let (g, _) = bake_mesh(&lean, &spec, None);
+        let mut capped: Vec<f32> = g.values().iter().map(|v| v.abs()).collect();
+        let cs = sign_capped_always(&lean, &spec, &mut capped).expect("open");
+        assert_eq!(cs.path, SignPath::Capped);
+        let mut stack = Vec::new();
+        let mut checked = 0;
+        for (s, &v) in capped.iter().enumerate() {
+            let c = spec.coords(s);
+            let p = spec.position(c.x, c.y, c.z);
+            let w = full.winding_number(p, &mut stack);
+            if v != 0.0 && (w - 0.5).abs() > 0.02 {
+                checked += 1;
+                assert_eq!(v < 0.0, w > 0.5, "{name}: sample {c} has {v}, w = {w}");
+            }
+        }
+        assert!(
+            checked > g.values().len() / 2,
+            "{name}: only {checked} checked"
+        );
+        // A vertex: on the surface, signed by the mesh's own winding number.
+        let v = mesh.positions()[mesh.triangles()[0][0] as usize];
+        let mut dv = [1.0f32];
+        lean.query_batch(&[v], &mut dv, None);
+        assert_eq!(dv[0].abs(), 0.0, "{name}");
+        assert!(lean.winding_tree_built(), "{name}: built on first use");
+    }
+}
