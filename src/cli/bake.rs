@@ -141,13 +141,15 @@ pub fn run(args: Args) -> Result<Outcome> {
     progress.phase("building the BVH and winding data");
     let (grid, stats, prepare) = with_threads(args.threads, || {
         let tp = Instant::now();
-        // The cut winding tree waits for a sign pass that needs it (`MeshSdf::for_bake`).
-        let sdf = MeshSdf::for_bake(
+        // The cut winding tree waits for a sign pass that needs it, and the BVH's boxes are
+        // fitted for the grid's samples (`MeshSdf::for_queries`).
+        let sdf = MeshSdf::for_queries(
             &m,
             SignOptions {
                 method: args.sign,
                 ..SignOptions::default()
             },
+            usize::try_from(spec.num_samples()).unwrap_or(usize::MAX),
         );
         let prepare = tp.elapsed().as_secs_f64();
         progress.phase("baking distances (slabs), then signs");

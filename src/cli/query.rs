@@ -60,13 +60,14 @@ pub fn run(args: Args) -> Result<Outcome> {
     let progress = Progress::new(!args.json, "building the BVH and winding data");
     let t0 = Instant::now();
     let (sdf, prepare, d, w, seconds) = with_threads(args.threads, || {
-        // The cut winding tree waits until a per-point sign pass needs it (`MeshSdf::for_bake`),
-        // exactly as in the library's one-shot `query`: the same results, bit for bit.
+        // The cut winding tree waits until a per-point sign pass needs it, and the BVH's boxes
+        // are fitted for this many points (`MeshSdf::for_queries`), exactly as in the library's
+        // one-shot `query`: the same results, bit for bit.
         let options = SignOptions {
             method: args.sign,
             ..SignOptions::default()
         };
-        let sdf = MeshSdf::for_bake(&m, options);
+        let sdf = MeshSdf::for_queries(&m, options, points.len());
         let prepare = t0.elapsed().as_secs_f64();
         progress.phase("querying points");
         let t1 = Instant::now();

@@ -55,6 +55,18 @@ pub struct Obb {
 }
 
 impl Obb {
+    /// A node's axis-aligned box as an oriented one (inflated as [`fit_obb`] inflates).
+    fn of_node(node: &Node) -> Obb {
+        let scale = (node.max - node.min)
+            .max_element()
+            .max(node.max.abs().max(node.min.abs()).max_element());
+        Obb {
+            center: (node.min + node.max) * 0.5,
+            axes: [Vec3::X, Vec3::Y, Vec3::Z],
+            half: (node.max - node.min) * 0.5 + Vec3::splat(scale * 4e-7),
+        }
+    }
+
     /// Squared distance from `p` to the box (0 inside).
     #[must_use]
     #[inline]
@@ -108,16 +120,30 @@ impl MeshBvh {
 
     /// [`MeshBvh::build`] from the mesh's triangle corners, in the mesh's order.
     pub(crate) fn over_corners(corners: &[[Vec3; 3]]) -> MeshBvh {
-        MeshBvh::from_tree(tree_over(corners), corners)
+        MeshBvh::from_tree(tree_over(corners), corners, true)
     }
 
     /// The BVH over `corners` with the tree [`tree_over`] made of them, or of the same
-    /// triangles in another orientation (the tree depends only on their boxes).
+    /// triangles in another orientation (the tree depends only on their boxes). Without
+    /// `oriented`, every node's oriented box is its axis-aligned one: the same results (every
+    /// query is the minimum over all triangles), more nodes opened per query, none of the
+    /// fitting (each node projects all its corners: on 2CylinderEngine.glb's 121k triangles
+    /// about 45 ms of a one-shot query's preparation, against 20 ms more in its 50k queries).
     pub(crate) fn from_tree(
         (nodes, order): (Vec<Node>, Vec<u32>),
         corners: &[[Vec3; 3]],
+        oriented: bool,
     ) -> MeshBvh {
         let tri_corners: Vec<[Vec3; 3]> = order.iter().map(|&t| corners[t as usize]).collect();
+        if !oriented {
+            let obbs = nodes.par_iter().map(Obb::of_node).collect();
+            return MeshBvh {
+                nodes,
+                obbs,
+                tris: tri_corners,
+                tri_ids: order,
+            };
+        }
         // Corner sums of the leaves directly, in parallel; of inner nodes from their children,
         // children first (depth-first order puts them after their parent).
         let mut sums: Vec<CornerSums> = nodes

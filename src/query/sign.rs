@@ -299,7 +299,7 @@ impl MeshSdf {
     /// Prepares `mesh` with explicit options.
     #[must_use]
     pub fn with_options(mesh: &TriMesh, options: SignOptions) -> MeshSdf {
-        prepare_beside(mesh, mesh.bounds(), options, false, |_, _| ()).0
+        prepare_beside(mesh, mesh.bounds(), options, false, true, |_, _| ()).0
     }
 
     /// [`MeshSdf::with_options`] for a grid bake or a one-shot batch query, which evaluate few
@@ -310,7 +310,18 @@ impl MeshSdf {
     /// mesh tree's expansion: the same accuracy, slower only near long triangles.
     #[must_use]
     pub fn for_bake(mesh: &TriMesh, options: SignOptions) -> MeshSdf {
-        prepare_beside(mesh, mesh.bounds(), options, true, |_, _| ()).0
+        MeshSdf::for_queries(mesh, options, usize::MAX)
+    }
+
+    /// [`MeshSdf::for_bake`] for a job of about `queries` distance queries (a grid's samples,
+    /// a batch's points). Where they are fewer than half the triangles, the BVH's boxes stay
+    /// axis-aligned: fitting oriented boxes costs about as much per triangle as it saves per
+    /// query (2CylinderEngine.glb, 50k points: 45 ms of preparation against 20 ms of queries;
+    /// the bunny, 50k points over 69k triangles, a tie). The results are the same either way.
+    #[must_use]
+    pub fn for_queries(mesh: &TriMesh, options: SignOptions, queries: usize) -> MeshSdf {
+        let oriented = queries.saturating_mul(2) >= mesh.num_triangles();
+        prepare_beside(mesh, mesh.bounds(), options, true, oriented, |_, _| ()).0
     }
 
     /// Builds the cut winding tree that [`MeshSdf::for_bake`] deferred (nothing otherwise):
@@ -597,8 +608,8 @@ impl MeshSdf {
         self.sign_blocks(points, blocks, distances, winding);
     }
 
-    /// [`MeshSdf::for_bake`] then [`MeshSdf::query_batch`] on `points`, with the same
-    /// results, but the batch's distance pass (which needs only the mesh tree) runs beside the
+    /// [`MeshSdf::for_queries`] (`points.len()` queries) then [`MeshSdf::query_batch`] on
+    /// `points`, with the same results, but the batch's distance pass (which needs only the mesh tree) runs beside the
     /// rest of the preparation: what a one-shot query (Python's `sdfbake.query`, the CLI's
     /// `query`) waits for. The cut winding tree is built only if the signs evaluate a winding
     /// number per point. Returns the prepared field for further queries.
@@ -613,7 +624,8 @@ impl MeshSdf {
         // The repair keeps the positions, so the bounds and the batch order are the given mesh's.
         let bounds = mesh.bounds();
         let order = batch_order(points, bounds);
-        let (sdf, blocks) = prepare_beside(mesh, bounds, options, true, |bvh, packed| {
+        let oriented = points.len().saturating_mul(2) >= mesh.num_triangles();
+        let (sdf, blocks) = prepare_beside(mesh, bounds, options, true, oriented, |bvh, packed| {
             distance_blocks(bvh, packed, bounds, points, &order)
         });
         sdf.sign_blocks(points, blocks, distances, winding);
@@ -707,12 +719,14 @@ impl MeshSdf {
 /// - last the winding tree's moments: over the cut pieces, each turned with its triangle, or
 ///   over the mesh tree when nothing was cut.
 ///
-/// `bounds` are the given mesh's (the repair keeps the positions).
+/// `bounds` are the given mesh's (the repair keeps the positions); `oriented` fits the mesh
+/// tree's oriented boxes ([`MeshBvh::from_tree`]).
 fn prepare_beside<T: Send>(
     given: &TriMesh,
     bounds: Aabb,
     options: SignOptions,
     defer_cut: bool,
+    oriented: bool,
     after_tree: impl FnOnce(&MeshBvh, &[PackedTri]) -> T + Send,
 ) -> (MeshSdf, T) {
     let raw = given.triangle_corners();
@@ -753,9 +767,9 @@ fn prepare_beside<T: Send>(
                         .collect()
                 };
                 let bvh = if flipped.is_empty() {
-                    MeshBvh::from_tree(tree, &raw)
+                    MeshBvh::from_tree(tree, &raw, oriented)
                 } else {
-                    MeshBvh::from_tree(tree, &mesh.triangle_corners())
+                    MeshBvh::from_tree(tree, &mesh.triangle_corners(), oriented)
                 };
                 let packed = bvh.packed_triangles();
                 // A deferred cut leaves the mesh tree's expansion as the winding tree: its moments
@@ -1004,12 +1018,18 @@ impl MeshSdf {
         // Anchors: the signed crossings of a ray to infinity through mesh and caps (exact where
         // the ray misses every edge; the checks below catch the rest).
         let anchor = |p: Vec3, stack: &mut Vec<u32>| ray_k(self, caps, p, CAP_RAYS[0], stack);
-        let crossings = |a: Vec3, b: Vec3, stack: &mut Vec<u32>| {
-            i64::from(
-                self.segment_winding_change(a, b, stack) + caps.segment_winding_change(a, b, stack),
-            )
-        };
         let at = |e: &(u32, f32, f32)| points[e.0 as usize];
+        // Between two entries: the mesh's crossings none where the balls of their distances
+        // cover the segment (free space), else counted; the caps' always.
+        let crossings = |a: &(u32, f32, f32), b: &(u32, f32, f32), stack: &mut Vec<u32>| {
+            let (p, q) = (at(a), at(b));
+            let on_mesh = if free_between(p, a.1, q, b.1) {
+                0
+            } else {
+                self.segment_winding_change(p, q, stack)
+            };
+            i64::from(on_mesh + caps.segment_winding_change(p, q, stack))
+        };
         let mut k: Vec<Option<i64>> = vec![None; run.len()];
         // The last entry with a `k` and the anchor its run started from.
         let mut prev: Option<usize> = None;
@@ -1024,14 +1044,14 @@ impl MeshSdf {
             let p = at(&run[i]);
             match prev {
                 Some(j) if since < ANCHOR_EVERY => {
-                    k[i] = k[j].map(|kj| kj + crossings(p, at(&run[j]), stack));
+                    k[i] = k[j].map(|kj| kj + crossings(&run[i], &run[j], stack));
                     since += 1;
                     prev = Some(i);
                 }
                 _ => {
                     let a = anchor(p, stack);
                     if let Some(j) = prev {
-                        let propagated = k[j].map(|kj| kj + crossings(p, at(&run[j]), stack));
+                        let propagated = k[j].map(|kj| kj + crossings(&run[i], &run[j], stack));
                         if propagated != Some(a) {
                             for m in start..i {
                                 if k[m].is_some() {
@@ -1186,6 +1206,16 @@ impl BatchSignPath {
 
 /// Caps of at most this fraction of the mesh's area sign batch queries ([`MeshSdf::query_caps`]).
 const CAP_QUERY_AREA: f64 = 0.1;
+
+/// Whether the segment from `p` to `q`, `up` and `uq` from the surface, lies in the union of
+/// the two open balls of those radii (which no triangle enters): then no triangle crosses it.
+/// Exact distances carry f32 rounding, far below the margin.
+fn free_between(p: Vec3, up: f32, q: Vec3, uq: f32) -> bool {
+    (p - q).length() * (1.0 + FREE_SEGMENT_MARGIN) < up + uq
+}
+
+/// Relative margin of [`free_between`].
+const FREE_SEGMENT_MARGIN: f32 = 1e-4;
 
 /// Successive points whose box the caps' bound is tried on first ([`MeshSdf::sign_capped_run`]).
 const CAP_GROUP: usize = 16;
@@ -1403,6 +1433,50 @@ mod tests {
                 full.winding_number(p, &mut stack),
             );
             assert_eq!(w.to_bits(), wf.to_bits(), "{p}: {w} vs {wf}");
+        }
+    }
+
+    /// A job of few queries keeps the BVH's boxes axis-aligned (no oriented fit): the same
+    /// distances and signs, bit for bit, as the fitted tree's, on a mesh partly reversed and
+    /// cut, for a batch and through a one-shot query; and the tree still holds its triangles.
+    #[test]
+    fn few_queries_skip_the_oriented_boxes_and_change_nothing() {
+        let mixed = sphere_and_bar_partly_reversed();
+        let options = SignOptions::default();
+        let fitted = MeshSdf::for_bake(&mixed, options);
+        let few = MeshSdf::for_queries(&mixed, options, 1);
+        let axis = |b: &MeshBvh| b.obbs.iter().all(|o| o.axes == [Vec3::X, Vec3::Y, Vec3::Z]);
+        assert!(axis(few.bvh()), "axis-aligned");
+        assert!(!axis(fitted.bvh()), "fitted");
+        few.bvh().validate(few.mesh()).unwrap();
+        let mut rng = crate::measure::rng::SplitMix64::new(4);
+        let points: Vec<Vec3> = (0..2000)
+            .map(|_| {
+                let u = Vec3::new(
+                    rng.next_f64() as f32,
+                    rng.next_f64() as f32,
+                    rng.next_f64() as f32,
+                );
+                (u - 0.5) * Vec3::new(9.0, 6.0, 4.0) + Vec3::new(0.0, 0.75, 0.0)
+            })
+            .collect();
+        let (mut a, mut b, mut c) = (vec![0.0f32; 2000], vec![0.0f32; 2000], vec![0.0f32; 2000]);
+        fitted.query_batch(&points, &mut a, None);
+        few.query_batch(&points, &mut b, None);
+        // 2000 points over far more triangles: the one-shot query skips the fit too.
+        let big = crate::mesh::shapes::icosphere(1.0, 6).unwrap();
+        assert!(2 * 2000 < big.num_triangles());
+        let one_shot = MeshSdf::prepare_and_query(&mixed, options, &points, &mut c, None);
+        assert!(!axis(one_shot.bvh()), "as many points as triangles: fitted");
+        let mut d = vec![0.0f32; 2000];
+        let lean = MeshSdf::prepare_and_query(&big, options, &points, &mut d, None);
+        assert!(axis(lean.bvh()));
+        let mut e = vec![0.0f32; 2000];
+        MeshSdf::for_bake(&big, options).query_batch(&points, &mut e, None);
+        for i in 0..points.len() {
+            assert_eq!(a[i].to_bits(), b[i].to_bits(), "{}", points[i]);
+            assert_eq!(a[i].to_bits(), c[i].to_bits(), "{}", points[i]);
+            assert_eq!(d[i].to_bits(), e[i].to_bits(), "{}", points[i]);
         }
     }
 }
