@@ -60,7 +60,8 @@ pub fn unsigned_box(
                     *pt = spec.position(s.x, s.y, s.z);
                 }
                 let pk = PointPacket::from_points(&pts);
-                let r = bvh.closest_packet(packed, &pk, &scratch.seeds, &mut scratch.packet);
+                let r =
+                    bvh.closest_packet_any_tie(packed, &pk, &scratch.seeds, &mut scratch.packet);
                 scratch.seeds.clear();
                 for l in 0..LANES {
                     let (d2, t) = (r.distance_squared[l], r.tree_triangle[l]);

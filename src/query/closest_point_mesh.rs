@@ -131,7 +131,10 @@ impl MeshBvh {
                     let [a, b, c] = self.tris[t as usize];
                     stats.triangles += 1;
                     let r = closest_point_triangle(p, a, b, c);
-                    if r.distance_squared < best_d2 {
+                    // Ties go to the lowest tree index: the closest triangle (and point) then
+                    // does not depend on the order the tree is walked in.
+                    let tie = r.distance_squared == best_d2 && best.is_some_and(|(bt, _)| t < bt);
+                    if r.distance_squared < best_d2 || tie {
                         best_d2 = r.distance_squared;
                         best = Some((t, r));
                     }

@@ -1478,5 +1478,31 @@ mod tests {
             assert_eq!(a[i].to_bits(), c[i].to_bits(), "{}", points[i]);
             assert_eq!(d[i].to_bits(), e[i].to_bits(), "{}", points[i]);
         }
+        // The closest triangle too, where several tie (out from a vertex, every triangle
+        // around it is as near): ties go to the lowest tree index, however the tree is walked,
+        // in the scalar query and in the packets.
+        let fitted = MeshSdf::for_bake(&big, options);
+        let ties: Vec<Vec3> = big.positions()[..512].iter().map(|&v| v * 1.5).collect();
+        let mut s = QueryScratch::default();
+        for &p in ties.iter().chain(&points) {
+            let (x, y) = (
+                fitted.closest_point(p, &mut s),
+                lean.closest_point(p, &mut s),
+            );
+            assert_eq!((x.triangle, x.point), (y.triangle, y.point), "{p}");
+        }
+        let mut ps = PacketScratch::default();
+        for chunk in ties.chunks_exact(LANES) {
+            let lanes: [Vec3; LANES] = chunk.try_into().unwrap();
+            let pk = PointPacket::from_points(&lanes);
+            let x = fitted
+                .bvh()
+                .closest_packet(fitted.packed(), &pk, &[], &mut ps);
+            let seeds = [x.tree_triangle[3], x.tree_triangle[9]];
+            let y = lean
+                .bvh()
+                .closest_packet(lean.packed(), &pk, &seeds, &mut ps);
+            assert_eq!(x.tree_triangle, y.tree_triangle);
+        }
     }
 }
