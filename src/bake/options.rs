@@ -303,11 +303,7 @@ pub fn bake_with_progress(
         };
         let sdf = match opts.band {
             Some(_) => MeshSdf::with_options(mesh, sign),
-            None => MeshSdf::for_queries(
-                mesh,
-                sign,
-                usize::try_from(spec.num_samples()).unwrap_or(usize::MAX),
-            ),
+            None => MeshSdf::for_queries(mesh, sign, spec.num_samples()),
         };
         let prepare = tp.elapsed().as_secs_f64();
         Ok(match opts.band {

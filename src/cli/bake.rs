@@ -149,7 +149,7 @@ pub fn run(args: Args) -> Result<Outcome> {
                 method: args.sign,
                 ..SignOptions::default()
             },
-            usize::try_from(spec.num_samples()).unwrap_or(usize::MAX),
+            spec.num_samples(),
         );
         let prepare = tp.elapsed().as_secs_f64();
         progress.phase("baking distances (slabs), then signs");

@@ -67,7 +67,7 @@ pub fn run(args: Args) -> Result<Outcome> {
             method: args.sign,
             ..SignOptions::default()
         };
-        let sdf = MeshSdf::for_queries(&m, options, points.len());
+        let sdf = MeshSdf::for_queries(&m, options, points.len() as u64);
         let prepare = t0.elapsed().as_secs_f64();
         progress.phase("querying points");
         let t1 = Instant::now();

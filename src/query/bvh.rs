@@ -57,13 +57,10 @@ pub struct Obb {
 impl Obb {
     /// A node's axis-aligned box as an oriented one (inflated as [`fit_obb`] inflates).
     fn of_node(node: &Node) -> Obb {
-        let scale = (node.max - node.min)
-            .max_element()
-            .max(node.max.abs().max(node.min.abs()).max_element());
         Obb {
             center: (node.min + node.max) * 0.5,
             axes: [Vec3::X, Vec3::Y, Vec3::Z],
-            half: (node.max - node.min) * 0.5 + Vec3::splat(scale * 4e-7),
+            half: (node.max - node.min) * 0.5 + Vec3::splat(box_scale(node) * OBB_SLACK as f32),
         }
     }
 
@@ -135,38 +132,11 @@ impl MeshBvh {
         oriented: bool,
     ) -> MeshBvh {
         let tri_corners: Vec<[Vec3; 3]> = order.iter().map(|&t| corners[t as usize]).collect();
-        if !oriented {
-            let obbs = nodes.par_iter().map(Obb::of_node).collect();
-            return MeshBvh {
-                nodes,
-                obbs,
-                tris: tri_corners,
-                tri_ids: order,
-            };
-        }
-        // Corner sums of the leaves directly, in parallel; of inner nodes from their children,
-        // children first (depth-first order puts them after their parent).
-        let mut sums: Vec<CornerSums> = nodes
-            .par_iter()
-            .map(|n| {
-                if n.is_leaf() {
-                    CornerSums::of(&tri_corners[n.start as usize..n.end as usize], n)
-                } else {
-                    CornerSums::default()
-                }
-            })
-            .collect();
-        for i in (0..nodes.len()).rev() {
-            let n = &nodes[i];
-            if !n.is_leaf() {
-                sums[i] = CornerSums::merge(n, &sums[i + 1], &sums[n.right as usize]);
-            }
-        }
-        let obbs = nodes
-            .par_iter()
-            .zip(sums.par_iter())
-            .map(|(n, s)| fit_obb(&tri_corners[n.start as usize..n.end as usize], n, s))
-            .collect();
+        let obbs = if oriented {
+            fit_obbs(&nodes, &tri_corners)
+        } else {
+            nodes.par_iter().map(Obb::of_node).collect()
+        };
         MeshBvh {
             nodes,
             obbs,
@@ -363,6 +333,45 @@ impl CornerSums {
     }
 }
 
+/// The fitted oriented box of every node ([`fit_obb`]) over `tris` in tree order.
+fn fit_obbs(nodes: &[Node], tris: &[[Vec3; 3]]) -> Vec<Obb> {
+    // Corner sums of the leaves directly, in parallel; of inner nodes from their children,
+    // children first (depth-first order puts them after their parent).
+    let mut sums: Vec<CornerSums> = nodes
+        .par_iter()
+        .map(|n| {
+            if n.is_leaf() {
+                CornerSums::of(&tris[n.start as usize..n.end as usize], n)
+            } else {
+                CornerSums::default()
+            }
+        })
+        .collect();
+    for i in (0..nodes.len()).rev() {
+        let n = &nodes[i];
+        if !n.is_leaf() {
+            sums[i] = CornerSums::merge(n, &sums[i + 1], &sums[n.right as usize]);
+        }
+    }
+    nodes
+        .par_iter()
+        .zip(sums.par_iter())
+        .map(|(n, s)| fit_obb(&tris[n.start as usize..n.end as usize], n, s))
+        .collect()
+}
+
+/// A node's size and distance from the origin, whichever is larger: what the rounding of its
+/// corners' projections scales with.
+fn box_scale(node: &Node) -> f32 {
+    (node.max - node.min)
+        .max_element()
+        .max(node.max.abs().max(node.min.abs()).max_element())
+}
+
+/// Oriented boxes are inflated by this times [`box_scale`], a little more than f32 rounding of
+/// the projections, so the bound stays a bound.
+const OBB_SLACK: f64 = 4e-7;
+
 /// Oriented box of a set of triangles: axes are the eigenvectors of the covariance of their
 /// corners (Jacobi rotations, f64; the covariance from [`CornerSums`]), extents the exact
 /// projections of the corners.
@@ -386,12 +395,7 @@ fn fit_obb(tris: &[[Vec3; 3]], node: &Node, sums: &CornerSums) -> Obb {
     let mid = (lo + hi) * 0.5;
     let center = mean + axes.x_axis * mid.x + axes.y_axis * mid.y + axes.z_axis * mid.z;
     let half = (hi - lo) * 0.5;
-    // Inflate by a little more than f32 rounding of the projections, relative to the node's
-    // size and position, so the bound stays a bound.
-    let scale = (node.max - node.min)
-        .max_element()
-        .max(node.max.abs().max(node.min.abs()).max_element()) as f64;
-    let half = half + DVec3::splat(scale * 4e-7);
+    let half = half + DVec3::splat(f64::from(box_scale(node)) * OBB_SLACK);
     Obb {
         center: center.as_vec3(),
         axes: [

@@ -310,7 +310,7 @@ impl MeshSdf {
     /// mesh tree's expansion: the same accuracy, slower only near long triangles.
     #[must_use]
     pub fn for_bake(mesh: &TriMesh, options: SignOptions) -> MeshSdf {
-        MeshSdf::for_queries(mesh, options, usize::MAX)
+        MeshSdf::for_queries(mesh, options, u64::MAX)
     }
 
     /// [`MeshSdf::for_bake`] for a job of about `queries` distance queries (a grid's samples,
@@ -319,8 +319,8 @@ impl MeshSdf {
     /// query (2CylinderEngine.glb, 50k points: 45 ms of preparation against 20 ms of queries;
     /// the bunny, 50k points over 69k triangles, a tie). The results are the same either way.
     #[must_use]
-    pub fn for_queries(mesh: &TriMesh, options: SignOptions, queries: usize) -> MeshSdf {
-        let oriented = queries.saturating_mul(2) >= mesh.num_triangles();
+    pub fn for_queries(mesh: &TriMesh, options: SignOptions, queries: u64) -> MeshSdf {
+        let oriented = oriented_boxes_pay(mesh, queries);
         prepare_beside(mesh, mesh.bounds(), options, true, oriented, |_, _| ()).0
     }
 
@@ -357,10 +357,15 @@ impl MeshSdf {
     /// numbers, so that its first evaluation does not build it on one thread. Call it outside
     /// parallel passes over this field.
     pub fn build_winding_tree(&self) {
-        if !matches!(self.cut.get(), Some(Some(_))) {
+        if self.cut_tree().is_none() {
             self.fast
                 .get_or_init(|| FastWinding::over_mesh_tree(&self.bvh));
         }
+    }
+
+    /// The deferred cut tree, once built with something cut.
+    fn cut_tree(&self) -> Option<&FastWinding> {
+        self.cut.get().and_then(Option::as_ref)
     }
 
     /// Whether the winding tree is built: always, except after [`MeshSdf::for_bake`] of an open
@@ -369,18 +374,16 @@ impl MeshSdf {
     /// crossings cannot be trusted.
     #[must_use]
     pub fn winding_tree_built(&self) -> bool {
-        matches!(self.cut.get(), Some(Some(_))) || self.fast.get().is_some()
+        self.cut_tree().is_some() || self.fast.get().is_some()
     }
 
     /// The winding tree in use (built on first use, on the calling thread, where the
     /// preparation left it out).
     fn fast(&self) -> &FastWinding {
-        match self.cut.get() {
-            Some(Some(cut)) => cut,
-            _ => self
-                .fast
-                .get_or_init(|| FastWinding::over_mesh_tree_serial(&self.bvh)),
-        }
+        self.cut_tree().unwrap_or_else(|| {
+            self.fast
+                .get_or_init(|| FastWinding::over_mesh_tree_serial(&self.bvh))
+        })
     }
 
     /// The mesh's bounds (the repair keeps the positions).
@@ -624,7 +627,7 @@ impl MeshSdf {
         // The repair keeps the positions, so the bounds and the batch order are the given mesh's.
         let bounds = mesh.bounds();
         let order = batch_order(points, bounds);
-        let oriented = points.len().saturating_mul(2) >= mesh.num_triangles();
+        let oriented = oriented_boxes_pay(mesh, points.len() as u64);
         let (sdf, blocks) = prepare_beside(mesh, bounds, options, true, oriented, |bvh, packed| {
             distance_blocks(bvh, packed, bounds, points, &order)
         });
@@ -824,6 +827,12 @@ fn prepare_beside<T: Send>(
     (sdf, after)
 }
 
+/// Whether a job of `queries` distance queries on `mesh` pays for the BVH's oriented boxes
+/// ([`MeshSdf::for_queries`]): at least half as many queries as triangles.
+fn oriented_boxes_pay(mesh: &TriMesh, queries: u64) -> bool {
+    queries.saturating_mul(2) >= mesh.num_triangles() as u64
+}
+
 /// The mesh the queries run on: `mesh` with its orientation repaired when `options` ask for
 /// it, and what the repair changed.
 fn repaired(mesh: &TriMesh, options: SignOptions) -> (TriMesh, OrientReport) {
@@ -985,9 +994,10 @@ impl MeshSdf {
     /// `caps`. Mesh plus caps is closed, so its winding number is an integer `k` off both:
     /// - `k` propagates along the run by the signed crossings of mesh and caps between
     ///   successive points, from anchors every `ANCHOR_EVERY` points: the signed crossings of a
-    ///   ray to infinity. Each anchor checks the run before it (and a winding number checks the
-    ///   last run's end); where they disagree (a segment or ray through an edge, an end on a
-    ///   cap) the run's points take `k` from their own winding numbers ([`CapRegion::at`]).
+    ///   ray to infinity. Each anchor checks the run before it (and [`CapRegion::at`] the last
+    ///   run's end); where they disagree (a segment or ray through an edge, an end on a cap)
+    ///   the run's points take `k` each from their own pair of opposite rays
+    ///   ([`CapRegion::at`]); on a cap, or where those disagree too, they have none.
     /// - The mesh's winding number is `k - w_caps`: `k` alone decides where the caps are far,
     ///   else the caps' winding number ([`CapRegion::inside`]), as the dense bake's capped path
     ///   does.
@@ -1067,7 +1077,7 @@ impl MeshSdf {
                 }
             }
         }
-        // The last run has no anchor after it: check its end by a winding number.
+        // The last run has no anchor after it: check its end by its own rays.
         if let Some(j) = prev
             && robust(at(&run[j]), run[j].1, stack) != k[j]
         {
@@ -1390,6 +1400,22 @@ mod tests {
         }
     }
 
+    /// `n` random points (seeded) in the box of size `size` centred on the sphere-and-bar
+    /// mesh's middle, `(0, 0.75, 0)`.
+    fn box_points(seed: u64, n: usize, size: Vec3) -> Vec<Vec3> {
+        let mut rng = crate::measure::rng::SplitMix64::new(seed);
+        (0..n)
+            .map(|_| {
+                let u = Vec3::new(
+                    rng.next_f64() as f32,
+                    rng.next_f64() as f32,
+                    rng.next_f64() as f32,
+                );
+                (u - 0.5) * size + Vec3::new(0.0, 0.75, 0.0)
+            })
+            .collect()
+    }
+
     /// A bake's preparation defers the cut tree: until a sign pass asks for it, winding
     /// numbers come from the mesh tree (as accurate); once asked, they equal the full
     /// preparation's bit for bit, flipped pieces turned as there.
@@ -1407,18 +1433,8 @@ mod tests {
         let cut = full.fast().triangle_counts().1;
         assert!(cut > mixed.num_triangles(), "the bar's triangles are cut");
         assert_eq!(bake.fast().triangle_counts().1, 0, "nothing cut yet");
-        let mut rng = crate::measure::rng::SplitMix64::new(9);
-        let points: Vec<Vec3> = (0..300)
-            .map(|_| {
-                let u = Vec3::new(
-                    rng.next_f64() as f32,
-                    rng.next_f64() as f32,
-                    rng.next_f64() as f32,
-                );
-                // Around the sphere and along the bar.
-                (u - 0.5) * Vec3::new(7.0, 4.5, 3.0) + Vec3::new(0.0, 0.75, 0.0)
-            })
-            .collect();
+        // Around the sphere and along the bar.
+        let points = box_points(9, 300, Vec3::new(7.0, 4.5, 3.0));
         let mut stack = Vec::new();
         for &p in &points {
             let we = winding_number_exact(full.mesh(), p);
@@ -1449,17 +1465,7 @@ mod tests {
         assert!(axis(few.bvh()), "axis-aligned");
         assert!(!axis(fitted.bvh()), "fitted");
         few.bvh().validate(few.mesh()).unwrap();
-        let mut rng = crate::measure::rng::SplitMix64::new(4);
-        let points: Vec<Vec3> = (0..2000)
-            .map(|_| {
-                let u = Vec3::new(
-                    rng.next_f64() as f32,
-                    rng.next_f64() as f32,
-                    rng.next_f64() as f32,
-                );
-                (u - 0.5) * Vec3::new(9.0, 6.0, 4.0) + Vec3::new(0.0, 0.75, 0.0)
-            })
-            .collect();
+        let points = box_points(4, 2000, Vec3::new(9.0, 6.0, 4.0));
         let (mut a, mut b, mut c) = (vec![0.0f32; 2000], vec![0.0f32; 2000], vec![0.0f32; 2000]);
         fitted.query_batch(&points, &mut a, None);
         few.query_batch(&points, &mut b, None);

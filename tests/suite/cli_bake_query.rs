@@ -23,6 +23,12 @@ fn sdfbake(args: &[&str]) -> (i32, serde_json::Value, String) {
     (out.status.code().unwrap_or(-1), json, stderr)
 }
 
+/// `pts` as an (n, 3) float32 NPY file, the input of `sdfbake query --points`.
+fn write_points(path: &std::path::Path, pts: &[Vec3]) {
+    let flat: Vec<f32> = pts.iter().flat_map(|p| p.to_array()).collect();
+    npy::write_npy(path, &[pts.len(), 3], &flat, io::ValueType::F32).unwrap();
+}
+
 #[test]
 fn bake_writes_every_format_equal_to_the_library_bake() {
     let dir = tempfile::tempdir().unwrap();
@@ -148,15 +154,8 @@ fn query_writes_signed_distances_and_winding_numbers() {
             Vec3::new(t.sin(), (1.3 * t).cos(), (0.7 * t).sin()) * 1.5
         })
         .collect();
-    let flat: Vec<f32> = pts.iter().flat_map(|p| p.to_array()).collect();
     let input = dir.path().join("p.npy");
-    npy::write_npy(
-        &input,
-        &[pts.len(), 3],
-        &flat,
-        sdfbake::grid::io::ValueType::F32,
-    )
-    .unwrap();
+    write_points(&input, &pts);
     let (out, wout) = (dir.path().join("d.npy"), dir.path().join("w.npy"));
     for sign in ["fast-winding", "winding", "pseudo-normal", "ray-parity"] {
         let (code, j, err) = sdfbake(&[
@@ -269,9 +268,8 @@ fn query_reports_its_sign_path() {
     sdfbake::mesh::export::save(&holed, &open).unwrap();
     let mut r = common::Rng::new(61);
     let pts: Vec<Vec3> = (0..3000).map(|_| r.v(1.3)).collect();
-    let flat: Vec<f32> = pts.iter().flat_map(|p| p.to_array()).collect();
     let input = dir.path().join("p.npy");
-    npy::write_npy(&input, &[pts.len(), 3], &flat, io::ValueType::F32).unwrap();
+    write_points(&input, &pts);
     let (out, wout) = (dir.path().join("d.npy"), dir.path().join("w.npy"));
     let run = |mesh: &std::path::Path, extra: &[&str]| {
         let mut args = vec![

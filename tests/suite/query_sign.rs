@@ -320,6 +320,29 @@ fn prepare_and_query_equals_new_then_query_batch() {
     }
 }
 
+/// Checks batch signs `d` against the per-point fast winding numbers `w` of a second batch
+/// `dw` (which asked for them): the same distances everywhere, and the winding number's side
+/// wherever it is 0.02 or more from 1/2 and the point is off the surface. Returns how many
+/// signs were checked.
+fn signs_like_fast_winding(name: &str, pts: &[Vec3], d: &[f32], dw: &[f32], w: &[f32]) -> usize {
+    let mut checked = 0;
+    for i in 0..pts.len() {
+        assert_eq!(d[i].abs(), dw[i].abs(), "{name}: point {}", pts[i]);
+        if d[i] != 0.0 && (w[i] - 0.5).abs() > 0.02 {
+            checked += 1;
+            assert_eq!(
+                d[i] < 0.0,
+                w[i] > 0.5,
+                "{name}: point {} has {} but fast w = {}",
+                pts[i],
+                d[i],
+                w[i]
+            );
+        }
+    }
+    checked
+}
+
 /// Batch queries of open meshes with small caps sign by mesh plus caps
 /// (`BatchSignPath::Capped`: crossings, ray anchors, the caps' winding number near them). Its
 /// slow twins: the per-point fast winding number (a batch that asks for winding numbers signs
@@ -360,21 +383,7 @@ fn capped_batch_queries_sign_like_the_winding_number() {
         sdf.query_batch(&pts, &mut d, None);
         let (mut dw, mut w) = (vec![0.0f32; pts.len()], vec![0.0f32; pts.len()]);
         sdf.query_batch(&pts, &mut dw, Some(&mut w));
-        let mut checked = 0;
-        for i in 0..pts.len() {
-            assert_eq!(d[i].abs(), dw[i].abs(), "{name}: point {}", pts[i]);
-            if d[i] != 0.0 && (w[i] - 0.5).abs() > 0.02 {
-                checked += 1;
-                assert_eq!(
-                    d[i] < 0.0,
-                    w[i] > 0.5,
-                    "{name}: point {} has {} but fast w = {}",
-                    pts[i],
-                    d[i],
-                    w[i]
-                );
-            }
-        }
+        let checked = signs_like_fast_winding(name, &pts, &d, &dw, &w);
         assert!(checked > pts.len() / 2, "{name}: only {checked} checked");
         // The exact winding number within a budget of solid angles (debug builds).
         let subset = (4_000_000 / mesh.num_triangles()).clamp(20, 500);
@@ -438,21 +447,7 @@ fn capped_paths_need_no_winding_tree_of_the_mesh() {
         );
         let (mut df, mut w) = (vec![0.0f32; pts.len()], vec![0.0f32; pts.len()]);
         full.query_batch(&pts, &mut df, Some(&mut w));
-        let mut checked = 0;
-        for i in 0..pts.len() {
-            assert_eq!(d[i].abs(), df[i].abs(), "{name}: point {}", pts[i]);
-            if d[i] != 0.0 && (w[i] - 0.5).abs() > 0.02 {
-                checked += 1;
-                assert_eq!(
-                    d[i] < 0.0,
-                    w[i] > 0.5,
-                    "{name}: {} has {}, w = {}",
-                    pts[i],
-                    d[i],
-                    w[i]
-                );
-            }
-        }
+        let checked = signs_like_fast_winding(name, &pts, &d, &df, &w);
         assert!(
             checked > pts.len() * 9 / 10,
             "{name}: only {checked} checked"
