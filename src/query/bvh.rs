@@ -6,7 +6,8 @@
 //! oriented box per node. For closest-point queries far from the surface the axis-aligned boxes
 //! of curved patches reach much closer to the query than the triangles do; the oriented box of
 //! the same triangles (axes from their covariance) does not, so far queries visit far fewer
-//! nodes. A node's lower bound is the larger of the two box distances.
+//! nodes. A scalar query's node bound is the larger of the two box distances; the 16-lane
+//! packets use the oriented box alone (see `packet.rs`).
 
 use glam::{DMat3, DVec3, Vec3};
 use rayon::prelude::*;
