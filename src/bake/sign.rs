@@ -114,6 +114,25 @@ pub(super) fn winding(
     }
 }
 
+/// [`winding`] at every point of `ps` into `out`; for the fast method four neighbouring points
+/// to a walk of the tree ([`MeshSdf::winding_numbers_for_side_into`], the same values).
+pub(super) fn windings(
+    sdf: &MeshSdf,
+    method: SignMethod,
+    ps: &[Vec3],
+    margin: f64,
+    out: &mut [f64],
+    lanes: &mut Vec<(u32, u8)>,
+) {
+    if method == SignMethod::Winding {
+        for (o, &p) in out.iter_mut().zip(ps) {
+            *o = sdf.winding_number_exact(p);
+        }
+    } else {
+        sdf.winding_numbers_for_side_into(ps, margin, out, lanes);
+    }
+}
+
 /// Negates the unsigned distances in `values` (x fastest over `spec`) where the sample is inside,
 /// by the regions path for closed meshes and the lattice path otherwise. `method` must be
 /// [`SignMethod::Winding`] or [`SignMethod::FastWinding`].
@@ -481,6 +500,17 @@ fn lattice_coords(n: u32) -> Vec<u32> {
     v
 }
 
+/// A lattice task's samples left to evaluate (their slots in the slab and positions), with
+/// its scratch.
+#[derive(Default)]
+struct Pending {
+    stack: Vec<u32>,
+    lanes: Vec<(u32, u8)>,
+    slots: Vec<usize>,
+    points: Vec<Vec3>,
+    values: Vec<f64>,
+}
+
 /// The lattice path; `field` is the mesh's [`BoundaryField`] (`None`: no boundary, nothing is
 /// carried).
 fn sign_lattice(
@@ -501,19 +531,20 @@ fn sign_lattice(
         lattice_coords(d.z),
     );
     let (cx, cy, cz) = (lx.len(), ly.len(), lz.len());
-    let lat: Vec<f64> = (0..cx * cy * cz)
-        .into_par_iter()
-        .map_init(Vec::new, |stack, n| {
-            let (a, b, c) = (n % cx, (n / cx) % cy, n / (cx * cy));
-            winding(
-                sdf,
-                method,
-                spec.position(lx[a], ly[b], lz[c]),
-                LATTICE_MARGIN,
-                stack,
-            )
-        })
-        .collect();
+    // Corners in x-runs of 64, four to a walk of the tree.
+    const RUN: usize = 64;
+    let mut lat = vec![0.0f64; cx * cy * cz];
+    lat.par_chunks_mut(RUN).enumerate().for_each_init(
+        || (Vec::new(), Vec::new()),
+        |(ps, lanes), (r, out)| {
+            ps.clear();
+            ps.extend((r * RUN..r * RUN + out.len()).map(|n| {
+                let (a, b, c) = (n % cx, (n / cx) % cy, n / (cx * cy));
+                spec.position(lx[a], ly[b], lz[c])
+            }));
+            windings(sdf, method, ps, LATTICE_MARGIN, out, lanes);
+        },
+    );
     let threshold = max_sample_spacing(spec) * 0.5 * 3f32.sqrt() * (1.0 + FREE_MARGIN);
     let nx = d.x as usize;
     let ny = d.y as usize;
@@ -550,7 +581,16 @@ fn sign_lattice(
         .into_par_iter()
         .zip(ranges.par_iter())
         .enumerate()
-        .map_init(Vec::new, |stack, (c, (slab, &(k0, k1)))| {
+        .map_init(Pending::default, |pending, (c, (slab, &(k0, k1)))| {
+            let Pending {
+                stack,
+                lanes,
+                slots,
+                points,
+                values: evaluated,
+            } = pending;
+            slots.clear();
+            points.clear();
             let (mut evals, mut whole) = (0u64, 0u64);
             let cell_ranges = |l: &[u32], n: u32| -> Vec<(u32, u32)> {
                 (0..l.len() - 1)
@@ -643,8 +683,10 @@ fn sign_lattice(
                                         None => match carried(stack) {
                                             Some(w) => w,
                                             None => {
-                                                evals += 1;
-                                                winding(sdf, method, p, 0.0, stack)
+                                                // Evaluated with the slab's others below.
+                                                slots.push(idx);
+                                                points.push(p);
+                                                continue;
                                             }
                                         },
                                     };
@@ -658,6 +700,16 @@ fn sign_lattice(
                     }
                 }
             }
+            // The samples left, four neighbours to a walk of the winding tree.
+            evaluated.clear();
+            evaluated.resize(points.len(), 0.0);
+            windings(sdf, method, points, 0.0, evaluated, lanes);
+            for (&idx, &w) in slots.iter().zip(evaluated.iter()) {
+                if w > 0.5 && slab[idx] > 0.0 {
+                    slab[idx] = -slab[idx];
+                }
+            }
+            evals += points.len() as u64;
             (evals, whole)
         })
         .collect();

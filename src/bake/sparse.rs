@@ -43,7 +43,7 @@ use super::caps::Caps;
 use super::sign::{
     CapRegion, caps_bound_fine, caps_bound_over, carry_from_farthest, fine_index, mostly_near_caps,
 };
-use super::sign::{find, union, winding};
+use super::sign::{find, union, winding, windings};
 use super::unsigned::{UnsignedScratch, unsigned_box};
 use crate::aabb::Aabb;
 use crate::error::{Error, Result};
@@ -601,26 +601,37 @@ pub fn bake_mesh_sparse(
         let counts: Vec<u64> = band_values
             .par_chunks_mut(BRICK_SAMPLES)
             .zip(dense.par_iter())
-            .map_init(Vec::new, |stack, (values, d)| {
-                let lo = d.coords * BRICK;
-                let mut n = 0;
-                for (l, v) in values.iter_mut().enumerate() {
-                    let o = UVec3::new(
-                        l as u32 % BRICK,
-                        (l as u32 / BRICK) % BRICK,
-                        l as u32 / (BRICK * BRICK),
-                    );
-                    let s = lo + o;
-                    if s.cmpge(dims).any() || *v == 0.0 {
-                        continue;
+            .map_init(
+                || (Vec::new(), Vec::new(), Vec::new(), Vec::new()),
+                |(slots, points, ws, lanes), (values, d)| {
+                    let lo = d.coords * BRICK;
+                    slots.clear();
+                    points.clear();
+                    for (l, v) in values.iter().enumerate() {
+                        let o = UVec3::new(
+                            l as u32 % BRICK,
+                            (l as u32 / BRICK) % BRICK,
+                            l as u32 / (BRICK * BRICK),
+                        );
+                        let s = lo + o;
+                        if s.cmpge(dims).any() || *v == 0.0 {
+                            continue;
+                        }
+                        slots.push(l);
+                        points.push(spec.position(s.x, s.y, s.z));
                     }
-                    n += 1;
-                    if winding(sdf, method, spec.position(s.x, s.y, s.z), 0.0, stack) > 0.5 {
-                        *v = -*v;
+                    // Four neighbouring samples to a walk of the winding tree.
+                    ws.clear();
+                    ws.resize(points.len(), 0.0);
+                    windings(sdf, method, points, 0.0, ws, lanes);
+                    for (&l, &w) in slots.iter().zip(ws.iter()) {
+                        if w > 0.5 {
+                            values[l] = -values[l];
+                        }
                     }
-                }
-                n
-            })
+                    points.len() as u64
+                },
+            )
             .collect();
         evaluations += counts.iter().sum::<u64>();
         fix_padding(&mut band_values, &dense, dims);

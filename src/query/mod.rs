@@ -14,4 +14,4 @@ pub use bvh::MeshBvh;
 pub use closest_point_mesh::{MeshClosest, QueryScratch, QueryStats, closest_point_mesh_brute};
 pub use closest_point_triangle::{Feature, TriangleClosest, closest_point_triangle};
 pub use sign::{BatchSignPath, MeshSdf, PseudoNormals, SignMethod, SignOptions};
-pub use winding_number::{FastWinding, solid_angle, winding_number_exact};
+pub use winding_number::{FastWinding, WINDING_LANES, solid_angle, winding_number_exact};

@@ -17,7 +17,7 @@ use super::bvh::{MeshBvh, tree_over};
 use super::closest_point_mesh::{MeshClosest, QueryScratch};
 use super::closest_point_triangle::{Feature, closest_point_triangle};
 use super::packet::{LANES, PackedTri, PacketScratch, PointPacket};
-use super::winding_number::{CutPlan, FastWinding, winding_number_exact};
+use super::winding_number::{CutPlan, FastWinding, WINDING_LANES, winding_number_exact};
 use crate::aabb::Aabb;
 use crate::bake::caps::Caps;
 use crate::error::{Error, Result};
@@ -454,6 +454,36 @@ impl MeshSdf {
         self.fast().winding_number_for_side(p, margin, stack)
     }
 
+    /// [`MeshSdf::winding_number_for_side`] at four points in one walk of the tree
+    /// ([`FastWinding::winding_numbers_for_side`]: lane for lane the same values).
+    #[must_use]
+    pub fn winding_numbers_for_side(
+        &self,
+        ps: &[Vec3; WINDING_LANES],
+        margin: f64,
+        stack: &mut Vec<(u32, u8)>,
+    ) -> [f64; WINDING_LANES] {
+        self.fast().winding_numbers_for_side(ps, margin, stack)
+    }
+
+    /// [`MeshSdf::winding_number_for_side`] at every point of `ps` into `out` (the same
+    /// values), four neighbouring points to a walk of the tree: pass points in spatial order.
+    pub fn winding_numbers_for_side_into(
+        &self,
+        ps: &[Vec3],
+        margin: f64,
+        out: &mut [f64],
+        lanes: &mut Vec<(u32, u8)>,
+    ) {
+        assert_eq!(ps.len(), out.len(), "one value per point");
+        for (o, p) in out.chunks_mut(WINDING_LANES).zip(ps.chunks(WINDING_LANES)) {
+            // A short last chunk repeats its last point.
+            let group = std::array::from_fn(|l| p[l.min(p.len() - 1)]);
+            let w = self.winding_numbers_for_side(&group, margin, lanes);
+            o.copy_from_slice(&w[..o.len()]);
+        }
+    }
+
     /// Exact winding number at `p` (O(triangles)).
     #[must_use]
     pub fn winding_number_exact(&self, p: Vec3) -> f64 {
@@ -664,6 +694,23 @@ impl MeshSdf {
                     self.sign_by_propagation(points, &mut out, &mut stack);
                 } else if let Some(caps) = capped {
                     self.sign_capped_run(caps, points, &mut out, &mut stack);
+                } else if self.method == SignMethod::FastWinding && !want_w {
+                    // Four Morton neighbours to a walk of the winding tree.
+                    let (slots, ps): (Vec<usize>, Vec<Vec3>) = out
+                        .iter()
+                        .zip(closest.iter())
+                        .enumerate()
+                        .filter(|(_, (_, c))| c.is_some())
+                        .map(|(k, (o, _))| (k, points[o.0 as usize]))
+                        .unzip();
+                    let mut ws = vec![0.0; ps.len()];
+                    self.winding_numbers_for_side_into(&ps, 0.0, &mut ws, &mut Vec::new());
+                    for (&k, &w) in slots.iter().zip(&ws) {
+                        out[k].2 = w as f32;
+                        if w > 0.5 {
+                            out[k].1 = -out[k].1;
+                        }
+                    }
                 } else {
                     for (o, c) in out.iter_mut().zip(closest.iter()) {
                         let Some(mc) = c else { continue };

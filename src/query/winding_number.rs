@@ -48,6 +48,42 @@ fn solid_angle_half(q: DVec3, [a, b, c]: [DVec3; 3]) -> (f64, f64) {
     (den, det)
 }
 
+/// Adds triangle `t`'s half solid angle seen from each lane of `q` set in `open` to that
+/// lane's sum: [`solid_angle_half`] for all four lanes at once (the same operations lane by
+/// lane, laid out for the vectoriser), then the pushes.
+#[inline(always)]
+fn push_angles(
+    near: &mut [AngleSum; WINDING_LANES],
+    open: u8,
+    q: &[[f64; WINDING_LANES]; 3],
+    [a, b, c]: [DVec3; 3],
+) {
+    const L: usize = WINDING_LANES;
+    let mut den = [0.0; L];
+    let mut det = [0.0; L];
+    for l in 0..L {
+        let (qx, qy, qz) = (q[0][l], q[1][l], q[2][l]);
+        let (ax, ay, az) = (a.x - qx, a.y - qy, a.z - qz);
+        let (bx, by, bz) = (b.x - qx, b.y - qy, b.z - qz);
+        let (cx, cy, cz) = (c.x - qx, c.y - qy, c.z - qz);
+        // `DVec3::length`, `dot` and `cross` as glam computes them.
+        let la = (ax * ax + ay * ay + az * az).sqrt();
+        let lb = (bx * bx + by * by + bz * bz).sqrt();
+        let lc = (cx * cx + cy * cy + cz * cz).sqrt();
+        let (kx, ky, kz) = (by * cz - cy * bz, bz * cx - cz * bx, bx * cy - cx * by);
+        det[l] = ax * kx + ay * ky + az * kz;
+        let ab = ax * bx + ay * by + az * bz;
+        let bc = bx * cx + by * cy + bz * cz;
+        let ca = cx * ax + cy * ay + cz * az;
+        den[l] = la * lb * lc + ab * lc + bc * la + ca * lb;
+    }
+    for l in 0..L {
+        if open & (1 << l) != 0 {
+            near[l].push((den[l], det[l]));
+        }
+    }
+}
+
 /// Which half of the complex plane an argument lies in: 1 for `(0, pi]` (the negative real
 /// axis included), 0 for exactly 0 (the positive real axis, and 0 itself), -1 for `(-pi, 0)`.
 #[inline(always)]
@@ -216,6 +252,9 @@ pub const COARSE_BETA: f64 = 1.25;
 /// error (the test `coarse_estimates_stay_within_half_the_clearance` holds it under half).
 pub const COARSE_CLEAR: f64 = 0.3;
 
+/// Points per call of [`FastWinding::winding_numbers_for_side`].
+pub const WINDING_LANES: usize = 4;
+
 impl FastWinding {
     /// The tree of `bvh` with its long triangles cut into pieces, and per-node moments
     /// (computed in parallel, in f64).
@@ -370,6 +409,139 @@ impl FastWinding {
         self.winding_number(p, stack)
     }
 
+    /// [`FastWinding::winding_number_for_side`] at [`WINDING_LANES`] points at once: lane `l`
+    /// of the result is bit for bit `winding_number_for_side(ps[l], margin, ..)`. One walk of
+    /// the tree serves all four (each lane leaves it where the scalar walk would: its own
+    /// expansions and leaves, in the same order), so nearby points share the node loads and
+    /// the branches.
+    #[must_use]
+    pub fn winding_numbers_for_side(
+        &self,
+        ps: &[Vec3; WINDING_LANES],
+        margin: f64,
+        stack: &mut Vec<(u32, u8)>,
+    ) -> [f64; WINDING_LANES] {
+        let all = (1u8 << WINDING_LANES) - 1;
+        let mut w = [0.0; WINDING_LANES];
+        let mut rest = all;
+        if self.beta > COARSE_BETA {
+            w = self.sum_lanes(ps, all, COARSE_BETA * COARSE_BETA, stack);
+            rest = 0;
+            for (l, &v) in w.iter().enumerate() {
+                rest |= u8::from((v - 0.5).abs() <= COARSE_CLEAR + margin) << l;
+            }
+        }
+        if rest != 0 {
+            let full = self.sum_lanes(ps, rest, self.beta * self.beta, stack);
+            for l in 0..WINDING_LANES {
+                if rest & (1 << l) != 0 {
+                    w[l] = full[l];
+                }
+            }
+        }
+        w
+    }
+
+    /// [`FastWinding::sum`] for the lanes of `ps` set in `active` (the others come back 0).
+    fn sum_lanes(
+        &self,
+        ps: &[Vec3; WINDING_LANES],
+        active: u8,
+        beta2: f64,
+        stack: &mut Vec<(u32, u8)>,
+    ) -> [f64; WINDING_LANES] {
+        #[cfg(target_arch = "x86_64")]
+        if crate::query::packet::simd_level() != crate::query::packet::SimdLevel::Baseline {
+            // SAFETY: `simd_level` checked that the CPU has AVX2 and FMA (AVX-512 implies both).
+            return unsafe { self.sum_lanes_avx2(ps, active, beta2, stack) };
+        }
+        self.sum_lanes_impl(ps, active, beta2, stack)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn sum_lanes_avx2(
+        &self,
+        ps: &[Vec3; WINDING_LANES],
+        active: u8,
+        beta2: f64,
+        stack: &mut Vec<(u32, u8)>,
+    ) -> [f64; WINDING_LANES] {
+        self.sum_lanes_impl(ps, active, beta2, stack)
+    }
+
+    /// The walk of [`FastWinding::sum`] for several points: a node's far lanes take its
+    /// expansion, its near lanes go on to its children (or its triangles), each lane visiting
+    /// exactly the nodes its own walk would, in the same order, so every lane's sums are the
+    /// scalar walk's, operation for operation (Rust does not fuse multiply-adds, whatever the
+    /// target features).
+    #[inline(always)]
+    fn sum_lanes_impl(
+        &self,
+        ps: &[Vec3; WINDING_LANES],
+        active: u8,
+        beta2: f64,
+        stack: &mut Vec<(u32, u8)>,
+    ) -> [f64; WINDING_LANES] {
+        const L: usize = WINDING_LANES;
+        let q = ps.map(Vec3::as_dvec3);
+        let qs = [q.map(|v| v.x), q.map(|v| v.y), q.map(|v| v.z)];
+        let [qx, qy, qz] = qs;
+        let mut sum = [0.0; L];
+        let mut near = [AngleSum::default(); L];
+        stack.clear();
+        stack.push((0, active));
+        while let Some((n, mask)) = stack.pop() {
+            let f = &self.far[n as usize];
+            let c = f.center.as_dvec3();
+            let limit = beta2 * f64::from(f.radius2);
+            let mut r = [[0.0; L]; 3];
+            let mut d2 = [0.0; L];
+            let mut far = 0u8;
+            for l in 0..L {
+                // `DVec3::length_squared` of `c - q`, term by term.
+                let (x, y, z) = (c.x - qx[l], c.y - qy[l], c.z - qz[l]);
+                (r[0][l], r[1][l], r[2][l]) = (x, y, z);
+                d2[l] = x * x + y * y + z * z;
+                far |= u8::from(d2[l] > limit) << l;
+            }
+            far &= mask;
+            if far != 0 {
+                // Every lane's expansion, kept where it is far.
+                let e = self.expansions(&self.coefficients[n as usize], &r, &d2);
+                for l in 0..L {
+                    sum[l] += if far & (1 << l) != 0 { e[l] } else { 0.0 };
+                }
+            }
+            let open = mask & !far;
+            if open == 0 {
+                continue;
+            }
+            if f.right == LEAF {
+                let range = f.start as usize..f.end as usize;
+                if f.pieces == 0 {
+                    for &t in &self.tris[range] {
+                        push_angles(&mut near, open, &qs, t.map(Vec3::as_dvec3));
+                    }
+                } else {
+                    for &t in &self.pieces[range] {
+                        push_angles(&mut near, open, &qs, t);
+                    }
+                }
+            } else {
+                stack.push((f.right, open));
+                stack.push((n + 1, open));
+            }
+        }
+        let mut out = [0.0; WINDING_LANES];
+        for l in 0..WINDING_LANES {
+            if active & (1 << l) != 0 {
+                out[l] = sum[l] * INV_4PI + near[l].turns();
+            }
+        }
+        out
+    }
+
     /// The tree walk of [`FastWinding::winding_number`] with `beta^2 = beta2`.
     fn sum(&self, p: Vec3, beta2: f64, stack: &mut Vec<u32>) -> f64 {
         let q = p.as_dvec3();
@@ -402,6 +574,56 @@ impl FastWinding {
             }
         }
         sum * INV_4PI + near.turns()
+    }
+
+    /// [`FastWinding::expansion`] for every lane of `r = (x, y, z)` (lanes of coordinates),
+    /// in the same operations lane by lane (so each lane's value is the scalar one's, bit for
+    /// bit), one loop per term so that each is four lanes to a vector. A lane at the centre
+    /// gives infinity or NaN; the caller drops it.
+    #[inline(always)]
+    fn expansions(
+        &self,
+        m: &Coefficients,
+        r: &[[f64; WINDING_LANES]; 3],
+        d2: &[f64; WINDING_LANES],
+    ) -> [f64; WINDING_LANES] {
+        const L: usize = WINDING_LANES;
+        let f = |a: f32| f64::from(a);
+        let [x, y, z] = r;
+        let (n, q, v, c) = (m.n.map(f), m.q.map(f), m.v.map(f), m.c.map(f));
+        let mut inv2 = [0.0; L];
+        let mut inv3 = [0.0; L];
+        let mut w = [0.0; L];
+        for l in 0..L {
+            let inv = 1.0 / d2[l].sqrt();
+            inv2[l] = inv * inv;
+            inv3[l] = inv2[l] * inv;
+            w[l] = x[l] * n[0] + y[l] * n[1] + z[l] * n[2];
+        }
+        if self.order >= 1 {
+            let trace = q[0] + q[1] + q[2];
+            for l in 0..L {
+                let (x, y, z) = (x[l], y[l], z[l]);
+                let form =
+                    x * (x * q[0] + y * q[3] + z * q[4]) + y * (y * q[1] + z * q[5]) + z * z * q[2];
+                w[l] += trace - 3.0 * form * inv2[l];
+            }
+        }
+        if self.order >= 2 {
+            for l in 0..L {
+                let (x, y, z) = (x[l], y[l], z[l]);
+                let lin = x * v[0] + y * v[1] + z * v[2];
+                let cub = x * x * (x * c[0] + y * c[3] + z * c[4])
+                    + y * y * (y * c[1] + x * c[5] + z * c[6])
+                    + z * z * (z * c[2] + x * c[7] + y * c[8])
+                    + x * y * z * c[9];
+                w[l] += inv2[l] * (-1.5 * lin + 7.5 * cub * inv2[l]);
+            }
+        }
+        for l in 0..L {
+            w[l] *= inv3[l];
+        }
+        w
     }
 
     /// Taylor expansion of `sum_t integral_t F(x - q) . n_t dA` about the node centre, with
@@ -856,6 +1078,51 @@ mod tests {
                 "{q}: {} vs {whole}",
                 sum.turns()
             );
+        }
+    }
+
+    /// Lanes of nearby, far-apart, on-surface and coincident points against one scalar call
+    /// each, bit for bit, over a cut tree (the fine-topped cube) and an uncut open one (the
+    /// octahedron less a face), for both the coarse-first and the full path.
+    #[test]
+    fn lanes_are_the_scalar_winding_numbers_bit_for_bit() {
+        let open = {
+            let m = octahedron();
+            let tris = m.triangles()[1..].to_vec();
+            TriMesh::new(m.positions().to_vec(), tris).unwrap()
+        };
+        let mut rng = SplitMix64::new(0x05ee_d0f1_a4e5);
+        let mut r = || rng.next_f64() as f32;
+        for m in [cube_with_a_fine_top(), open] {
+            let bvh = MeshBvh::build(&m);
+            let fast = FastWinding::build(&bvh);
+            let (mut stack, mut lanes) = (Vec::new(), Vec::new());
+            let corner = m.positions()[m.triangles()[0][0] as usize];
+            let mut checked = 0;
+            for i in 0..3000 {
+                let base = Vec3::new(r(), r(), r()) * 3.0 - 1.0;
+                let spread = [0.0, 1e-3, 0.05, 2.0][i % 4];
+                let mut ps = [base; WINDING_LANES];
+                for p in &mut ps[1..] {
+                    *p += (Vec3::new(r(), r(), r()) - 0.5) * spread;
+                }
+                if i % 7 == 0 {
+                    // A mesh corner and a point on an edge among the lanes.
+                    let [a, b, _] =
+                        m.triangles()[i % m.num_triangles()].map(|v| m.positions()[v as usize]);
+                    ps[1] = corner;
+                    ps[2] = a.lerp(b, 0.5);
+                }
+                for margin in [0.0, 0.1] {
+                    let got = fast.winding_numbers_for_side(&ps, margin, &mut lanes);
+                    for (p, g) in ps.iter().zip(got) {
+                        let want = fast.winding_number_for_side(*p, margin, &mut stack);
+                        assert_eq!(g.to_bits(), want.to_bits(), "{p}: {g} against {want}");
+                        checked += 1;
+                    }
+                }
+            }
+            assert_eq!(checked, 3000 * 2 * WINDING_LANES);
         }
     }
 
