@@ -14,7 +14,9 @@
 //!    bricks within four bricks of the band (renderers' shadow and occlusion samples land there),
 //!    and farther out the exact distance at the centre of the group of 4x4x4 bricks less the
 //!    distance between the centres (a lower bound by the 1-Lipschitz property); never below what
-//!    activation guarantees (the band plus the radius of the ball inscribed in the region).
+//!    activation guarantees (the band plus the radius of the ball inscribed in the region). The
+//!    centres' distances are packet queries too, sixteen neighbouring centres to a traversal
+//!    (scalar queries were a tenth of armadillo's band at 1024).
 //! 4. **Signs.** Closed meshes: regions of free space, as in the dense bake, but over bricks:
 //!    empty bricks join their empty neighbours and every dense-brick region touching them (the
 //!    edge from a band sample to an empty brick's sample is always free, since the latter is at
@@ -44,7 +46,7 @@ use super::sign::{
     CapRegion, caps_bound_fine, caps_bound_over, carry_from_farthest, fine_index, mostly_near_caps,
 };
 use super::sign::{find, union, winding, windings};
-use super::unsigned::{UnsignedScratch, unsigned_box};
+use super::unsigned::{UnsignedScratch, unsigned_at, unsigned_box};
 use crate::aabb::Aabb;
 use crate::error::{Error, Result};
 use crate::grid::GridSpec;
@@ -53,7 +55,7 @@ use crate::grid::sparse::{
 };
 use crate::query::bvh::BOUND_SLACK;
 use crate::query::closest_point_triangle::closest_point_triangle;
-use crate::query::{MeshSdf, QueryScratch, SignMethod};
+use crate::query::{MeshSdf, SignMethod};
 
 /// What a sparse bake did.
 #[derive(Clone, Copy, Debug, serde::Serialize)]
@@ -301,12 +303,8 @@ pub fn bake_mesh_sparse(
         let hi = region_box(((gc + UVec3::ONE) * GROUP).min(bdims) - UVec3::ONE);
         lo.union(&hi).center()
     };
-    let group_d: Vec<f32> = (0..ngroups)
-        .into_par_iter()
-        .map_init(QueryScratch::default, |scratch, g| {
-            sdf.closest_point(group_center(g), scratch).distance()
-        })
-        .collect();
+    let centres: Vec<Vec3> = (0..ngroups).into_par_iter().map(group_center).collect();
+    let group_d = unsigned_at(sdf, &centres);
     // Centre bounds: exact for empty bricks within NEAR bricks of a dense one (where renderers'
     // shadow and occlusion samples land), from the group's exact distance farther out; never
     // below what activation guarantees (no triangle within band + half diagonal of the centre).
@@ -325,9 +323,20 @@ pub fn bake_mesh_sparse(
             }
         }
     }
+    // The near empty bricks' exact centre distances, in brick order (neighbours along x share
+    // packets).
+    let near_ids: Vec<u32> = (0..nb as u32)
+        .filter(|&b| near[b as usize] && slot_of[b as usize] == u32::MAX)
+        .collect();
+    let near_centres: Vec<Vec3> = near_ids
+        .par_iter()
+        .map(|&b| region_box(bcoords(b as usize)).center())
+        .collect();
+    let near_d = unsigned_at(sdf, &near_centres);
+    drop(near_centres);
     let empty_bound: Vec<f32> = (0..nb)
         .into_par_iter()
-        .map_init(QueryScratch::default, |scratch, b| {
+        .map(|b| {
             if slot_of[b] != u32::MAX {
                 return 0.0;
             }
@@ -340,7 +349,9 @@ pub fn bake_mesh_sparse(
             // Shrunk by 2^-16 so that f32 rounding of `bound - |p - centre|` never lifts a
             // sample's bound above its exact distance.
             let exact = if near[b] {
-                sdf.closest_point(centre, scratch).distance()
+                near_d[near_ids
+                    .binary_search(&(b as u32))
+                    .expect("a near empty brick")]
             } else {
                 let gc = c / GROUP;
                 let g = gc.x as usize
@@ -377,55 +388,69 @@ pub fn bake_mesh_sparse(
             }
         };
         let local_slot = |o: UVec3| (o.x + BRICK * (o.y + BRICK * o.z)) as usize;
-        for b in 0..nb {
-            let c = bcoords(b);
-            for axis in 0..3 {
-                let mut nc = c;
-                nc[axis] += 1;
-                if nc[axis] >= bdims[axis] {
-                    continue;
-                }
-                let nbi = bidx(nc);
-                match (slot_of[b], slot_of[nbi]) {
-                    (u32::MAX, u32::MAX) => union(&mut parent, b as u32, nbi as u32),
-                    (sa, sb) => {
-                        // Walk the shared face: sample at local index BRICK-1 in `b`, 0 in `nbi`.
-                        let lo_b = c * BRICK;
-                        let size_b = (((c + UVec3::ONE) * BRICK).min(dims)) - lo_b;
-                        let size_n = (((nc + UVec3::ONE) * BRICK).min(dims)) - nc * BRICK;
-                        let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
-                        for iv in 0..size_b[v].min(size_n[v]) {
-                            for iu in 0..size_b[u].min(size_n[u]) {
-                                let mut oa = UVec3::ZERO;
-                                oa[axis] = BRICK - 1;
-                                oa[u] = iu;
-                                oa[v] = iv;
-                                let mut ob = oa;
-                                ob[axis] = 0;
-                                let (va, vb) = (
-                                    if sa == u32::MAX {
-                                        f32::INFINITY
-                                    } else {
-                                        band_values[sa as usize * BRICK_SAMPLES + local_slot(oa)]
-                                    },
-                                    if sb == u32::MAX {
-                                        f32::INFINITY
-                                    } else {
-                                        band_values[sb as usize * BRICK_SAMPLES + local_slot(ob)]
-                                    },
-                                );
-                                if free(va, vb)
-                                    && let (Some(na), Some(nb2)) =
-                                        (node(b, local_slot(oa)), node(nbi, local_slot(ob)))
-                                {
-                                    union(&mut parent, na, nb2);
+        // The joins, found in parallel brick by brick (a face's samples mostly join the same
+        // two labels: each run of equal pairs is kept once), then made in order. The smaller
+        // root wins every union, so the partition and its roots do not depend on the order.
+        const CHUNK: usize = 4096;
+        let joins: Vec<Vec<(u32, u32)>> = (0..nb.div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|chunk| {
+                let mut out: Vec<(u32, u32)> = Vec::new();
+                for b in chunk * CHUNK..((chunk + 1) * CHUNK).min(nb) {
+                    let c = bcoords(b);
+                    for axis in 0..3 {
+                        let mut nc = c;
+                        nc[axis] += 1;
+                        if nc[axis] >= bdims[axis] {
+                            continue;
+                        }
+                        let nbi = bidx(nc);
+                        match (slot_of[b], slot_of[nbi]) {
+                            (u32::MAX, u32::MAX) => out.push((b as u32, nbi as u32)),
+                            (sa, sb) => {
+                                // Walk the shared face: sample at local index BRICK-1 in `b`,
+                                // 0 in `nbi`.
+                                let lo_b = c * BRICK;
+                                let size_b = (((c + UVec3::ONE) * BRICK).min(dims)) - lo_b;
+                                let size_n = (((nc + UVec3::ONE) * BRICK).min(dims)) - nc * BRICK;
+                                let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
+                                let face_start = out.len();
+                                for iv in 0..size_b[v].min(size_n[v]) {
+                                    for iu in 0..size_b[u].min(size_n[u]) {
+                                        let mut oa = UVec3::ZERO;
+                                        oa[axis] = BRICK - 1;
+                                        oa[u] = iu;
+                                        oa[v] = iv;
+                                        let mut ob = oa;
+                                        ob[axis] = 0;
+                                        let value = |s: u32, o: UVec3| {
+                                            if s == u32::MAX {
+                                                f32::INFINITY
+                                            } else {
+                                                band_values
+                                                    [s as usize * BRICK_SAMPLES + local_slot(o)]
+                                            }
+                                        };
+                                        if free(value(sa, oa), value(sb, ob))
+                                            && let (Some(na), Some(nb2)) =
+                                                (node(b, local_slot(oa)), node(nbi, local_slot(ob)))
+                                            && out[face_start..].last() != Some(&(na, nb2))
+                                        {
+                                            out.push((na, nb2));
+                                        }
+                                    }
                                 }
                             }
                         }
                     }
                 }
-            }
+                out
+            })
+            .collect();
+        for &(a, b) in joins.iter().flatten() {
+            union(&mut parent, a, b);
         }
+        drop(joins);
         // Flatten: every node's root, read-only from here on.
         let root_of: Vec<u32> = (0..total).map(|n| find(&mut parent, n)).collect();
         // One representative per root: an empty brick with the largest bound, else the label
@@ -457,7 +482,13 @@ pub fn bake_mesh_sparse(
                 }
             }
         }
-        let roots: Vec<u32> = (0..total).filter(|&n| root_of[n as usize] == n).collect();
+        // A dense brick's own node stands for nothing (its samples use their labels' nodes):
+        // not a region. Counted as one it cost a winding number per dense brick (0.5 s of
+        // armadillo's band at 1024).
+        let roots: Vec<u32> = (0..total)
+            .filter(|&n| root_of[n as usize] == n)
+            .filter(|&n| n as usize >= nb || slot_of[n as usize] == u32::MAX)
+            .collect();
         // Regions that reach empty space: a winding number at their far representative, which
         // for a closed mesh is an integer (rounded: the fast estimate is far better than 1/2).
         let open_space: Vec<u32> = roots

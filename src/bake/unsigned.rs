@@ -94,3 +94,45 @@ pub fn unsigned_box(
         k += PACKET.z;
     }
 }
+
+/// Exact unsigned distances at scattered `points` (brick or group centres), sixteen
+/// consecutive points to a packet query seeded with the previous packet's triangles, chunks
+/// of packets in parallel: the same minimum over all triangles as [`unsigned_box`] computes
+/// for grid samples, whatever the grouping. Consecutive points should be near each other.
+#[must_use]
+pub fn unsigned_at(sdf: &MeshSdf, points: &[Vec3]) -> Vec<f32> {
+    use rayon::prelude::*;
+    const CHUNK: usize = 64 * LANES;
+    let bvh = sdf.bvh();
+    let packed = sdf.packed();
+    let mut out = vec![0.0f32; points.len()];
+    out.par_chunks_mut(CHUNK)
+        .zip(points.par_chunks(CHUNK))
+        .for_each_init(UnsignedScratch::default, |scratch, (out, points)| {
+            scratch.seeds.clear();
+            for (o, p) in out.chunks_mut(LANES).zip(points.chunks(LANES)) {
+                // A short last packet repeats its last point.
+                let pts: [Vec3; LANES] = std::array::from_fn(|l| p[l.min(p.len() - 1)]);
+                let r = bvh.closest_packet_any_tie(
+                    packed,
+                    &PointPacket::from_points(&pts),
+                    &scratch.seeds,
+                    &mut scratch.packet,
+                );
+                scratch.seeds.clear();
+                for (l, o) in o.iter_mut().enumerate() {
+                    let (d2, t) = (r.distance_squared[l], r.tree_triangle[l]);
+                    if t == u32::MAX {
+                        // Beyond f32 squares (see `unsigned_box`).
+                        *o = bvh.closest_point_far(pts[l]).distance_from(pts[l]);
+                        continue;
+                    }
+                    if !scratch.seeds.contains(&t) {
+                        scratch.seeds.push(t);
+                    }
+                    *o = d2.sqrt();
+                }
+            }
+        });
+    out
+}
