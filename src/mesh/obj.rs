@@ -34,7 +34,7 @@ pub fn parse_obj(bytes: &[u8]) -> Result<(TriMesh, LoadReport)> {
         format: "obj".into(),
         ..LoadReport::default()
     };
-    let (points, lines) = count_point_and_line_elements(&text);
+    let (geometry, points, lines) = geometry_and_counts(&text);
     report.skipped_primitives = points + lines;
     if points + lines > 0 {
         report.notes.push(format!(
@@ -49,7 +49,6 @@ pub fn parse_obj(bytes: &[u8]) -> Result<(TriMesh, LoadReport)> {
         ignore_lines: true,
     };
     // Geometry only: every material library is reported as empty, so none is opened.
-    let geometry = geometry_only(&text);
     let (models, _materials) =
         tobj::load_obj_buf(&mut Cursor::new(geometry.as_bytes()), &options, |_| {
             Ok((Vec::new(), Default::default()))
@@ -108,18 +107,57 @@ pub fn parse_obj(bytes: &[u8]) -> Result<(TriMesh, LoadReport)> {
 /// keeps only the position index of each corner (`7/3/2` becomes `7`).
 #[must_use]
 pub fn geometry_only(text: &str) -> String {
+    geometry_and_counts(text).0
+}
+
+/// Texts longer than this are prepared in halves side by side.
+const SPLIT_ABOVE: usize = 1 << 20;
+
+/// [`geometry_only`] and the counts of `p` and `l` element lines (which tobj drops silently
+/// when told to ignore them), in one pass over the text, its halves side by side (split after
+/// a newline, so both see whole lines).
+fn geometry_and_counts(text: &str) -> (String, usize, usize) {
+    geometry_and_counts_above(text, SPLIT_ABOVE)
+}
+
+/// [`geometry_and_counts`] splitting texts longer than `split_above`.
+fn geometry_and_counts_above(text: &str, split_above: usize) -> (String, usize, usize) {
+    // Bytes, not `str` slicing: the middle need not be a character boundary (a newline is).
+    // Both halves non-empty: a newline only at the very end splits nothing.
+    let mid = text.len() / 2;
+    if text.len() > split_above
+        && let Some(nl) = text.as_bytes()[mid..].iter().position(|&b| b == b'\n')
+        && mid + nl + 1 < text.len()
+    {
+        let (a, b) = text.split_at(mid + nl + 1);
+        let ((mut ga, pa, la), (gb, pb, lb)) = rayon::join(
+            || geometry_and_counts_above(a, split_above),
+            || geometry_and_counts_above(b, split_above),
+        );
+        ga.push_str(&gb);
+        return (ga, pa + pb, la + lb);
+    }
     let mut out = String::with_capacity(text.len());
+    let (mut points, mut lines) = (0, 0);
     for line in text.lines() {
+        let t = line.trim_start();
+        if t.starts_with("p ") || t.starts_with("p\t") {
+            points += 1;
+        } else if t.starts_with("l ") || t.starts_with("l\t") {
+            lines += 1;
+        }
         let mut words = line.split_whitespace();
         match words.next() {
             Some("vt" | "vn" | "vp") => {}
             Some("v") => {
-                let rest: Vec<&str> = words.collect();
-                out.push('v');
                 // x y z, or x y z w; x y z r g b loses its colour; anything else is left for
                 // tobj to refuse.
-                let keep = if rest.len() == 6 { 3 } else { rest.len() };
-                for w in &rest[..keep] {
+                let keep = match words.clone().count() {
+                    6 => 3,
+                    n => n,
+                };
+                out.push('v');
+                for w in words.take(keep) {
                     out.push(' ');
                     out.push_str(w);
                 }
@@ -139,22 +177,7 @@ pub fn geometry_only(text: &str) -> String {
         }
         out.push('\n');
     }
-    out
-}
-
-/// Counts `p` and `l` element lines, which tobj drops silently when told to ignore them.
-fn count_point_and_line_elements(text: &str) -> (usize, usize) {
-    let mut points = 0;
-    let mut lines = 0;
-    for line in text.lines() {
-        let t = line.trim_start();
-        if t.starts_with("p ") || t.starts_with("p\t") {
-            points += 1;
-        } else if t.starts_with("l ") || t.starts_with("l\t") {
-            lines += 1;
-        }
-    }
-    (points, lines)
+    (out, points, lines)
 }
 
 /// Turns a tobj error (which carries no line number) into a message that points at the line,
@@ -312,6 +335,37 @@ fn fan(face: &[u32], out: &mut Vec<[u32; 3]>) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The text prepared in halves (down to pieces of a few lines) is the text prepared whole:
+    /// every split falls after a newline, whatever character sits at the middle.
+    #[test]
+    fn halves_prepare_as_the_whole_text() {
+        let mut text = String::new();
+        for i in 0..200 {
+            text.push_str(&format!(
+                "v {i} 0.5 -1 0.1 0.2 0.3\r\nvt 0.1 0.2\n# caf\u{e9} \u{1F600}\n"
+            ));
+            text.push_str(&format!(
+                "vn 0 0 1\nf {}/1/1 {}//2 {}\np 1\nl 1 2\n",
+                i + 1,
+                i + 2,
+                i + 3
+            ));
+        }
+        text.push_str("f 1 2 3\n");
+        // A long last line: the only newline after its text's middle ends the text.
+        text.push_str(&"# long".repeat(400));
+        text.push('\n');
+        let whole = geometry_and_counts_above(&text, usize::MAX);
+        assert_eq!((whole.1, whole.2), (200, 200));
+        for split in [16, 61, 100, 1000] {
+            assert_eq!(
+                geometry_and_counts_above(&text, split),
+                whole,
+                "split above {split}"
+            );
+        }
+    }
 
     #[test]
     fn groups_are_flattened_with_offsets() {
