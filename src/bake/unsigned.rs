@@ -1,5 +1,5 @@
 //! Exact unsigned distance at every sample of a box of grid samples, by 16-lane packet queries
-//! (4 x 2 x 2 samples each) seeded with the previous packet's closest triangles.
+//! (2 x 4 x 2 samples each) seeded with the previous packet's closest triangles.
 //!
 //! Seeds only tighten the initial bound: each sample's value is the smaller of the exact
 //! distances to the seed triangles and to anything strictly closer that the search finds, i.e.
@@ -12,8 +12,11 @@ use crate::grid::GridSpec;
 use crate::query::MeshSdf;
 use crate::query::packet::{LANES, PacketScratch, PointPacket};
 
-/// Packet footprint in samples along x, y, z.
-pub const PACKET: UVec3 = UVec3::new(4, 2, 2);
+/// Packet footprint in samples along x, y, z. Two along x, the direction packets follow one
+/// another in, puts each packet's seeds (the previous packet's triangles) two samples away
+/// instead of four: 6% to 8% faster distance passes at 128^3 than 4 x 2 x 2 (armadillo, the
+/// bunny, the engine; beetle even), the same values.
+pub const PACKET: UVec3 = UVec3::new(2, 4, 2);
 
 /// Reusable per-thread state.
 #[derive(Default)]

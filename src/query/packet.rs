@@ -1,4 +1,4 @@
-//! Closest-point queries for packets of sixteen nearby points (a 4x2x2 block of grid samples):
+//! Closest-point queries for packets of sixteen nearby points (a 2x4x2 block of grid samples):
 //! one traversal of the [`MeshBvh`] serves all sixteen, and every bound and triangle test runs
 //! on sixteen lanes at once (plain arrays that the compiler vectorises).
 //!
