@@ -44,7 +44,7 @@ use super::caps::Caps;
 use crate::grid::GridSpec;
 use crate::query::closest_point_triangle::closest_point_triangle;
 use crate::query::winding_number::COARSE_CLEAR;
-use crate::query::{MeshSdf, SignMethod};
+use crate::query::{MeshSdf, SignMethod, WINDING_LANES};
 
 /// How a grid was signed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -793,6 +793,75 @@ impl CapRegion {
     }
 }
 
+/// Samples whose side a capped path leaves to a winding number, queued so that four at a time
+/// share a walk of a tree: the mesh's ([`CapRegion::Direct`]) or the caps' about `k - 1/2`.
+/// [`CapEvals::flush`] decides each exactly as [`CapRegion::inside`] would.
+#[derive(Default)]
+pub(crate) struct CapEvals {
+    direct: Vec<(usize, Vec3)>,
+    caps: Vec<(usize, Vec3, i64)>,
+    points: Vec<Vec3>,
+    values: Vec<f64>,
+    lanes: Vec<(u32, u8)>,
+}
+
+impl CapEvals {
+    /// [`CapRegion::inside`] where no winding number is needed (`Some`); else the sample is
+    /// queued under `slot` and `None` returned.
+    pub(crate) fn inside_or_queue(
+        &mut self,
+        region: CapRegion,
+        bound: f64,
+        p: Vec3,
+        slot: usize,
+    ) -> Option<bool> {
+        match region {
+            CapRegion::K(k) if bound < CAP_BOUND => Some(k >= 1),
+            CapRegion::K(k) => {
+                self.caps.push((slot, p, k));
+                None
+            }
+            CapRegion::Direct => {
+                self.direct.push((slot, p));
+                None
+            }
+        }
+    }
+
+    /// Decides the queued samples (`decide(slot, inside)` for each, queue order within each
+    /// kind), empties the queue and returns how many winding numbers it evaluated.
+    pub(crate) fn flush(
+        &mut self,
+        sdf: &MeshSdf,
+        caps: &Caps,
+        mut decide: impl FnMut(usize, bool),
+    ) -> u64 {
+        let n = (self.direct.len() + self.caps.len()) as u64;
+        self.points.clear();
+        self.points.extend(self.direct.iter().map(|d| d.1));
+        self.values.clear();
+        self.values.resize(self.points.len(), 0.0);
+        sdf.winding_numbers_for_side_into(&self.points, 0.0, &mut self.values, &mut self.lanes);
+        for (&(slot, _), &w) in self.direct.iter().zip(&self.values) {
+            decide(slot, w > 0.5);
+        }
+        for group in self.caps.chunks(WINDING_LANES) {
+            // A short last group repeats its last sample.
+            let at = |l: usize| group[l.min(group.len() - 1)];
+            let ps = std::array::from_fn(|l| at(l).1);
+            // w = k - w_caps is compared with 0.5 +- CAP_MARGIN: w_caps with k - 0.5.
+            let levels = std::array::from_fn(|l| at(l).2 as f64 - 0.5);
+            let wc = caps.winding_numbers_about(&ps, &levels, CAP_MARGIN, &mut self.lanes);
+            for (&(slot, _, k), w) in group.iter().zip(wc) {
+                decide(slot, k as f64 - w > 0.5);
+            }
+        }
+        self.direct.clear();
+        self.caps.clear();
+        n
+    }
+}
+
 /// Directions of the rays that count mesh plus caps ([`CapRegion::at`], and the anchors of
 /// capped batch queries): off every axis and diagonal, so that rays along grid rows and mesh
 /// edges are rare. The two are opposite: a crossing of either is exact unless it passes
@@ -1123,11 +1192,10 @@ fn sign_capped(
     values
         .par_chunks_mut(nx)
         .enumerate()
-        .for_each_init(Vec::new, |stack, (r, row)| {
+        .for_each_init(CapEvals::default, |queue, (r, row)| {
             let (j, k) = ((r % ny) as u32, (r / ny) as u32);
             let brick_row = (j / CAP_BRICK + bd.y * (k / CAP_BRICK)) * bd.x;
             let inner = glam::UVec3::new(0, j % CAP_BRICK, k % CAP_BRICK);
-            let mut e = 0u64;
             regions.for_each_run(r, nx, |range, region| {
                 let st = status[region as usize];
                 for i in range {
@@ -1142,9 +1210,15 @@ fn sign_capped(
                             f[fine_index(inner + glam::UVec3::new(i as u32 % CAP_BRICK, 0, 0))]
                         }
                     };
-                    if st.inside(sdf, caps, bound, p, stack, &mut e) {
+                    if queue.inside_or_queue(st, bound, p, i) == Some(true) {
                         row[i] = -row[i];
                     }
+                }
+            });
+            // The row's samples left to winding numbers, four neighbours to a walk.
+            let e = queue.flush(sdf, caps, |i, inside| {
+                if inside {
+                    row[i] = -row[i];
                 }
             });
             evals.fetch_add(e, Ordering::Relaxed);

@@ -43,7 +43,8 @@ use rayon::prelude::*;
 use super::Progress;
 use super::caps::Caps;
 use super::sign::{
-    CapRegion, caps_bound_fine, caps_bound_over, carry_from_farthest, fine_index, mostly_near_caps,
+    CapEvals, CapRegion, caps_bound_fine, caps_bound_over, carry_from_farthest, fine_index,
+    mostly_near_caps,
 };
 use super::sign::{find, union, winding, windings};
 use super::unsigned::{UnsignedScratch, unsigned_at, unsigned_box};
@@ -221,17 +222,23 @@ pub fn bake_mesh_sparse(
             spec.position(s.x, s.y, s.z)
         };
         let ncorner = (cd.x * cd.y * cd.z) as usize;
-        let w: Vec<f64> = (0..ncorner)
-            .into_par_iter()
-            .map_init(Vec::new, |stack, n| {
-                let c = UVec3::new(
-                    n as u32 % cd.x,
-                    (n as u32 / cd.x) % cd.y,
-                    n as u32 / (cd.x * cd.y),
-                );
-                winding(sdf, method, corner_pos(c), CORNER_MARGIN, stack)
-            })
-            .collect();
+        // In x-runs of 64 corners, four to a walk of the winding tree.
+        const RUN: usize = 64;
+        let mut w = vec![0.0f64; ncorner];
+        w.par_chunks_mut(RUN).enumerate().for_each_init(
+            || (Vec::new(), Vec::new()),
+            |(ps, lanes), (r, out)| {
+                ps.clear();
+                ps.extend((r * RUN..r * RUN + out.len()).map(|n| {
+                    corner_pos(UVec3::new(
+                        n as u32 % cd.x,
+                        (n as u32 / cd.x) % cd.y,
+                        n as u32 / (cd.x * cd.y),
+                    ))
+                }));
+                windings(sdf, method, ps, CORNER_MARGIN, out, lanes);
+            },
+        );
         evaluations += ncorner as u64;
         corner_inside = vec![false; nb];
         for b in 0..nb {
@@ -810,86 +817,95 @@ fn sign_band_capped(
     let counts: Vec<u64> = band_values
         .par_chunks_mut(BRICK_SAMPLES)
         .zip(dense.par_iter().zip(bins.par_iter().zip(bounds.par_iter())))
-        .map_init(Vec::new, |stack, (values, (d, (bin, &bound)))| {
-            let lo = d.coords * BRICK;
-            let size = (((d.coords + UVec3::ONE) * BRICK).min(dims)) - lo;
-            let slot_pos = |l: usize| {
-                let o = UVec3::new(
-                    l as u32 % BRICK,
-                    (l as u32 / BRICK) % BRICK,
-                    l as u32 / (BRICK * BRICK),
-                );
-                (o, lo + o)
-            };
-            // Distance to mesh or caps, clamped at `reach` (clamping keeps free edges free).
-            let mut u = [0.0f32; BRICK_SAMPLES];
-            for (l, x) in u.iter_mut().enumerate() {
-                let (o, s) = slot_pos(l);
-                if o.cmpge(size).any() {
-                    continue;
-                }
-                let mut v = values[l].min(reach);
-                if !bin.is_empty() {
-                    let p = spec.position(s.x, s.y, s.z);
-                    for &t in bin {
-                        let [a, b, c] = cap_tris[t as usize];
-                        v = v.min(closest_point_triangle(p, a, b, c).distance_squared.sqrt());
-                    }
-                }
-                *x = v;
-            }
-            let (labels, best) = local_labels(&u, size, free);
-            let mut n = 0u64;
-            let rep = |slot: u16| {
-                let (_, s) = slot_pos(slot as usize);
-                spec.position(s.x, s.y, s.z)
-            };
-            // One winding number of mesh plus caps per brick, at the region farthest from
-            // both; the other regions' integers differ from it by the signed crossings of mesh
-            // and caps on the segment between the representatives (mesh plus caps is closed:
-            // exact, with both ends clear of the surface).
-            let group: Vec<(f32, Vec3)> =
-                best.iter().map(|&(slot, far)| (far, rep(slot))).collect();
-            let eval = |p: Vec3, far: f32, stack: &mut Vec<u32>| match CapRegion::at(
-                sdf, caps, p, far, stack,
-            ) {
-                CapRegion::K(k) => Some(k),
-                CapRegion::Direct => None,
-            };
-            let cross = |a: Vec3, b: Vec3, stack: &mut Vec<u32>| {
-                sdf.segment_winding_change(a, b, stack) + caps.segment_winding_change(a, b, stack)
-            };
-            let (k, evaluated) = carry_from_farthest(&group, 1e-3 * h, eval, cross, stack);
-            n += u64::from(evaluated);
-            let regions: Vec<CapRegion> = group
-                .iter()
-                .zip(k)
-                .map(|(&(far, p), k)| match k {
-                    Some(k) => CapRegion::K(k),
-                    None => {
-                        n += u64::from(far > 0.0);
-                        CapRegion::at(sdf, caps, p, far, stack)
-                    }
-                })
-                .collect();
-            let fine = caps_bound_fine(caps, spec, lo, size, bound);
-            for (l, v) in values.iter_mut().enumerate() {
-                let (o, s) = slot_pos(l);
-                if o.cmpge(size).any() || *v == 0.0 {
-                    continue;
-                }
-                let region = match labels[l] {
-                    u16::MAX => CapRegion::Direct,
-                    lab => regions[lab as usize],
+        .map_init(
+            || (Vec::new(), CapEvals::default()),
+            |(stack, queue), (values, (d, (bin, &bound)))| {
+                let lo = d.coords * BRICK;
+                let size = (((d.coords + UVec3::ONE) * BRICK).min(dims)) - lo;
+                let slot_pos = |l: usize| {
+                    let o = UVec3::new(
+                        l as u32 % BRICK,
+                        (l as u32 / BRICK) % BRICK,
+                        l as u32 / (BRICK * BRICK),
+                    );
+                    (o, lo + o)
                 };
-                let p = spec.position(s.x, s.y, s.z);
-                let inside = region.inside(sdf, caps, fine[fine_index(o)], p, stack, &mut n);
-                if inside {
-                    *v = -*v;
+                // Distance to mesh or caps, clamped at `reach` (clamping keeps free edges free).
+                let mut u = [0.0f32; BRICK_SAMPLES];
+                for (l, x) in u.iter_mut().enumerate() {
+                    let (o, s) = slot_pos(l);
+                    if o.cmpge(size).any() {
+                        continue;
+                    }
+                    let mut v = values[l].min(reach);
+                    if !bin.is_empty() {
+                        let p = spec.position(s.x, s.y, s.z);
+                        for &t in bin {
+                            let [a, b, c] = cap_tris[t as usize];
+                            v = v.min(closest_point_triangle(p, a, b, c).distance_squared.sqrt());
+                        }
+                    }
+                    *x = v;
                 }
-            }
-            n
-        })
+                let (labels, best) = local_labels(&u, size, free);
+                let mut n = 0u64;
+                let rep = |slot: u16| {
+                    let (_, s) = slot_pos(slot as usize);
+                    spec.position(s.x, s.y, s.z)
+                };
+                // One winding number of mesh plus caps per brick, at the region farthest from
+                // both; the other regions' integers differ from it by the signed crossings of mesh
+                // and caps on the segment between the representatives (mesh plus caps is closed:
+                // exact, with both ends clear of the surface).
+                let group: Vec<(f32, Vec3)> =
+                    best.iter().map(|&(slot, far)| (far, rep(slot))).collect();
+                let eval = |p: Vec3, far: f32, stack: &mut Vec<u32>| match CapRegion::at(
+                    sdf, caps, p, far, stack,
+                ) {
+                    CapRegion::K(k) => Some(k),
+                    CapRegion::Direct => None,
+                };
+                let cross = |a: Vec3, b: Vec3, stack: &mut Vec<u32>| {
+                    sdf.segment_winding_change(a, b, stack)
+                        + caps.segment_winding_change(a, b, stack)
+                };
+                let (k, evaluated) = carry_from_farthest(&group, 1e-3 * h, eval, cross, stack);
+                n += u64::from(evaluated);
+                let regions: Vec<CapRegion> = group
+                    .iter()
+                    .zip(k)
+                    .map(|(&(far, p), k)| match k {
+                        Some(k) => CapRegion::K(k),
+                        None => {
+                            n += u64::from(far > 0.0);
+                            CapRegion::at(sdf, caps, p, far, stack)
+                        }
+                    })
+                    .collect();
+                let fine = caps_bound_fine(caps, spec, lo, size, bound);
+                for (l, v) in values.iter_mut().enumerate() {
+                    let (o, s) = slot_pos(l);
+                    if o.cmpge(size).any() || *v == 0.0 {
+                        continue;
+                    }
+                    let region = match labels[l] {
+                        u16::MAX => CapRegion::Direct,
+                        lab => regions[lab as usize],
+                    };
+                    let p = spec.position(s.x, s.y, s.z);
+                    if queue.inside_or_queue(region, fine[fine_index(o)], p, l) == Some(true) {
+                        *v = -*v;
+                    }
+                }
+                // The brick's samples left to winding numbers, four neighbours to a walk.
+                n += queue.flush(sdf, caps, |l, inside| {
+                    if inside {
+                        values[l] = -values[l];
+                    }
+                });
+                n
+            },
+        )
         .collect();
     Some(counts.iter().sum())
 }

@@ -421,14 +421,28 @@ impl FastWinding {
         margin: f64,
         stack: &mut Vec<(u32, u8)>,
     ) -> [f64; WINDING_LANES] {
+        self.winding_numbers_about(ps, &[0.5; WINDING_LANES], margin, stack)
+    }
+
+    /// [`FastWinding::winding_number_about`] at [`WINDING_LANES`] points at once, each about
+    /// its own level: lane `l` is bit for bit `winding_number_about(ps[l], levels[l], margin,
+    /// ..)` (one walk for all four, as [`FastWinding::winding_numbers_for_side`]).
+    #[must_use]
+    pub fn winding_numbers_about(
+        &self,
+        ps: &[Vec3; WINDING_LANES],
+        levels: &[f64; WINDING_LANES],
+        margin: f64,
+        stack: &mut Vec<(u32, u8)>,
+    ) -> [f64; WINDING_LANES] {
         let all = (1u8 << WINDING_LANES) - 1;
         let mut w = [0.0; WINDING_LANES];
         let mut rest = all;
         if self.beta > COARSE_BETA {
             w = self.sum_lanes(ps, all, COARSE_BETA * COARSE_BETA, stack);
             rest = 0;
-            for (l, &v) in w.iter().enumerate() {
-                rest |= u8::from((v - 0.5).abs() <= COARSE_CLEAR + margin) << l;
+            for (l, (&v, &level)) in w.iter().zip(levels).enumerate() {
+                rest |= u8::from((v - level).abs() <= COARSE_CLEAR + margin) << l;
             }
         }
         if rest != 0 {
@@ -1120,6 +1134,13 @@ mod tests {
                         assert_eq!(g.to_bits(), want.to_bits(), "{p}: {g} against {want}");
                         checked += 1;
                     }
+                }
+                // Each lane about its own level (-0.5 and 1.5 as for mesh plus caps).
+                let levels = [-0.5, 0.5, 1.5, 0.2 + f64::from(r())];
+                let got = fast.winding_numbers_about(&ps, &levels, 0.05, &mut lanes);
+                for ((p, g), level) in ps.iter().zip(got).zip(levels) {
+                    let want = fast.winding_number_about(*p, level, 0.05, &mut stack);
+                    assert_eq!(g.to_bits(), want.to_bits(), "{p} about {level}");
                 }
             }
             assert_eq!(checked, 3000 * 2 * WINDING_LANES);
