@@ -17,7 +17,7 @@ checked against the exact signed distance at their centres from `SDFBAKE query -
 and sign disagreements. Needs Debian's python3-openvdb and numpy for /usr/bin/python3.
 Prints a Markdown table.
 """
-import json, os, subprocess, sys, tempfile, time
+import json, os, statistics, subprocess, sys, tempfile, time
 import numpy as np
 
 OPENVDB = r'''
@@ -168,7 +168,9 @@ def main():
                 pts, vals, count = active_sample(path, probes)
                 ex = exact(sdfbake, mesh, pts, tmp)
                 res_err.append((count,) + errors(vals, ex, h))
-            med = lambda xs: sorted(xs)[len(xs) // 2]
+            # The median of each column (the mean of the middle two for an even count: with
+            # two pairs, `sorted(xs)[len(xs) // 2]` was the larger of each, not a median).
+            med = statistics.median
             rows.append((name, n, h, med([t[0] for t in times]), med([t[1] for t in times]),
                          med([t[2] for t in times]), med([t[3] for t in times]),
                          med([t[0] / t[2] for t in times]), res_err))
