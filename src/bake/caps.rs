@@ -32,7 +32,7 @@ use crate::mesh::TriMesh;
 use crate::mesh::topology::net_boundary_edges;
 use crate::query::bvh::{MeshBvh, aabb_distance_squared};
 use crate::query::closest_point_triangle::closest_point_triangle;
-use crate::query::winding_number::{FastWinding, WINDING_LANES, winding_number_exact};
+use crate::query::winding_number::{FastWinding, winding_number_exact};
 
 /// One connected part of the boundary and its caps.
 #[derive(Clone, Copy, Debug)]
@@ -179,17 +179,19 @@ impl Caps {
         self.fast.winding_number_about(p, level, margin, stack)
     }
 
-    /// [`Caps::winding_number_about`] at four points in one walk of the caps' tree, each about
-    /// its own level (lane for lane the same values).
-    #[must_use]
-    pub fn winding_numbers_about(
+    /// [`Caps::winding_number_about`] at every point of `ps` into `out`, about `level(i)` for
+    /// point `i`, four to a walk of the caps' tree
+    /// ([`FastWinding::winding_numbers_about_into`]: the same values).
+    pub fn winding_numbers_about_into(
         &self,
-        ps: &[Vec3; WINDING_LANES],
-        levels: &[f64; WINDING_LANES],
+        ps: &[Vec3],
+        level: impl Fn(usize) -> f64,
         margin: f64,
+        out: &mut [f64],
         stack: &mut Vec<(u32, u8)>,
-    ) -> [f64; WINDING_LANES] {
-        self.fast.winding_numbers_about(ps, levels, margin, stack)
+    ) {
+        self.fast
+            .winding_numbers_about_into(ps, level, margin, out, stack);
     }
 
     /// `w_C(a) - w_C(b)`: the signed crossings of the caps by the open segment from `a` to `b`

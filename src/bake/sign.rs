@@ -44,7 +44,7 @@ use super::caps::Caps;
 use crate::grid::GridSpec;
 use crate::query::closest_point_triangle::closest_point_triangle;
 use crate::query::winding_number::COARSE_CLEAR;
-use crate::query::{MeshSdf, SignMethod, WINDING_LANES};
+use crate::query::{MeshSdf, SignMethod};
 
 /// How a grid was signed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -131,6 +131,28 @@ pub(super) fn windings(
     } else {
         sdf.winding_numbers_for_side_into(ps, margin, out, lanes);
     }
+}
+
+/// [`winding`] at the points `pos(0..n)`, in runs of 64 consecutive points (in parallel), four
+/// to a walk of the tree: for lattices of corners numbered x fastest.
+pub(super) fn windings_at(
+    sdf: &MeshSdf,
+    method: SignMethod,
+    n: usize,
+    pos: impl Fn(usize) -> Vec3 + Sync,
+    margin: f64,
+) -> Vec<f64> {
+    const RUN: usize = 64;
+    let mut w = vec![0.0f64; n];
+    w.par_chunks_mut(RUN).enumerate().for_each_init(
+        || (Vec::new(), Vec::new()),
+        |(ps, lanes), (r, out)| {
+            ps.clear();
+            ps.extend((r * RUN..r * RUN + out.len()).map(&pos));
+            windings(sdf, method, ps, margin, out, lanes);
+        },
+    );
+    w
 }
 
 /// Negates the unsigned distances in `values` (x fastest over `spec`) where the sample is inside,
@@ -531,20 +553,11 @@ fn sign_lattice(
         lattice_coords(d.z),
     );
     let (cx, cy, cz) = (lx.len(), ly.len(), lz.len());
-    // Corners in x-runs of 64, four to a walk of the tree.
-    const RUN: usize = 64;
-    let mut lat = vec![0.0f64; cx * cy * cz];
-    lat.par_chunks_mut(RUN).enumerate().for_each_init(
-        || (Vec::new(), Vec::new()),
-        |(ps, lanes), (r, out)| {
-            ps.clear();
-            ps.extend((r * RUN..r * RUN + out.len()).map(|n| {
-                let (a, b, c) = (n % cx, (n / cx) % cy, n / (cx * cy));
-                spec.position(lx[a], ly[b], lz[c])
-            }));
-            windings(sdf, method, ps, LATTICE_MARGIN, out, lanes);
-        },
-    );
+    let corner = |n: usize| {
+        let (a, b, c) = (n % cx, (n / cx) % cy, n / (cx * cy));
+        spec.position(lx[a], ly[b], lz[c])
+    };
+    let lat = windings_at(sdf, method, cx * cy * cz, corner, LATTICE_MARGIN);
     let threshold = max_sample_spacing(spec) * 0.5 * 3f32.sqrt() * (1.0 + FREE_MARGIN);
     let nx = d.x as usize;
     let ny = d.y as usize;
@@ -845,16 +858,22 @@ impl CapEvals {
         for (&(slot, _), &w) in self.direct.iter().zip(&self.values) {
             decide(slot, w > 0.5);
         }
-        for group in self.caps.chunks(WINDING_LANES) {
-            // A short last group repeats its last sample.
-            let at = |l: usize| group[l.min(group.len() - 1)];
-            let ps = std::array::from_fn(|l| at(l).1);
-            // w = k - w_caps is compared with 0.5 +- CAP_MARGIN: w_caps with k - 0.5.
-            let levels = std::array::from_fn(|l| at(l).2 as f64 - 0.5);
-            let wc = caps.winding_numbers_about(&ps, &levels, CAP_MARGIN, &mut self.lanes);
-            for (&(slot, _, k), w) in group.iter().zip(wc) {
-                decide(slot, k as f64 - w > 0.5);
-            }
+        self.points.clear();
+        self.points.extend(self.caps.iter().map(|c| c.1));
+        self.values.clear();
+        self.values.resize(self.points.len(), 0.0);
+        // w = k - w_caps is compared with 0.5 +- CAP_MARGIN: w_caps with k - 0.5.
+        let queued = &self.caps;
+        let level = |i: usize| queued[i].2 as f64 - 0.5;
+        caps.winding_numbers_about_into(
+            &self.points,
+            level,
+            CAP_MARGIN,
+            &mut self.values,
+            &mut self.lanes,
+        );
+        for (&(slot, _, k), &w) in self.caps.iter().zip(&self.values) {
+            decide(slot, k as f64 - w > 0.5);
         }
         self.direct.clear();
         self.caps.clear();

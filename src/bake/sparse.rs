@@ -46,7 +46,7 @@ use super::sign::{
     CapEvals, CapRegion, caps_bound_fine, caps_bound_over, carry_from_farthest, fine_index,
     mostly_near_caps,
 };
-use super::sign::{find, union, winding, windings};
+use super::sign::{find, union, winding, windings, windings_at};
 use super::unsigned::{UnsignedScratch, unsigned_at, unsigned_box};
 use crate::aabb::Aabb;
 use crate::error::{Error, Result};
@@ -222,23 +222,14 @@ pub fn bake_mesh_sparse(
             spec.position(s.x, s.y, s.z)
         };
         let ncorner = (cd.x * cd.y * cd.z) as usize;
-        // In x-runs of 64 corners, four to a walk of the winding tree.
-        const RUN: usize = 64;
-        let mut w = vec![0.0f64; ncorner];
-        w.par_chunks_mut(RUN).enumerate().for_each_init(
-            || (Vec::new(), Vec::new()),
-            |(ps, lanes), (r, out)| {
-                ps.clear();
-                ps.extend((r * RUN..r * RUN + out.len()).map(|n| {
-                    corner_pos(UVec3::new(
-                        n as u32 % cd.x,
-                        (n as u32 / cd.x) % cd.y,
-                        n as u32 / (cd.x * cd.y),
-                    ))
-                }));
-                windings(sdf, method, ps, CORNER_MARGIN, out, lanes);
-            },
-        );
+        let corner = |n: usize| {
+            corner_pos(UVec3::new(
+                n as u32 % cd.x,
+                (n as u32 / cd.x) % cd.y,
+                n as u32 / (cd.x * cd.y),
+            ))
+        };
+        let w = windings_at(sdf, method, ncorner, corner, CORNER_MARGIN);
         evaluations += ncorner as u64;
         corner_inside = vec![false; nb];
         for b in 0..nb {

@@ -10,7 +10,7 @@ use glam::{UVec3, Vec3};
 
 use crate::grid::GridSpec;
 use crate::query::MeshSdf;
-use crate::query::packet::{LANES, PacketScratch, PointPacket};
+use crate::query::packet::{LANES, PacketClosest, PacketScratch, PointPacket};
 
 /// Packet footprint in samples along x, y, z. Two along x, the direction packets follow one
 /// another in, puts each packet's seeds (the previous packet's triangles) two samples away
@@ -67,27 +67,12 @@ pub fn unsigned_box(
                     bvh.closest_packet_any_tie(packed, &pk, &scratch.seeds, &mut scratch.packet);
                 scratch.seeds.clear();
                 for l in 0..LANES {
-                    let (d2, t) = (r.distance_squared[l], r.tree_triangle[l]);
                     let c = coords[l] - lo;
                     let idx = (c.x + size.x * (c.y + size.y * c.z)) as usize;
-                    if t == u32::MAX {
-                        // No triangle closer than infinity: the squared distances overflow f32
-                        // (samples ~1e19 from the mesh); the closest triangle is found on
-                        // scaled coordinates. This once seeded the next packet with triangle
-                        // u32::MAX and panicked (`sdfbake bake --voxel 1e30`).
-                        let far = bvh.closest_point_far(pts[l]);
-                        out[idx] = far.distance_from(pts[l]);
-                        if let Some(tr) = tris.as_deref_mut() {
-                            tr[idx] = far.triangle;
-                        }
-                        continue;
-                    }
-                    if !scratch.seeds.contains(&t) {
-                        scratch.seeds.push(t);
-                    }
-                    out[idx] = d2.sqrt();
+                    let (d, t) = lane_result(sdf, &r, l, pts[l], &mut scratch.seeds);
+                    out[idx] = d;
                     if let Some(tr) = tris.as_deref_mut() {
-                        tr[idx] = bvh.tri_ids[t as usize];
+                        tr[idx] = t;
                     }
                 }
                 i += PACKET.x;
@@ -96,6 +81,30 @@ pub fn unsigned_box(
         }
         k += PACKET.z;
     }
+}
+
+/// Lane `l` of a packet result at point `p`: its exact distance and the original index of its
+/// closest triangle, which joins `seeds` (the next packet's). Where nothing was closer than
+/// infinity the squared distances overflowed f32 (points ~1e19 from the mesh): the closest
+/// triangle is found on scaled coordinates, and seeds nothing (seeding triangle u32::MAX once
+/// panicked, `sdfbake bake --voxel 1e30`).
+fn lane_result(
+    sdf: &MeshSdf,
+    r: &PacketClosest,
+    l: usize,
+    p: Vec3,
+    seeds: &mut Vec<u32>,
+) -> (f32, u32) {
+    let bvh = sdf.bvh();
+    let (d2, t) = (r.distance_squared[l], r.tree_triangle[l]);
+    if t == u32::MAX {
+        let far = bvh.closest_point_far(p);
+        return (far.distance_from(p), far.triangle);
+    }
+    if !seeds.contains(&t) {
+        seeds.push(t);
+    }
+    (d2.sqrt(), bvh.tri_ids[t as usize])
 }
 
 /// Exact unsigned distances at scattered `points` (brick or group centres), sixteen
@@ -124,16 +133,7 @@ pub fn unsigned_at(sdf: &MeshSdf, points: &[Vec3]) -> Vec<f32> {
                 );
                 scratch.seeds.clear();
                 for (l, o) in o.iter_mut().enumerate() {
-                    let (d2, t) = (r.distance_squared[l], r.tree_triangle[l]);
-                    if t == u32::MAX {
-                        // Beyond f32 squares (see `unsigned_box`).
-                        *o = bvh.closest_point_far(pts[l]).distance_from(pts[l]);
-                        continue;
-                    }
-                    if !scratch.seeds.contains(&t) {
-                        scratch.seeds.push(t);
-                    }
-                    *o = d2.sqrt();
+                    *o = lane_result(sdf, &r, l, pts[l], &mut scratch.seeds).0;
                 }
             }
         });

@@ -17,7 +17,7 @@ use super::bvh::{MeshBvh, tree_over};
 use super::closest_point_mesh::{MeshClosest, QueryScratch};
 use super::closest_point_triangle::{Feature, closest_point_triangle};
 use super::packet::{LANES, PackedTri, PacketScratch, PointPacket};
-use super::winding_number::{CutPlan, FastWinding, WINDING_LANES, winding_number_exact};
+use super::winding_number::{CutPlan, FastWinding, winding_number_exact};
 use crate::aabb::Aabb;
 use crate::bake::caps::Caps;
 use crate::error::{Error, Result};
@@ -454,20 +454,9 @@ impl MeshSdf {
         self.fast().winding_number_for_side(p, margin, stack)
     }
 
-    /// [`MeshSdf::winding_number_for_side`] at four points in one walk of the tree
-    /// ([`FastWinding::winding_numbers_for_side`]: lane for lane the same values).
-    #[must_use]
-    pub fn winding_numbers_for_side(
-        &self,
-        ps: &[Vec3; WINDING_LANES],
-        margin: f64,
-        stack: &mut Vec<(u32, u8)>,
-    ) -> [f64; WINDING_LANES] {
-        self.fast().winding_numbers_for_side(ps, margin, stack)
-    }
-
     /// [`MeshSdf::winding_number_for_side`] at every point of `ps` into `out` (the same
-    /// values), four neighbouring points to a walk of the tree: pass points in spatial order.
+    /// values), four neighbouring points to a walk of the tree
+    /// ([`FastWinding::winding_numbers_about_into`]): pass points in spatial order.
     pub fn winding_numbers_for_side_into(
         &self,
         ps: &[Vec3],
@@ -475,13 +464,8 @@ impl MeshSdf {
         out: &mut [f64],
         lanes: &mut Vec<(u32, u8)>,
     ) {
-        assert_eq!(ps.len(), out.len(), "one value per point");
-        for (o, p) in out.chunks_mut(WINDING_LANES).zip(ps.chunks(WINDING_LANES)) {
-            // A short last chunk repeats its last point.
-            let group = std::array::from_fn(|l| p[l.min(p.len() - 1)]);
-            let w = self.winding_numbers_for_side(&group, margin, lanes);
-            o.copy_from_slice(&w[..o.len()]);
-        }
+        self.fast()
+            .winding_numbers_about_into(ps, |_| 0.5, margin, out, lanes);
     }
 
     /// Exact winding number at `p` (O(triangles)).

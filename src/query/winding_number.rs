@@ -456,6 +456,32 @@ impl FastWinding {
         w
     }
 
+    /// [`FastWinding::winding_number_about`] at every point of `ps` into `out`, about
+    /// `level(i)` for point `i`, four consecutive points to a walk of the tree (pass points in
+    /// spatial order): the same values.
+    pub fn winding_numbers_about_into(
+        &self,
+        ps: &[Vec3],
+        level: impl Fn(usize) -> f64,
+        margin: f64,
+        out: &mut [f64],
+        stack: &mut Vec<(u32, u8)>,
+    ) {
+        assert_eq!(ps.len(), out.len(), "one value per point");
+        for (g, (o, p)) in out
+            .chunks_mut(WINDING_LANES)
+            .zip(ps.chunks(WINDING_LANES))
+            .enumerate()
+        {
+            // A short last group repeats its last point.
+            let at = |l: usize| g * WINDING_LANES + l.min(p.len() - 1);
+            let group = std::array::from_fn(|l| ps[at(l)]);
+            let levels = std::array::from_fn(|l| level(at(l)));
+            let w = self.winding_numbers_about(&group, &levels, margin, stack);
+            o.copy_from_slice(&w[..o.len()]);
+        }
+    }
+
     /// [`FastWinding::sum`] for the lanes of `ps` set in `active` (the others come back 0).
     fn sum_lanes(
         &self,
