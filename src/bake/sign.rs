@@ -493,12 +493,19 @@ const LATTICE_MARGIN: f64 = 0.1;
 
 /// Largest drift of the winding number (crossings aside) over a lattice cell for which its
 /// samples take their nearest corner's value less the crossings on the way
-/// ([`super::boundary`]).
-const CARRY_DRIFT: f64 = 0.15;
+/// ([`super::boundary`]). A carried value still decides only where it is clear of 1/2 by the
+/// drift and more, so a larger limit costs nothing where the drift is large, and it carries
+/// the clear side of an open sheet nearer its rim (at 0.15, `TestScene.gltf` at 256^3
+/// evaluated 16% more samples). It also bounds the drift in the capped path's choice of the
+/// lattice ([`lattice_carries`]); on the corpus both limits choose the same paths.
+const CARRY_DRIFT: f64 = 0.3;
 /// A carried value decides a sample's side only when it is this much farther from 1/2 than the
 /// corner's error and the drift together: the exact winding number is then at least this far
-/// from 1/2, so per-sample evaluation (exact, or fast within 0.02) gives the same side.
-const CARRY_MARGIN: f64 = 0.05;
+/// from 1/2, so per-sample evaluation (exact, or fast within 0.02) gives the same side. (It
+/// was 0.05; 0.03 still leaves half again the fast winding numbers' guarantee, whose worst
+/// measured error on the corpus is 0.013, and on `TestScene.gltf`, whose ground sheet keeps
+/// `w` just under 1/2 for several voxels beneath it, it evaluates 12% fewer samples.)
+const CARRY_MARGIN: f64 = 0.03;
 
 /// How far a lattice corner's value (from [`winding`] with [`LATTICE_MARGIN`]) may be from the
 /// exact winding number: rounding for exact values; for fast ones the coarse pass's half
@@ -530,8 +537,17 @@ struct Pending {
     lanes: Vec<(u32, u8)>,
     slots: Vec<usize>,
     points: Vec<Vec3>,
+    /// Samples whose carried value came within [`NEAR_HALF`] of 1/2 (fast method only): the
+    /// full evaluation alone, no coarse pass.
+    near_slots: Vec<usize>,
+    near_points: Vec<Vec3>,
     values: Vec<f64>,
 }
+
+/// A sample whose carried value is this near 1/2 is evaluated in full at once (fast method):
+/// the coarse pass decides only beyond [`COARSE_CLEAR`] of 1/2, and its error, the corner's
+/// and the drift are together far below the difference.
+const NEAR_HALF: f64 = 0.15;
 
 /// The lattice path; `field` is the mesh's [`BoundaryField`] (`None`: no boundary, nothing is
 /// carried).
@@ -600,10 +616,14 @@ fn sign_lattice(
                 lanes,
                 slots,
                 points,
+                near_slots,
+                near_points,
                 values: evaluated,
             } = pending;
             slots.clear();
             points.clear();
+            near_slots.clear();
+            near_points.clear();
             let (mut evals, mut whole) = (0u64, 0u64);
             let cell_ranges = |l: &[u32], n: u32| -> Vec<(u32, u32)> {
                 (0..l.len() - 1)
@@ -689,13 +709,21 @@ fn sign_lattice(
                                             - f64::from(sdf.segment_winding_change(q, p, stack));
                                         let clear =
                                             corner_error(method, lat[n]) + drift + CARRY_MARGIN;
-                                        ((w - 0.5).abs() > clear).then_some(w)
+                                        Some((w, (w - 0.5).abs() > clear))
                                     };
                                     let w = match on_lattice {
                                         Some(((ia, ib), ic)) => lat[ia + cx * (ib + cy * ic)],
                                         None => match carried(stack) {
-                                            Some(w) => w,
-                                            None => {
+                                            Some((w, true)) => w,
+                                            Some((w, false))
+                                                if method == SignMethod::FastWinding
+                                                    && (w - 0.5).abs() < NEAR_HALF =>
+                                            {
+                                                near_slots.push(idx);
+                                                near_points.push(p);
+                                                continue;
+                                            }
+                                            _ => {
                                                 // Evaluated with the slab's others below.
                                                 slots.push(idx);
                                                 points.push(p);
@@ -722,7 +750,15 @@ fn sign_lattice(
                     slab[idx] = -slab[idx];
                 }
             }
-            evals += points.len() as u64;
+            evaluated.clear();
+            evaluated.resize(near_points.len(), 0.0);
+            sdf.winding_numbers_into(near_points, evaluated, lanes);
+            for (&idx, &w) in near_slots.iter().zip(evaluated.iter()) {
+                if w > 0.5 && slab[idx] > 0.0 {
+                    slab[idx] = -slab[idx];
+                }
+            }
+            evals += (points.len() + near_points.len()) as u64;
             (evals, whole)
         })
         .collect();

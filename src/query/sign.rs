@@ -468,6 +468,14 @@ impl MeshSdf {
             .winding_numbers_about_into(ps, |_| 0.5, margin, out, lanes);
     }
 
+    /// The fast winding number in full ([`FastWinding::winding_number`]) at every point of
+    /// `ps` into `out`, four neighbouring points to a walk ([`FastWinding::winding_numbers_into`]):
+    /// for points known to be near 1/2, where [`MeshSdf::winding_numbers_for_side_into`] would
+    /// walk its coarse pass for nothing. Compared with 1/2 these values decide as that method's.
+    pub fn winding_numbers_into(&self, ps: &[Vec3], out: &mut [f64], lanes: &mut Vec<(u32, u8)>) {
+        self.fast().winding_numbers_into(ps, out, lanes);
+    }
+
     /// Exact winding number at `p` (O(triangles)).
     #[must_use]
     pub fn winding_number_exact(&self, p: Vec3) -> f64 {

@@ -482,6 +482,22 @@ impl FastWinding {
         }
     }
 
+    /// [`FastWinding::winding_number`] (the full evaluation, no coarse pass) at every point of
+    /// `ps` into `out`, four consecutive points to a walk of the tree: the same values. For
+    /// points known to be near 1/2, where the coarse pass of
+    /// [`FastWinding::winding_numbers_about_into`] would be walked for nothing; compared with
+    /// 1/2 the values decide as that method's do.
+    pub fn winding_numbers_into(&self, ps: &[Vec3], out: &mut [f64], stack: &mut Vec<(u32, u8)>) {
+        assert_eq!(ps.len(), out.len(), "one value per point");
+        let all = (1u8 << WINDING_LANES) - 1;
+        for (o, p) in out.chunks_mut(WINDING_LANES).zip(ps.chunks(WINDING_LANES)) {
+            // A short last group repeats its last point.
+            let group = std::array::from_fn(|l| p[l.min(p.len() - 1)]);
+            let w = self.sum_lanes(&group, all, self.beta * self.beta, stack);
+            o.copy_from_slice(&w[..o.len()]);
+        }
+    }
+
     /// [`FastWinding::sum`] for the lanes of `ps` set in `active` (the others come back 0).
     fn sum_lanes(
         &self,
@@ -1167,6 +1183,13 @@ mod tests {
                 for ((p, g), level) in ps.iter().zip(got).zip(levels) {
                     let want = fast.winding_number_about(*p, level, 0.05, &mut stack);
                     assert_eq!(g.to_bits(), want.to_bits(), "{p} about {level}");
+                }
+                // The full evaluation alone, three points (a short group).
+                let mut full = [0.0; 3];
+                fast.winding_numbers_into(&ps[..3], &mut full, &mut lanes);
+                for (p, g) in ps.iter().zip(full) {
+                    let want = fast.winding_number(*p, &mut stack);
+                    assert_eq!(g.to_bits(), want.to_bits(), "{p} in full");
                 }
             }
             assert_eq!(checked, 3000 * 2 * WINDING_LANES);
