@@ -469,7 +469,7 @@ impl MeshSdf {
     }
 
     /// The fast winding number in full ([`FastWinding::winding_number`]) at every point of
-    /// `ps` into `out`, four neighbouring points to a walk ([`FastWinding::winding_numbers_into`]):
+    /// `ps` into `out`, eight neighbouring points to a walk ([`FastWinding::winding_numbers_into`]):
     /// for points known to be near 1/2, where [`MeshSdf::winding_numbers_for_side_into`] would
     /// walk its coarse pass for nothing. Compared with 1/2 these values decide as that method's.
     pub fn winding_numbers_into(&self, ps: &[Vec3], out: &mut [f64], lanes: &mut Vec<(u32, u8)>) {

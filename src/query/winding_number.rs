@@ -49,16 +49,15 @@ fn solid_angle_half(q: DVec3, [a, b, c]: [DVec3; 3]) -> (f64, f64) {
 }
 
 /// Adds triangle `t`'s half solid angle seen from each lane of `q` set in `open` to that
-/// lane's sum: [`solid_angle_half`] for all four lanes at once (the same operations lane by
-/// lane, laid out for the vectoriser), then the pushes.
+/// lane's sum: [`solid_angle_half`] for all lanes at once (the same operations lane by lane,
+/// laid out for the vectoriser), then the pushes.
 #[inline(always)]
-fn push_angles(
-    near: &mut [AngleSum; WINDING_LANES],
+fn push_angles<const L: usize>(
+    near: &mut [AngleSum; L],
     open: u8,
-    q: &[[f64; WINDING_LANES]; 3],
+    q: &[[f64; L]; 3],
     [a, b, c]: [DVec3; 3],
 ) {
-    const L: usize = WINDING_LANES;
     let mut den = [0.0; L];
     let mut det = [0.0; L];
     for l in 0..L {
@@ -254,6 +253,9 @@ pub const COARSE_CLEAR: f64 = 0.3;
 
 /// Points per call of [`FastWinding::winding_numbers_for_side`].
 pub const WINDING_LANES: usize = 4;
+
+/// Points per walk of [`FastWinding::winding_numbers_into`] (at most 8, the lane masks' bits).
+const FULL_LANES: usize = 8;
 
 impl FastWinding {
     /// The tree of `bvh` with its long triangles cut into pieces, and per-node moments
@@ -483,29 +485,32 @@ impl FastWinding {
     }
 
     /// [`FastWinding::winding_number`] (the full evaluation, no coarse pass) at every point of
-    /// `ps` into `out`, four consecutive points to a walk of the tree: the same values. For
+    /// `ps` into `out`, eight consecutive points to a walk of the tree: the same values (eight
+    /// rather than four: points this near 1/2 lie by a surface and walk nearly the same nodes;
+    /// `TestScene.gltf`'s signs at 256^3 took 4% to 12% less time). For
     /// points known to be near 1/2, where the coarse pass of
     /// [`FastWinding::winding_numbers_about_into`] would be walked for nothing; compared with
     /// 1/2 the values decide as that method's do.
     pub fn winding_numbers_into(&self, ps: &[Vec3], out: &mut [f64], stack: &mut Vec<(u32, u8)>) {
         assert_eq!(ps.len(), out.len(), "one value per point");
-        let all = (1u8 << WINDING_LANES) - 1;
-        for (o, p) in out.chunks_mut(WINDING_LANES).zip(ps.chunks(WINDING_LANES)) {
+        const L: usize = FULL_LANES;
+        let all = u8::MAX >> (8 - L);
+        for (o, p) in out.chunks_mut(L).zip(ps.chunks(L)) {
             // A short last group repeats its last point.
-            let group = std::array::from_fn(|l| p[l.min(p.len() - 1)]);
+            let group: [Vec3; L] = std::array::from_fn(|l| p[l.min(p.len() - 1)]);
             let w = self.sum_lanes(&group, all, self.beta * self.beta, stack);
             o.copy_from_slice(&w[..o.len()]);
         }
     }
 
     /// [`FastWinding::sum`] for the lanes of `ps` set in `active` (the others come back 0).
-    fn sum_lanes(
+    fn sum_lanes<const L: usize>(
         &self,
-        ps: &[Vec3; WINDING_LANES],
+        ps: &[Vec3; L],
         active: u8,
         beta2: f64,
         stack: &mut Vec<(u32, u8)>,
-    ) -> [f64; WINDING_LANES] {
+    ) -> [f64; L] {
         #[cfg(target_arch = "x86_64")]
         if crate::query::packet::simd_level() != crate::query::packet::SimdLevel::Baseline {
             // SAFETY: `simd_level` checked that the CPU has AVX2 and FMA (AVX-512 implies both).
@@ -516,13 +521,13 @@ impl FastWinding {
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
-    fn sum_lanes_avx2(
+    fn sum_lanes_avx2<const L: usize>(
         &self,
-        ps: &[Vec3; WINDING_LANES],
+        ps: &[Vec3; L],
         active: u8,
         beta2: f64,
         stack: &mut Vec<(u32, u8)>,
-    ) -> [f64; WINDING_LANES] {
+    ) -> [f64; L] {
         self.sum_lanes_impl(ps, active, beta2, stack)
     }
 
@@ -532,14 +537,13 @@ impl FastWinding {
     /// scalar walk's, operation for operation (Rust does not fuse multiply-adds, whatever the
     /// target features).
     #[inline(always)]
-    fn sum_lanes_impl(
+    fn sum_lanes_impl<const L: usize>(
         &self,
-        ps: &[Vec3; WINDING_LANES],
+        ps: &[Vec3; L],
         active: u8,
         beta2: f64,
         stack: &mut Vec<(u32, u8)>,
-    ) -> [f64; WINDING_LANES] {
-        const L: usize = WINDING_LANES;
+    ) -> [f64; L] {
         let q = ps.map(Vec3::as_dvec3);
         let qs = [q.map(|v| v.x), q.map(|v| v.y), q.map(|v| v.z)];
         let [qx, qy, qz] = qs;
@@ -589,8 +593,8 @@ impl FastWinding {
                 stack.push((n + 1, open));
             }
         }
-        let mut out = [0.0; WINDING_LANES];
-        for l in 0..WINDING_LANES {
+        let mut out = [0.0; L];
+        for l in 0..L {
             if active & (1 << l) != 0 {
                 out[l] = sum[l] * INV_4PI + near[l].turns();
             }
@@ -637,13 +641,12 @@ impl FastWinding {
     /// bit), one loop per term so that each is four lanes to a vector. A lane at the centre
     /// gives infinity or NaN; the caller drops it.
     #[inline(always)]
-    fn expansions(
+    fn expansions<const L: usize>(
         &self,
         m: &Coefficients,
-        r: &[[f64; WINDING_LANES]; 3],
-        d2: &[f64; WINDING_LANES],
-    ) -> [f64; WINDING_LANES] {
-        const L: usize = WINDING_LANES;
+        r: &[[f64; L]; 3],
+        d2: &[f64; L],
+    ) -> [f64; L] {
         let f = |a: f32| f64::from(a);
         let [x, y, z] = r;
         let (n, q, v, c) = (m.n.map(f), m.q.map(f), m.v.map(f), m.c.map(f));
