@@ -180,7 +180,7 @@ impl Caps {
     }
 
     /// [`Caps::winding_number_about`] at every point of `ps` into `out`, about `level(i)` for
-    /// point `i`, four to a walk of the caps' tree
+    /// point `i`, eight to a walk of the caps' tree
     /// ([`FastWinding::winding_numbers_about_into`]: the same values).
     pub fn winding_numbers_about_into(
         &self,

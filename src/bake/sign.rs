@@ -114,7 +114,7 @@ pub(super) fn winding(
     }
 }
 
-/// [`winding`] at every point of `ps` into `out`; for the fast method four neighbouring points
+/// [`winding`] at every point of `ps` into `out`; for the fast method eight neighbouring points
 /// to a walk of the tree ([`MeshSdf::winding_numbers_for_side_into`], the same values).
 pub(super) fn windings(
     sdf: &MeshSdf,
@@ -741,7 +741,7 @@ fn sign_lattice(
                     }
                 }
             }
-            // The samples left, four neighbours to a walk of the winding tree.
+            // The samples left, eight neighbours to a walk of the winding tree.
             evaluated.clear();
             evaluated.resize(points.len(), 0.0);
             windings(sdf, method, points, 0.0, evaluated, lanes);
@@ -1270,7 +1270,7 @@ fn sign_capped(
                     }
                 }
             });
-            // The row's samples left to winding numbers, four neighbours to a walk.
+            // The row's samples left to winding numbers, eight neighbours to a walk.
             let e = queue.flush(sdf, caps, |i, inside| {
                 if inside {
                     row[i] = -row[i];

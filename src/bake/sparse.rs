@@ -649,7 +649,7 @@ pub fn bake_mesh_sparse(
                         slots.push(l);
                         points.push(spec.position(s.x, s.y, s.z));
                     }
-                    // Four neighbouring samples to a walk of the winding tree.
+                    // Eight neighbouring samples to a walk of the winding tree.
                     ws.clear();
                     ws.resize(points.len(), 0.0);
                     windings(sdf, method, points, 0.0, ws, lanes);
@@ -888,7 +888,7 @@ fn sign_band_capped(
                         *v = -*v;
                     }
                 }
-                // The brick's samples left to winding numbers, four neighbours to a walk.
+                // The brick's samples left to winding numbers, eight neighbours to a walk.
                 n += queue.flush(sdf, caps, |l, inside| {
                     if inside {
                         values[l] = -values[l];

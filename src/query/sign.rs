@@ -455,7 +455,7 @@ impl MeshSdf {
     }
 
     /// [`MeshSdf::winding_number_for_side`] at every point of `ps` into `out` (the same
-    /// values), four neighbouring points to a walk of the tree
+    /// values), eight neighbouring points to a walk of the tree
     /// ([`FastWinding::winding_numbers_about_into`]): pass points in spatial order.
     pub fn winding_numbers_for_side_into(
         &self,
@@ -687,7 +687,7 @@ impl MeshSdf {
                 } else if let Some(caps) = capped {
                     self.sign_capped_run(caps, points, &mut out, &mut stack);
                 } else if self.method == SignMethod::FastWinding && !want_w {
-                    // Four Morton neighbours to a walk of the winding tree.
+                    // Eight Morton neighbours to a walk of the winding tree.
                     let (slots, ps): (Vec<usize>, Vec<Vec3>) = out
                         .iter()
                         .zip(closest.iter())

@@ -254,8 +254,12 @@ pub const COARSE_CLEAR: f64 = 0.3;
 /// Points per call of [`FastWinding::winding_numbers_for_side`].
 pub const WINDING_LANES: usize = 4;
 
-/// Points per walk of [`FastWinding::winding_numbers_into`] (at most 8, the lane masks' bits).
-const FULL_LANES: usize = 8;
+/// Points per walk of the batch methods ([`FastWinding::winding_numbers_about_into`],
+/// [`FastWinding::winding_numbers_into`]; at most 8, the lane masks' bits). Eight rather than
+/// four: the points a bake leaves to a winding number lie by a surface, side by side, and walk
+/// nearly the same nodes (signs at 128³: beetle 0.143 to 0.108 s, `TestScene.gltf` 0.160 to
+/// 0.145 s, the bunny 0.065 to 0.060 s; the engine and the teapot even).
+pub const WALK_LANES: usize = 8;
 
 impl FastWinding {
     /// The tree of `bvh` with its long triangles cut into pieces, and per-node moments
@@ -437,8 +441,19 @@ impl FastWinding {
         margin: f64,
         stack: &mut Vec<(u32, u8)>,
     ) -> [f64; WINDING_LANES] {
-        let all = (1u8 << WINDING_LANES) - 1;
-        let mut w = [0.0; WINDING_LANES];
+        self.about_lanes(ps, levels, margin, stack)
+    }
+
+    /// [`FastWinding::winding_numbers_about`] for `L` lanes (at most 8).
+    fn about_lanes<const L: usize>(
+        &self,
+        ps: &[Vec3; L],
+        levels: &[f64; L],
+        margin: f64,
+        stack: &mut Vec<(u32, u8)>,
+    ) -> [f64; L] {
+        let all = u8::MAX >> (8 - L);
+        let mut w = [0.0; L];
         let mut rest = all;
         if self.beta > COARSE_BETA {
             w = self.sum_lanes(ps, all, COARSE_BETA * COARSE_BETA, stack);
@@ -449,7 +464,7 @@ impl FastWinding {
         }
         if rest != 0 {
             let full = self.sum_lanes(ps, rest, self.beta * self.beta, stack);
-            for l in 0..WINDING_LANES {
+            for l in 0..L {
                 if rest & (1 << l) != 0 {
                     w[l] = full[l];
                 }
@@ -459,8 +474,8 @@ impl FastWinding {
     }
 
     /// [`FastWinding::winding_number_about`] at every point of `ps` into `out`, about
-    /// `level(i)` for point `i`, four consecutive points to a walk of the tree (pass points in
-    /// spatial order): the same values.
+    /// `level(i)` for point `i`, [`WALK_LANES`] consecutive points to a walk of the tree (pass
+    /// points in spatial order): the same values.
     pub fn winding_numbers_about_into(
         &self,
         ps: &[Vec3],
@@ -470,30 +485,26 @@ impl FastWinding {
         stack: &mut Vec<(u32, u8)>,
     ) {
         assert_eq!(ps.len(), out.len(), "one value per point");
-        for (g, (o, p)) in out
-            .chunks_mut(WINDING_LANES)
-            .zip(ps.chunks(WINDING_LANES))
-            .enumerate()
-        {
+        const L: usize = WALK_LANES;
+        for (g, (o, p)) in out.chunks_mut(L).zip(ps.chunks(L)).enumerate() {
             // A short last group repeats its last point.
-            let at = |l: usize| g * WINDING_LANES + l.min(p.len() - 1);
-            let group = std::array::from_fn(|l| ps[at(l)]);
-            let levels = std::array::from_fn(|l| level(at(l)));
-            let w = self.winding_numbers_about(&group, &levels, margin, stack);
+            let at = |l: usize| g * L + l.min(p.len() - 1);
+            let group: [Vec3; L] = std::array::from_fn(|l| ps[at(l)]);
+            let levels: [f64; L] = std::array::from_fn(|l| level(at(l)));
+            let w = self.about_lanes(&group, &levels, margin, stack);
             o.copy_from_slice(&w[..o.len()]);
         }
     }
 
     /// [`FastWinding::winding_number`] (the full evaluation, no coarse pass) at every point of
-    /// `ps` into `out`, eight consecutive points to a walk of the tree: the same values (eight
-    /// rather than four: points this near 1/2 lie by a surface and walk nearly the same nodes;
-    /// `TestScene.gltf`'s signs at 256^3 took 4% to 12% less time). For
+    /// `ps` into `out`, [`WALK_LANES`] consecutive points to a walk of the tree: the same
+    /// values. For
     /// points known to be near 1/2, where the coarse pass of
     /// [`FastWinding::winding_numbers_about_into`] would be walked for nothing; compared with
     /// 1/2 the values decide as that method's do.
     pub fn winding_numbers_into(&self, ps: &[Vec3], out: &mut [f64], stack: &mut Vec<(u32, u8)>) {
         assert_eq!(ps.len(), out.len(), "one value per point");
-        const L: usize = FULL_LANES;
+        const L: usize = WALK_LANES;
         let all = u8::MAX >> (8 - L);
         for (o, p) in out.chunks_mut(L).zip(ps.chunks(L)) {
             // A short last group repeats its last point.
@@ -1186,6 +1197,17 @@ mod tests {
                 for ((p, g), level) in ps.iter().zip(got).zip(levels) {
                     let want = fast.winding_number_about(*p, level, 0.05, &mut stack);
                     assert_eq!(g.to_bits(), want.to_bits(), "{p} about {level}");
+                }
+                // Eleven points about their own levels: a group of eight and a short one.
+                let eleven: Vec<Vec3> = (0..11)
+                    .map(|n| ps[n % 4] + Vec3::splat(n as f32 * 0.01))
+                    .collect();
+                let level = |n: usize| [-0.5, 0.5, 1.5][n % 3];
+                let mut got = vec![0.0; 11];
+                fast.winding_numbers_about_into(&eleven, level, 0.05, &mut got, &mut lanes);
+                for (n, (p, g)) in eleven.iter().zip(got).enumerate() {
+                    let want = fast.winding_number_about(*p, level(n), 0.05, &mut stack);
+                    assert_eq!(g.to_bits(), want.to_bits(), "{p} about {}", level(n));
                 }
                 // The full evaluation alone, three points (a short group).
                 let mut full = [0.0; 3];
