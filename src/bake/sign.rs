@@ -742,22 +742,21 @@ fn sign_lattice(
                 }
             }
             // The samples left, eight neighbours to a walk of the winding tree.
+            let mut sign_from = |slots: &[usize], ws: &[f64]| {
+                for (&idx, &w) in slots.iter().zip(ws) {
+                    if w > 0.5 && slab[idx] > 0.0 {
+                        slab[idx] = -slab[idx];
+                    }
+                }
+            };
             evaluated.clear();
             evaluated.resize(points.len(), 0.0);
             windings(sdf, method, points, 0.0, evaluated, lanes);
-            for (&idx, &w) in slots.iter().zip(evaluated.iter()) {
-                if w > 0.5 && slab[idx] > 0.0 {
-                    slab[idx] = -slab[idx];
-                }
-            }
+            sign_from(slots, evaluated);
             evaluated.clear();
             evaluated.resize(near_points.len(), 0.0);
             sdf.winding_numbers_into(near_points, evaluated, lanes);
-            for (&idx, &w) in near_slots.iter().zip(evaluated.iter()) {
-                if w > 0.5 && slab[idx] > 0.0 {
-                    slab[idx] = -slab[idx];
-                }
-            }
+            sign_from(near_slots, evaluated);
             evals += (points.len() + near_points.len()) as u64;
             (evals, whole)
         })

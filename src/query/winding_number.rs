@@ -48,6 +48,22 @@ fn solid_angle_half(q: DVec3, [a, b, c]: [DVec3; 3]) -> (f64, f64) {
     (den, det)
 }
 
+/// Fills `out` (one value per point of `n`) by groups of [`WALK_LANES`] consecutive points:
+/// `walk` gets each group's point indices (a short last group repeats its last point) and
+/// returns their values.
+fn in_walks(
+    n: usize,
+    out: &mut [f64],
+    mut walk: impl FnMut([usize; WALK_LANES]) -> [f64; WALK_LANES],
+) {
+    assert_eq!(n, out.len(), "one value per point");
+    for (g, o) in out.chunks_mut(WALK_LANES).enumerate() {
+        let at = std::array::from_fn(|l| g * WALK_LANES + l.min(o.len() - 1));
+        let w = walk(at);
+        o.copy_from_slice(&w[..o.len()]);
+    }
+}
+
 /// Adds triangle `t`'s half solid angle seen from each lane of `q` set in `open` to that
 /// lane's sum: [`solid_angle_half`] for all lanes at once (the same operations lane by lane,
 /// laid out for the vectoriser), then the pushes.
@@ -484,34 +500,22 @@ impl FastWinding {
         out: &mut [f64],
         stack: &mut Vec<(u32, u8)>,
     ) {
-        assert_eq!(ps.len(), out.len(), "one value per point");
-        const L: usize = WALK_LANES;
-        for (g, (o, p)) in out.chunks_mut(L).zip(ps.chunks(L)).enumerate() {
-            // A short last group repeats its last point.
-            let at = |l: usize| g * L + l.min(p.len() - 1);
-            let group: [Vec3; L] = std::array::from_fn(|l| ps[at(l)]);
-            let levels: [f64; L] = std::array::from_fn(|l| level(at(l)));
-            let w = self.about_lanes(&group, &levels, margin, stack);
-            o.copy_from_slice(&w[..o.len()]);
-        }
+        in_walks(ps.len(), out, |at| {
+            let levels = at.map(&level);
+            self.about_lanes(&at.map(|i| ps[i]), &levels, margin, stack)
+        });
     }
 
     /// [`FastWinding::winding_number`] (the full evaluation, no coarse pass) at every point of
     /// `ps` into `out`, [`WALK_LANES`] consecutive points to a walk of the tree: the same
-    /// values. For
-    /// points known to be near 1/2, where the coarse pass of
+    /// values. For points known to be near 1/2, where the coarse pass of
     /// [`FastWinding::winding_numbers_about_into`] would be walked for nothing; compared with
     /// 1/2 the values decide as that method's do.
     pub fn winding_numbers_into(&self, ps: &[Vec3], out: &mut [f64], stack: &mut Vec<(u32, u8)>) {
-        assert_eq!(ps.len(), out.len(), "one value per point");
-        const L: usize = WALK_LANES;
-        let all = u8::MAX >> (8 - L);
-        for (o, p) in out.chunks_mut(L).zip(ps.chunks(L)) {
-            // A short last group repeats its last point.
-            let group: [Vec3; L] = std::array::from_fn(|l| p[l.min(p.len() - 1)]);
-            let w = self.sum_lanes(&group, all, self.beta * self.beta, stack);
-            o.copy_from_slice(&w[..o.len()]);
-        }
+        let all = u8::MAX >> (8 - WALK_LANES);
+        in_walks(ps.len(), out, |at| {
+            self.sum_lanes(&at.map(|i| ps[i]), all, self.beta * self.beta, stack)
+        });
     }
 
     /// [`FastWinding::sum`] for the lanes of `ps` set in `active` (the others come back 0).
