@@ -668,19 +668,26 @@ pub fn bake_mesh_sparse(
     let sign_seconds = t2.elapsed().as_secs_f64();
     report(3);
 
-    let mut band_cells = 0u64;
-    let mut inside_band_cells = 0u64;
-    for (d, values) in dense.iter().zip(band_values.chunks(BRICK_SAMPLES)) {
-        let lo = d.coords * BRICK;
-        let size = (((d.coords + UVec3::ONE) * BRICK).min(dims)) - lo;
-        band_cells += (size.x * size.y * size.z) as u64;
-        for l in 0..BRICK_SAMPLES as u32 {
-            let o = UVec3::new(l % BRICK, (l / BRICK) % BRICK, l / (BRICK * BRICK));
-            if o.cmplt(size).all() && values[l as usize] < 0.0 {
-                inside_band_cells += 1;
-            }
-        }
-    }
+    let (band_cells, inside_band_cells) = dense
+        .par_iter()
+        .zip(band_values.par_chunks(BRICK_SAMPLES))
+        .map(|(d, values)| {
+            let lo = d.coords * BRICK;
+            let size = (((d.coords + UVec3::ONE) * BRICK).min(dims)) - lo;
+            let inside = if size == UVec3::splat(BRICK) {
+                values.iter().filter(|&&v| v < 0.0).count() as u64
+            } else {
+                // A brick at the grid's end: its padding slots are not samples.
+                (0..BRICK_SAMPLES as u32)
+                    .filter(|&l| {
+                        let o = UVec3::new(l % BRICK, (l / BRICK) % BRICK, l / (BRICK * BRICK));
+                        o.cmplt(size).all() && values[l as usize] < 0.0
+                    })
+                    .count() as u64
+            };
+            ((size.x * size.y * size.z) as u64, inside)
+        })
+        .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
     let ndense = dense.len() as u64;
     drop(dense);
     let mut empty = Vec::with_capacity(nb - ndense as usize);

@@ -269,14 +269,11 @@ fn run_sparse(
     })??;
     let seconds = t0.elapsed().as_secs_f64();
     progress.phase("writing the grid");
-    let (min, max) = grid
-        .parts()
-        .values
-        .iter()
-        .chain(grid.parts().empty.iter())
-        .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &v| {
-            (a.min(v), b.max(v))
-        });
+    let (min, max) = {
+        let (a, b) = sdfbake::grid::min_max(grid.brick_values());
+        let (c, d) = sdfbake::grid::min_max(grid.empty_bounds());
+        (a.min(c), b.max(d))
+    };
     let memory_bytes = grid.bytes();
     let grid = AnyGrid::Sparse(grid);
     let written = write_grid(&args.output, &grid, &grid_meta(args, m), format, value_type)?;

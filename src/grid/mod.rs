@@ -302,11 +302,7 @@ impl DenseGrid {
     /// Smallest and largest value.
     #[must_use]
     pub fn min_max(&self) -> (f32, f32) {
-        self.values
-            .iter()
-            .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &v| {
-                (lo.min(v), hi.max(v))
-            })
+        min_max(&self.values)
     }
 
     /// The eight samples of the cell whose lowest corner is sample `base`, ordered
@@ -431,20 +427,42 @@ pub fn finite_corners(c: [f32; 8], h: f32) -> [f32; 8] {
 /// the sample box's boundary to the surface, valid when the surface lies inside the box (`h /
 /// sqrt 2` is the farthest a boundary point can be from a boundary sample). `value(i, j, k)` is
 /// the grid's value at a sample; only boundary samples are visited.
-pub(crate) fn boundary_floor(spec: &GridSpec, value: impl Fn(u32, u32, u32) -> f32) -> f32 {
+/// The least and the greatest of `values` (NaN ignored; infinities for none), in parallel
+/// chunks that compile to vector compares: a serial fold over armadillo's band at 1024
+/// (33 M values) took a quarter of a second after the bake.
+#[must_use]
+pub fn min_max(values: &[f32]) -> (f32, f32) {
+    use rayon::prelude::*;
+    let join = |(lo, hi): (f32, f32), (l, h): (f32, f32)| {
+        (if l < lo { l } else { lo }, if h > hi { h } else { hi })
+    };
+    let none = (f32::INFINITY, f32::NEG_INFINITY);
+    values
+        .par_chunks(1 << 16)
+        .map(|c| c.iter().fold(none, |a, &v| join(a, (v, v))))
+        .reduce(|| none, join)
+}
+
+pub(crate) fn boundary_floor(spec: &GridSpec, value: impl Fn(u32, u32, u32) -> f32 + Sync) -> f32 {
+    use rayon::prelude::*;
     let d = spec.dims;
-    let mut m = f32::INFINITY;
-    for k in 0..d.z {
-        for j in 0..d.y {
-            if k == 0 || k == d.z - 1 || j == 0 || j == d.y - 1 {
-                for i in 0..d.x {
-                    m = m.min(value(i, j, k));
+    // Layers in parallel: 6 M samples on the faces of a 1024^3 band were 40 ms on one thread.
+    let m = (0..d.z)
+        .into_par_iter()
+        .map(|k| {
+            let mut m = f32::INFINITY;
+            for j in 0..d.y {
+                if k == 0 || k == d.z - 1 || j == 0 || j == d.y - 1 {
+                    for i in 0..d.x {
+                        m = m.min(value(i, j, k));
+                    }
+                } else {
+                    m = m.min(value(0, j, k)).min(value(d.x - 1, j, k));
                 }
-            } else {
-                m = m.min(value(0, j, k)).min(value(d.x - 1, j, k));
             }
-        }
-    }
+            m
+        })
+        .reduce(|| f32::INFINITY, f32::min);
     (m - spec.voxel_size * std::f32::consts::FRAC_1_SQRT_2).max(0.0)
 }
 
@@ -468,6 +486,26 @@ impl Sdf for DenseGrid {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn min_max_equals_a_serial_fold_across_chunks() {
+        // Three parallel chunks and a short one, the extremes placed in different chunks.
+        let mut v: Vec<f32> = (0..200_003)
+            .map(|i| ((i * 7919) % 1000) as f32 - 400.0)
+            .collect();
+        v[150_001] = -1e6;
+        v[70_000] = 3e5;
+        v[5] = f32::NAN;
+        let serial = v
+            .iter()
+            .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &x| {
+                (a.min(x), b.max(x))
+            });
+        assert_eq!(min_max(&v), serial);
+        assert_eq!(min_max(&v), (-1e6, 3e5));
+        assert_eq!(min_max(&[]), (f32::INFINITY, f32::NEG_INFINITY));
+        assert_eq!(min_max(&[f32::NAN, 2.0]), (2.0, 2.0));
+    }
 
     #[test]
     fn sample_ijk_sits_at_origin_plus_h_ijk() {

@@ -48,6 +48,7 @@
 //! samples outside the band and `sqrt 3`-Lipschitz in it, like the dense grid.
 
 use glam::{UVec3, Vec3};
+use rayon::prelude::*;
 
 use super::{DenseGrid, GridSpec, trilinear_corners};
 use crate::aabb::Aabb;
@@ -190,7 +191,11 @@ impl SparseGrid {
                 "some stored bricks are not referenced by the table".into(),
             ));
         }
-        if let Some(i) = values.iter().chain(&empty).position(|v| v.is_nan()) {
+        // Chunks in parallel, the position only for the message.
+        let nan = |v: &[f32]| v.par_chunks(1 << 16).any(|c| c.iter().any(|v| v.is_nan()));
+        if (nan(&values) || nan(&empty))
+            && let Some(i) = values.iter().chain(&empty).position(|v| v.is_nan())
+        {
             return Err(Error::InvalidArgument(format!(
                 "value {i} of the sparse grid is NaN"
             )));
@@ -211,7 +216,8 @@ impl SparseGrid {
         Ok(g)
     }
 
-    /// The parts, for writing.
+    /// A copy of the parts (see [`SparseGrid::brick_table`], [`SparseGrid::brick_values`] and
+    /// [`SparseGrid::empty_bounds`] to read them without one).
     #[must_use]
     pub fn parts(&self) -> SparseParts {
         SparseParts {
@@ -221,6 +227,24 @@ impl SparseGrid {
             values: self.values.clone(),
             empty: self.empty.clone(),
         }
+    }
+
+    /// The brick table, x fastest ([`SparseParts::table`]).
+    #[must_use]
+    pub fn brick_table(&self) -> &[u32] {
+        &self.table
+    }
+
+    /// The dense bricks' samples ([`SparseParts::values`]).
+    #[must_use]
+    pub fn brick_values(&self) -> &[f32] {
+        &self.values
+    }
+
+    /// The empty bricks' signed centre bounds ([`SparseParts::empty`]).
+    #[must_use]
+    pub fn empty_bounds(&self) -> &[f32] {
+        &self.empty
     }
 
     /// Where the samples are.
@@ -771,5 +795,20 @@ mod tests {
         let mut p = s.parts();
         p.band = 1.0;
         assert!(SparseGrid::from_parts(p).is_err());
+        // A NaN anywhere is refused with its place, in the bricks or in the empty bounds.
+        let mut p = s.parts();
+        let n = p.values.len();
+        p.values[n - 3] = f32::NAN;
+        let e = SparseGrid::from_parts(p).unwrap_err().to_string();
+        assert!(e.contains(&format!("value {}", n - 3)), "{e}");
+        let mut p = s.parts();
+        p.empty[1] = f32::NAN;
+        let e = SparseGrid::from_parts(p).unwrap_err().to_string();
+        assert!(e.contains(&format!("value {}", n + 1)), "{e}");
+        // The borrowed parts are the copied ones.
+        let p = s.parts();
+        assert_eq!(s.brick_table(), &p.table[..]);
+        assert_eq!(s.brick_values(), &p.values[..]);
+        assert_eq!(s.empty_bounds(), &p.empty[..]);
     }
 }

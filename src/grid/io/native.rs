@@ -245,6 +245,20 @@ pub(crate) fn write_values_le(
     values: &[f32],
     value_type: ValueType,
 ) -> std::io::Result<()> {
+    #[cfg(target_endian = "little")]
+    if value_type == ValueType::F32 {
+        // The values' own bytes are the file's: no conversion (a tenth of a second for the
+        // 33 M values of armadillo's band at 1024).
+        for chunk in values.chunks(1 << 18) {
+            // SAFETY: `f32` has no padding and every byte of it is initialised; `u8` has
+            // alignment 1, and the slice covers exactly the chunk's memory.
+            let bytes = unsafe {
+                std::slice::from_raw_parts(chunk.as_ptr().cast::<u8>(), size_of_val(chunk))
+            };
+            w.write_all(bytes)?;
+        }
+        return Ok(());
+    }
     const CHUNK: usize = 8192;
     let mut buf = Vec::with_capacity(CHUNK * 4);
     for chunk in values.chunks(CHUNK) {
@@ -554,24 +568,21 @@ pub fn write_sparse(
     value_type: ValueType,
 ) -> Result<()> {
     let path = path.as_ref();
-    let parts = grid.parts();
+    let (table, values, empty) = (grid.brick_table(), grid.brick_values(), grid.empty_bounds());
     if value_type == ValueType::F16
-        && let Some(v) = parts
-            .values
-            .iter()
-            .find(|v| v.is_finite() && v.abs() > 65504.0)
+        && let Some(v) = values.iter().find(|v| v.is_finite() && v.abs() > 65504.0)
     {
         return Err(Error::InvalidArgument(format!(
             "{}: value {v} is beyond the f16 range; store it as f32",
             path.display()
         )));
     }
-    let nb = parts.table.len() as u64;
-    let nd = (parts.values.len() / BRICK_SAMPLES) as u64;
-    let ne = parts.empty.len() as u64;
+    let nb = table.len() as u64;
+    let nd = (values.len() / BRICK_SAMPLES) as u64;
+    let ne = empty.len() as u64;
     let payload_len = SPARSE_HEADER_BYTES as u64
         + 4 * nb
-        + parts.values.len() as u64 * value_type.size_bytes() as u64
+        + values.len() as u64 * value_type.size_bytes() as u64
         + 4 * ne;
     let b = grid.brick_dims();
     write_file(
@@ -584,7 +595,7 @@ pub fn write_sparse(
         |w| {
             let mut head = Vec::with_capacity(SPARSE_HEADER_BYTES);
             head.extend_from_slice(&BRICK.to_le_bytes());
-            head.extend_from_slice(&parts.band.to_le_bytes());
+            head.extend_from_slice(&grid.band().to_le_bytes());
             for d in b.to_array() {
                 head.extend_from_slice(&d.to_le_bytes());
             }
@@ -592,13 +603,13 @@ pub fn write_sparse(
             head.extend_from_slice(&(ne as u32).to_le_bytes());
             head.extend_from_slice(&0u32.to_le_bytes());
             w.write_all(&head)?;
-            let mut table = Vec::with_capacity(parts.table.len() * 4);
-            for t in &parts.table {
-                table.extend_from_slice(&t.to_le_bytes());
+            let mut bytes = Vec::with_capacity(table.len() * 4);
+            for t in table {
+                bytes.extend_from_slice(&t.to_le_bytes());
             }
-            w.write_all(&table)?;
-            write_values_le(w, &parts.values, value_type)?;
-            write_values_le(w, &parts.empty, ValueType::F32)
+            w.write_all(&bytes)?;
+            write_values_le(w, values, value_type)?;
+            write_values_le(w, empty, ValueType::F32)
         },
     )
 }
@@ -657,6 +668,23 @@ fn parse_sparse(path: &Path, fx: &Fixed, payload: &[u8]) -> Result<SparseGrid> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn f32_values_are_written_as_their_little_endian_bytes() {
+        // Longer than one piece of the direct path, with the special values.
+        let mut v: Vec<f32> = (0..(1 << 18) + 5).map(|i| i as f32 * -0.37).collect();
+        v[..5].copy_from_slice(&[
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            -0.0,
+            f32::MIN_POSITIVE,
+            1e-45,
+        ]);
+        let mut out = Vec::new();
+        write_values_le(&mut out, &v, ValueType::F32).unwrap();
+        let slow: Vec<u8> = v.iter().flat_map(|x| x.to_le_bytes()).collect();
+        assert_eq!(out, slow);
+    }
 
     /// The CRC-32 of the zlib / PNG family, bit by bit: the slow twin of crc32fast.
     fn crc32_bitwise(bytes: &[u8]) -> u32 {
