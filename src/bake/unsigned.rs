@@ -5,12 +5,18 @@
 //! distances to the seed triangles and to anything strictly closer that the search finds, i.e.
 //! the minimum over all triangles, computed by the same lane kernel. Values therefore do not
 //! depend on traversal order, seeding, packet grouping or thread count.
+//!
+//! The box is walked in tiles of [`TILE`] samples. Each tile's packets start their searches
+//! from the tile's [`MeshBvh::frontier`](crate::query::bvh::MeshBvh::frontier) rather than the
+//! root of the tree; it leaves out only nodes that cannot hold the closest triangle of any of
+//! the tile's samples, so the values stay the same.
 
 use glam::{UVec3, Vec3};
 
 use crate::grid::GridSpec;
-use crate::query::MeshSdf;
+use crate::query::closest_point_triangle::closest_point_triangle;
 use crate::query::packet::{LANES, PacketClosest, PacketScratch, PointPacket};
+use crate::query::{MeshSdf, QueryScratch};
 
 /// Packet footprint in samples along x, y, z. Two along x, the direction packets follow one
 /// another in, puts each packet's seeds (the previous packet's triangles) two samples away
@@ -18,11 +24,21 @@ use crate::query::packet::{LANES, PacketClosest, PacketScratch, PointPacket};
 /// bunny, the engine; beetle even), the same values.
 pub const PACKET: UVec3 = UVec3::new(2, 4, 2);
 
+/// Samples per tile along x, y, z (a multiple of [`PACKET`]): one band brick.
+pub const TILE: UVec3 = UVec3::new(8, 8, 8);
+
+/// Most nodes a tile's searches start from. At 16, armadillo's band at 512³ computed 37%
+/// fewer node bounds per packet (78.6 to 49.5; at 8 52.6, at 32 51.2, at 64 62.9: each start
+/// costs every packet a bound).
+const FRONTIER: usize = 16;
+
 /// Reusable per-thread state.
 #[derive(Default)]
 pub struct UnsignedScratch {
     packet: PacketScratch,
     seeds: Vec<u32>,
+    roots: Vec<u32>,
+    query: QueryScratch,
 }
 
 /// Computes the unsigned distance of every sample in the box `lo..hi` (sample coordinates,
@@ -40,15 +56,91 @@ pub fn unsigned_box(
 ) {
     let size = hi - lo;
     debug_assert_eq!(out.len(), (size.x * size.y * size.z) as usize);
+    scratch.seeds.clear();
+    let mut tk = lo.z;
+    while tk < hi.z {
+        let mut tj = lo.y;
+        while tj < hi.y {
+            let mut ti = lo.x;
+            while ti < hi.x {
+                let tlo = UVec3::new(ti, tj, tk);
+                let thi = (tlo + TILE).min(hi);
+                tile_frontier(sdf, spec, tlo, thi, scratch);
+                unsigned_tile(
+                    sdf,
+                    spec,
+                    (lo, size),
+                    (tlo, thi),
+                    out,
+                    tris.as_deref_mut(),
+                    scratch,
+                );
+                ti += TILE.x;
+            }
+            tj += TILE.y;
+        }
+        tk += TILE.z;
+    }
+}
+
+/// The frontier of the tile `lo..hi` into `scratch.roots`: bounded by the largest distance
+/// from the tile's corners to one triangle, the previous packet's first closest triangle
+/// (a neighbour's), or for a box's first tile the one closest to the tile's centre. Left
+/// empty (searches from the root) where that distance overflows.
+fn tile_frontier(
+    sdf: &MeshSdf,
+    spec: &GridSpec,
+    lo: UVec3,
+    hi: UVec3,
+    scratch: &mut UnsignedScratch,
+) {
+    let bvh = sdf.bvh();
+    let a = spec.position(lo.x, lo.y, lo.z);
+    let b = spec.position(hi.x - 1, hi.y - 1, hi.z - 1);
+    let tri = match scratch.seeds.first() {
+        Some(&t) => bvh.tris[t as usize],
+        None => {
+            let c = bvh.closest_point(0.5 * (a + b), &mut scratch.query);
+            sdf.mesh().triangle(c.triangle as usize)
+        }
+    };
+    let mut u2 = 0.0f32;
+    for n in 0..8 {
+        let q = Vec3::new(
+            if n & 1 == 0 { a.x } else { b.x },
+            if n & 2 == 0 { a.y } else { b.y },
+            if n & 4 == 0 { a.z } else { b.z },
+        );
+        u2 = u2.max(closest_point_triangle(q, tri[0], tri[1], tri[2]).distance_squared);
+    }
+    // Against rounding of the corners' distances (the frontier's own bound is shrunk too).
+    let u2 = u2 * (1.0 + 1e-3);
+    if u2.is_finite() {
+        bvh.frontier(a, b, u2, FRONTIER, &mut scratch.roots);
+    } else {
+        scratch.roots.clear();
+    }
+}
+
+/// The packets of the tile `tlo..thi` of the box `(lo, size)`, searching from
+/// `scratch.roots`.
+fn unsigned_tile(
+    sdf: &MeshSdf,
+    spec: &GridSpec,
+    (lo, size): (UVec3, UVec3),
+    (tlo, thi): (UVec3, UVec3),
+    out: &mut [f32],
+    mut tris: Option<&mut [u32]>,
+    scratch: &mut UnsignedScratch,
+) {
     let bvh = sdf.bvh();
     let packed = sdf.packed();
-    scratch.seeds.clear();
-    let mut k = lo.z;
-    while k < hi.z {
-        let mut j = lo.y;
-        while j < hi.y {
-            let mut i = lo.x;
-            while i < hi.x {
+    let mut k = tlo.z;
+    while k < thi.z {
+        let mut j = tlo.y;
+        while j < thi.y {
+            let mut i = tlo.x;
+            while i < thi.x {
                 let mut pts = [Vec3::ZERO; LANES];
                 let mut coords = [UVec3::ZERO; LANES];
                 for (l, (pt, c)) in pts.iter_mut().zip(coords.iter_mut()).enumerate() {
@@ -58,13 +150,18 @@ pub fn unsigned_box(
                         j + (l / PACKET.x) % PACKET.y,
                         k + l / (PACKET.x * PACKET.y),
                     )
-                    .min(hi - UVec3::ONE);
+                    .min(thi - UVec3::ONE);
                     *c = s;
                     *pt = spec.position(s.x, s.y, s.z);
                 }
                 let pk = PointPacket::from_points(&pts);
-                let r =
-                    bvh.closest_packet_any_tie(packed, &pk, &scratch.seeds, &mut scratch.packet);
+                let r = bvh.closest_packet_any_tie(
+                    packed,
+                    &pk,
+                    &scratch.seeds,
+                    &scratch.roots,
+                    &mut scratch.packet,
+                );
                 scratch.seeds.clear();
                 for l in 0..LANES {
                     let c = coords[l] - lo;
@@ -129,6 +226,7 @@ pub fn unsigned_at(sdf: &MeshSdf, points: &[Vec3]) -> Vec<f32> {
                     packed,
                     &PointPacket::from_points(&pts),
                     &scratch.seeds,
+                    &[],
                     &mut scratch.packet,
                 );
                 scratch.seeds.clear();
@@ -138,4 +236,89 @@ pub fn unsigned_at(sdf: &MeshSdf, points: &[Vec3]) -> Vec<f32> {
             }
         });
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::TriMesh;
+    use crate::query::{SignMethod, closest_point_mesh_brute};
+
+    /// The box searched from the root of the tree: one tile, no frontier.
+    fn from_root(sdf: &MeshSdf, spec: &GridSpec, lo: UVec3, hi: UVec3) -> Vec<f32> {
+        let size = hi - lo;
+        let mut out = vec![0.0f32; (size.x * size.y * size.z) as usize];
+        let mut scratch = UnsignedScratch::default();
+        unsigned_tile(
+            sdf,
+            spec,
+            (lo, size),
+            (lo, hi),
+            &mut out,
+            None,
+            &mut scratch,
+        );
+        out
+    }
+
+    #[test]
+    fn frontier_tiles_give_the_values_of_searches_from_the_root() {
+        let sphere = crate::mesh::shapes::icosphere(1.0, 3).unwrap();
+        // Open: every seventh triangle gone; and the bundled bunny scan.
+        let open = TriMesh::new(
+            sphere.positions().to_vec(),
+            sphere
+                .triangles()
+                .iter()
+                .copied()
+                .enumerate()
+                .filter(|(t, _)| t % 7 != 3)
+                .map(|(_, t)| t)
+                .collect(),
+        )
+        .unwrap();
+        let bunny = crate::mesh::load(concat!(env!("CARGO_MANIFEST_DIR"), "/data/bunny.obj"))
+            .unwrap()
+            .0;
+        for (name, mesh) in [
+            ("sphere", &sphere),
+            ("open sphere", &open),
+            ("bunny", &bunny),
+        ] {
+            let sdf = MeshSdf::new(mesh, SignMethod::FastWinding);
+            let b = mesh.bounds();
+            let h = b.diagonal() / 37.0;
+            let spec =
+                GridSpec::new(b.min - Vec3::splat(4.0 * h), h, UVec3::new(45, 43, 41)).unwrap();
+            // Boxes that cut tiles short on every axis, and one far from the mesh.
+            for (lo, hi) in [
+                (UVec3::ZERO, UVec3::new(45, 43, 41)),
+                (UVec3::new(3, 5, 7), UVec3::new(30, 22, 17)),
+                (UVec3::new(40, 0, 38), UVec3::new(45, 43, 41)),
+            ] {
+                let size = hi - lo;
+                let mut out = vec![0.0f32; (size.x * size.y * size.z) as usize];
+                unsigned_box(&sdf, &spec, lo, hi, &mut out, None, &mut Default::default());
+                let root = from_root(&sdf, &spec, lo, hi);
+                for (s, (&a, &r)) in out.iter().zip(&root).enumerate() {
+                    assert_eq!(a.to_bits(), r.to_bits(), "{name} {lo}..{hi} sample {s}");
+                }
+                // And the brute-force twin, on a subset.
+                for s in (0..out.len()).step_by(23) {
+                    let o = UVec3::new(
+                        s as u32 % size.x,
+                        (s as u32 / size.x) % size.y,
+                        s as u32 / (size.x * size.y),
+                    ) + lo;
+                    let p = spec.position(o.x, o.y, o.z);
+                    let d = closest_point_mesh_brute(sdf.mesh(), p).distance();
+                    assert!(
+                        (d - out[s]).abs() <= 1e-5 * b.diagonal(),
+                        "{name} at {o}: {} vs {d}",
+                        out[s]
+                    );
+                }
+            }
+        }
+    }
 }
