@@ -498,20 +498,20 @@ const LATTICE_MARGIN: f64 = 0.1;
 /// the clear side of an open sheet nearer its rim (at 0.15, `TestScene.gltf` at 256^3
 /// evaluated 16% more samples). It also bounds the drift in the capped path's choice of the
 /// lattice ([`lattice_carries`]); on the corpus both limits choose the same paths.
-const CARRY_DRIFT: f64 = 0.3;
+pub(super) const CARRY_DRIFT: f64 = 0.3;
 /// A carried value decides a sample's side only when it is this much farther from 1/2 than the
 /// corner's error and the drift together: the exact winding number is then at least this far
 /// from 1/2, so per-sample evaluation (exact, or fast within 0.02) gives the same side. (It
 /// was 0.05; 0.03 still leaves half again the fast winding numbers' guarantee, whose worst
 /// measured error on the corpus is 0.013, and on `TestScene.gltf`, whose ground sheet keeps
 /// `w` just under 1/2 for several voxels beneath it, it evaluates 12% fewer samples.)
-const CARRY_MARGIN: f64 = 0.03;
+pub(super) const CARRY_MARGIN: f64 = 0.03;
 
 /// How far a lattice corner's value (from [`winding`] with [`LATTICE_MARGIN`]) may be from the
 /// exact winding number: rounding for exact values; for fast ones the coarse pass's half
 /// clearance where the value is that clear of 1/2 (the coarse estimate may have decided it),
 /// else the fast winding number's guarantee.
-fn corner_error(method: SignMethod, w: f64) -> f64 {
+pub(super) fn corner_error(method: SignMethod, w: f64) -> f64 {
     if method == SignMethod::Winding {
         1e-6
     } else if (w - 0.5).abs() > COARSE_CLEAR + LATTICE_MARGIN {

@@ -31,7 +31,10 @@
 //!    inside by `k` alone where the caps' winding number is bounded small over its brick, by
 //!    `k - w_caps` where that is clear of 1/2, and by its own winding number elsewhere. Where the
 //!    caps reach nearly every band brick (a hole as large as the mesh), or with exact winding
-//!    numbers, band samples are evaluated one by one.
+//!    numbers, a band sample takes its brick's nearest corner's winding number (from
+//!    activation) less the signed crossings on the way, where the boundary's field bounds the
+//!    drift over the brick and the value is clear of 1/2 by the drift, the corner's error and
+//!    a margin (the dense lattice path's rule), and is evaluated on its own elsewhere.
 //!
 //! Nothing touches all N³ samples: the work is the band's samples plus one number per brick.
 
@@ -41,10 +44,11 @@ use glam::{UVec3, Vec3};
 use rayon::prelude::*;
 
 use super::Progress;
+use super::boundary::BoundaryField;
 use super::caps::Caps;
 use super::sign::{
-    CapEvals, CapRegion, caps_bound_fine, caps_bound_over, carry_from_farthest, fine_index,
-    mostly_near_caps,
+    CARRY_DRIFT, CARRY_MARGIN, CapEvals, CapRegion, caps_bound_fine, caps_bound_over,
+    carry_from_farthest, corner_error, fine_index, mostly_near_caps,
 };
 use super::sign::{find, union, winding, windings, windings_at};
 use super::unsigned::{UnsignedScratch, unsigned_at, unsigned_box};
@@ -215,6 +219,8 @@ pub fn bake_mesh_sparse(
     // Open meshes: winding numbers at the brick corners; bricks that may straddle 1/2 are dense,
     // the others take their corners' sign.
     let mut corner_inside: Vec<bool> = Vec::new();
+    // The corners' winding numbers, kept for carrying to band samples (open meshes).
+    let mut corner_w: Vec<f64> = Vec::new();
     if !closed {
         let cd = bdims + UVec3::ONE;
         let corner_pos = |c: UVec3| {
@@ -232,6 +238,8 @@ pub fn bake_mesh_sparse(
         let w = windings_at(sdf, method, ncorner, corner, CORNER_MARGIN);
         evaluations += ncorner as u64;
         corner_inside = vec![false; nb];
+        corner_w = w;
+        let w = &corner_w;
         for b in 0..nb {
             let c = bcoords(b);
             let ws: Vec<f64> = (0..8u32)
@@ -627,16 +635,58 @@ pub fn bake_mesh_sparse(
         fix_padding(&mut band_values, &dense, dims);
     } else {
         empty_inside = corner_inside;
+        // Carried from the brick's nearest corner where that decides (as the dense bake's
+        // lattice path carries): the corner's winding number less the signed crossings of the
+        // segment to the sample, within the corner's error and the drift the boundary's field
+        // allows over the brick, clear of 1/2 by `CARRY_MARGIN` more, so that the sample's own
+        // winding number would give the same side. Beetle's band at 256 evaluated every one of
+        // its 1.7 M samples.
+        let field = BoundaryField::build(sdf.mesh());
+        let cd = bdims + UVec3::ONE;
+        let corner_sample = |c: UVec3| (c * BRICK).min(dims - UVec3::ONE);
+        // The corners' unsigned distances (a dense brick's sample, else at least the band).
+        let corner_u: Vec<f32> = (0..(cd.x * cd.y * cd.z) as usize)
+            .into_par_iter()
+            .map(|n| {
+                let c = UVec3::new(
+                    n as u32 % cd.x,
+                    (n as u32 / cd.x) % cd.y,
+                    n as u32 / (cd.x * cd.y),
+                );
+                let s = corner_sample(c);
+                match slot_of[bidx(s / BRICK)] {
+                    u32::MAX => f32::INFINITY,
+                    slot => {
+                        let o = s % BRICK;
+                        band_values[slot as usize * BRICK_SAMPLES
+                            + (o.x + BRICK * (o.y + BRICK * o.z)) as usize]
+                    }
+                }
+            })
+            .collect();
+        let off = 1e-3 * h;
         let counts: Vec<u64> = band_values
             .par_chunks_mut(BRICK_SAMPLES)
             .zip(dense.par_iter())
             .map_init(
-                || (Vec::new(), Vec::new(), Vec::new(), Vec::new()),
-                |(slots, points, ws, lanes), (values, d)| {
+                || (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new()),
+                |(slots, points, ws, lanes, stack), (values, d)| {
                     let lo = d.coords * BRICK;
+                    let (rlo, rhi) = brick_region(dims, d.coords);
+                    let (plo, phi) = (
+                        spec.position(rlo.x, rlo.y, rlo.z),
+                        spec.position(rhi.x, rhi.y, rhi.z),
+                    );
+                    // The segment to the nearest corner lies in the region and is at most
+                    // half its diagonal long.
+                    let half = 0.5 * f64::from((phi - plo).length()) * (1.0 + 1e-6);
+                    let drift = field
+                        .as_ref()
+                        .map(|f| f.gradient_bound(plo, phi, CARRY_DRIFT / half) * half)
+                        .filter(|e| e.is_finite());
                     slots.clear();
                     points.clear();
-                    for (l, v) in values.iter().enumerate() {
+                    for (l, v) in values.iter_mut().enumerate() {
                         let o = UVec3::new(
                             l as u32 % BRICK,
                             (l as u32 / BRICK) % BRICK,
@@ -645,6 +695,32 @@ pub fn bake_mesh_sparse(
                         let s = lo + o;
                         if s.cmpge(dims).any() || *v == 0.0 {
                             continue;
+                        }
+                        if let Some(drift) = drift {
+                            let near =
+                                UVec3::select((rhi - s).cmplt(s - rlo), UVec3::ONE, UVec3::ZERO);
+                            let c = d.coords + near;
+                            let n = (c.x + cd.x * (c.y + cd.y * c.z)) as usize;
+                            let q = corner_sample(c);
+                            let w = if q == s {
+                                Some(corner_w[n])
+                            } else if corner_u[n] > off && *v > off {
+                                let qp = spec.position(q.x, q.y, q.z);
+                                let p = spec.position(s.x, s.y, s.z);
+                                let w = corner_w[n]
+                                    - f64::from(sdf.segment_winding_change(qp, p, stack));
+                                let clear =
+                                    corner_error(method, corner_w[n]) + drift + CARRY_MARGIN;
+                                ((w - 0.5).abs() > clear).then_some(w)
+                            } else {
+                                None
+                            };
+                            if let Some(w) = w {
+                                if w > 0.5 {
+                                    *v = -*v;
+                                }
+                                continue;
+                            }
                         }
                         slots.push(l);
                         points.push(spec.position(s.x, s.y, s.z));

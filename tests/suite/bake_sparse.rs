@@ -4,7 +4,7 @@
 
 use crate::common;
 
-use glam::UVec3;
+use glam::{UVec3, Vec3};
 use sdfbake::bake::{bake_mesh, bake_mesh_sparse};
 use sdfbake::grid::GridSpec;
 use sdfbake::grid::sparse::{BRICK, SparseGrid};
@@ -91,10 +91,61 @@ fn sparse_bake_matches_dense_on_corpus_meshes_open_ones_included() {
         "teapot.obj",
         "suzanne.obj",
         "CesiumMilkTruck.glb",
+        // Holes as large as the mesh: the band's signs carried from brick corners, or their
+        // own winding numbers.
+        "beetle.obj",
+        "TestScene.gltf",
     ] {
         let (m, _) = sdfbake::mesh::load(dir.join(name)).unwrap();
         compare(name, &m, 64, 3.0);
     }
+}
+
+/// A ball above an open ground sheet: the caps span the whole sheet, so the band is signed
+/// sample by sample, from the bricks' corners where the crossings and the boundary's field
+/// decide (away from the sheet's rim), else by each sample's own winding number. Bit for bit
+/// the dense bake, with fewer winding numbers than band samples (before, one per sample and
+/// corner). Beneath the sheet `w` stays within a few hundredths of 1/2, where nothing but the
+/// sample's own winding number decides: about half the band.
+#[test]
+fn a_sheet_band_carries_signs_from_brick_corners() {
+    let n = 24u32;
+    let mut positions: Vec<Vec3> = (0..=n)
+        .flat_map(|j| {
+            (0..=n).map(move |i| {
+                Vec3::new(
+                    -2.0 + 4.0 * i as f32 / n as f32,
+                    -2.0 + 4.0 * j as f32 / n as f32,
+                    0.0,
+                )
+            })
+        })
+        .collect();
+    let mut triangles: Vec<[u32; 3]> = Vec::new();
+    for j in 0..n {
+        for i in 0..n {
+            let a = j * (n + 1) + i;
+            triangles.push([a, a + 1, a + n + 2]);
+            triangles.push([a, a + n + 2, a + n + 1]);
+        }
+    }
+    let ball = sdfbake::mesh::shapes::icosphere(0.6, 3).unwrap();
+    let base = positions.len() as u32;
+    positions.extend(
+        ball.positions()
+            .iter()
+            .map(|p| *p + Vec3::new(0.3, -0.2, 0.9)),
+    );
+    triangles.extend(ball.triangles().iter().map(|t| t.map(|v| v + base)));
+    let m = TriMesh::new(positions, triangles).unwrap();
+    let (sparse, band) = compare("sheet and ball", &m, 96, 3.0);
+    let sdf = MeshSdf::new(&m, SignMethod::FastWinding);
+    let (_, stats) = bake_mesh_sparse(&sdf, sparse.spec(), 3.0, None).unwrap();
+    assert!(
+        stats.winding_evaluations < band * 3 / 4,
+        "{} winding numbers for {band} band samples",
+        stats.winding_evaluations
+    );
 }
 
 /// An open mesh's band signed through caps over its holes (one winding number per free-space
