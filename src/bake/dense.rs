@@ -1,7 +1,7 @@
 //! Dense mesh bakes: the exact signed distance at every sample of a [`GridSpec`].
 //!
 //! Two passes. The distance pass computes the exact unsigned distance of every sample with
-//! 16-lane packet queries, in parallel over slabs of two z-layers. The sign pass then follows
+//! 16-lane packet queries, in parallel over slabs of eight z-layers (one tile). The sign pass then follows
 //! the mesh's [`SignMethod`]: for the winding-number methods, by free-space regions (closed
 //! meshes) or a winding-number lattice (open meshes), see [`super::sign`]; for pseudo-normals,
 //! from each sample's closest feature; for ray parity, by scanlines along x, y and z with a
@@ -18,7 +18,7 @@ use rayon::prelude::*;
 
 use super::Progress;
 use super::sign::{SignPath, SignStats, sign_by_winding};
-use super::unsigned::{PACKET, UnsignedScratch, unsigned_box};
+use super::unsigned::{TILE, UnsignedScratch, unsigned_box};
 use crate::grid::{DenseGrid, GridSpec};
 use crate::query::closest_point_triangle::closest_point_triangle;
 use crate::query::{MeshSdf, SignMethod};
@@ -46,7 +46,10 @@ pub fn bake_mesh(
 ) -> (DenseGrid, BakeStats) {
     let d = spec.dims;
     let (nx, ny) = (d.x as usize, d.y as usize);
-    let slab_len = nx * ny * PACKET.z as usize;
+    // Slabs one tile thick: each tile's packets share its frontier (`unsigned_box`). Against
+    // slabs one packet thick, the distance passes at 128^3 took 5% to 6% less (armadillo,
+    // teapot; suzanne at 256^3 even).
+    let slab_len = nx * ny * TILE.z as usize;
     let n = spec.num_samples() as usize;
     let mut values = vec![0.0f32; n];
     let want_tris = sdf.method() == SignMethod::PseudoNormal;
@@ -56,8 +59,8 @@ pub fn bake_mesh(
     let t0 = Instant::now();
     let work = |(s, (vals, tr)): (usize, (&mut [f32], Option<&mut [u32]>)),
                 scratch: &mut UnsignedScratch| {
-        let k0 = s as u32 * PACKET.z;
-        let k1 = (k0 + PACKET.z).min(d.z);
+        let k0 = s as u32 * TILE.z;
+        let k1 = (k0 + TILE.z).min(d.z);
         unsigned_box(
             sdf,
             spec,
