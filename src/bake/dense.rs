@@ -1,8 +1,8 @@
 //! Dense mesh bakes: the exact signed distance at every sample of a [`GridSpec`].
 //!
 //! Two passes. The distance pass computes the exact unsigned distance of every sample with
-//! 16-lane packet queries, in parallel over slabs of eight z-layers (one tile). The sign pass then follows
-//! the mesh's [`SignMethod`]: for the winding-number methods, by free-space regions (closed
+//! 16-lane packet queries, in parallel over slabs of eight z-layers (one tile). The sign pass
+//! then follows the mesh's [`SignMethod`]: for the winding-number methods, by free-space regions (closed
 //! meshes) or a winding-number lattice (open meshes), see [`super::sign`]; for pseudo-normals,
 //! from each sample's closest feature; for ray parity, by scanlines along x, y and z with a
 //! majority vote. Memory beyond the grid itself: nothing per sample for the winding methods on

@@ -498,20 +498,20 @@ const LATTICE_MARGIN: f64 = 0.1;
 /// the clear side of an open sheet nearer its rim (at 0.15, `TestScene.gltf` at 256^3
 /// evaluated 16% more samples). It also bounds the drift in the capped path's choice of the
 /// lattice ([`lattice_carries`]); on the corpus both limits choose the same paths.
-pub(super) const CARRY_DRIFT: f64 = 0.3;
+const CARRY_DRIFT: f64 = 0.3;
 /// A carried value decides a sample's side only when it is this much farther from 1/2 than the
 /// corner's error and the drift together: the exact winding number is then at least this far
 /// from 1/2, so per-sample evaluation (exact, or fast within 0.02) gives the same side. (It
 /// was 0.05; 0.03 still leaves half again the fast winding numbers' guarantee, whose worst
 /// measured error on the corpus is 0.013, and on `TestScene.gltf`, whose ground sheet keeps
 /// `w` just under 1/2 for several voxels beneath it, it evaluates 12% fewer samples.)
-pub(super) const CARRY_MARGIN: f64 = 0.03;
+const CARRY_MARGIN: f64 = 0.03;
 
 /// How far a lattice corner's value (from [`winding`] with [`LATTICE_MARGIN`]) may be from the
 /// exact winding number: rounding for exact values; for fast ones the coarse pass's half
 /// clearance where the value is that clear of 1/2 (the coarse estimate may have decided it),
 /// else the fast winding number's guarantee.
-pub(super) fn corner_error(method: SignMethod, w: f64) -> f64 {
+fn corner_error(method: SignMethod, w: f64) -> f64 {
     if method == SignMethod::Winding {
         1e-6
     } else if (w - 0.5).abs() > COARSE_CLEAR + LATTICE_MARGIN {
@@ -519,6 +519,41 @@ pub(super) fn corner_error(method: SignMethod, w: f64) -> f64 {
     } else {
         0.02
     }
+}
+
+/// How far a corner's winding number can drift, crossings aside, on the way to any point of
+/// the box `lo..hi` nearer it than the other corners (a segment in the box at most half its
+/// diagonal long), by `field`'s bound; `None` where there is no field or the bound reaches
+/// [`CARRY_DRIFT`].
+pub(super) fn carry_drift(field: Option<&BoundaryField>, lo: Vec3, hi: Vec3) -> Option<f64> {
+    let half = 0.5 * f64::from((hi - lo).length()) * (1.0 + 1e-6);
+    field
+        .map(|f| f.gradient_bound(lo, hi, CARRY_DRIFT / half) * half)
+        .filter(|e| e.is_finite())
+}
+
+/// A lattice corner's winding number carried to a sample: `(q, wq, uq)` the corner's position,
+/// winding number (from [`winding`] with [`LATTICE_MARGIN`]) and distance to the surface,
+/// `(p, up)` the sample's. Returns `wq` less the signed crossings of the segment, and whether
+/// that decides the sample's side (clear of 1/2 by the corner's error, `drift` and
+/// [`CARRY_MARGIN`]); `None` where either end lies within `off` of the surface (far more
+/// than the rounding of a crossing's place on the segment).
+#[allow(clippy::too_many_arguments)]
+pub(super) fn carry_to(
+    sdf: &MeshSdf,
+    method: SignMethod,
+    (q, wq, uq): (Vec3, f64, f32),
+    (p, up): (Vec3, f32),
+    drift: f64,
+    off: f32,
+    stack: &mut Vec<u32>,
+) -> Option<(f64, bool)> {
+    if uq <= off || up <= off {
+        return None;
+    }
+    let w = wq - f64::from(sdf.segment_winding_change(q, p, stack));
+    let clear = corner_error(method, wq) + drift + CARRY_MARGIN;
+    Some((w, (w - 0.5).abs() > clear))
 }
 
 fn lattice_coords(n: u32) -> Vec<u32> {
@@ -663,18 +698,15 @@ fn sign_lattice(
                     if uniform {
                         whole += 1;
                     }
-                    // How far a corner's winding number can drift, crossings aside, on the way
-                    // to any sample of the cell: the cell's box bounds the segment to the
-                    // nearest corner, which is at most half its diagonal long.
-                    let (lo, hi) = (
-                        spec.position(lx[a], ly[b], lz[c]),
-                        spec.position(lx[a + 1], ly[b + 1], lz[c + 1]),
-                    );
-                    let half = 0.5 * f64::from((hi - lo).length()) * (1.0 + 1e-6);
-                    let drift = field
-                        .filter(|_| !uniform)
-                        .map(|f| f.gradient_bound(lo, hi, CARRY_DRIFT / half) * half)
-                        .filter(|e| e.is_finite());
+                    let drift = if uniform {
+                        None
+                    } else {
+                        carry_drift(
+                            field,
+                            spec.position(lx[a], ly[b], lz[c]),
+                            spec.position(lx[a + 1], ly[b + 1], lz[c + 1]),
+                        )
+                    };
                     let nearest =
                         |i: u32, l: &[u32], a: usize| usize::from(l[a + 1] - i < i - l[a]);
                     let off = 1e-3 * spec.voxel_size;
@@ -699,17 +731,16 @@ fn sign_lattice(
                                             nearest(k as u32, &lz, c),
                                         );
                                         let n = (a + da) + cx * ((b + db) + cy * (c + dc));
-                                        // Both ends clear of the surface by far more than
-                                        // the rounding of a crossing's place on the segment.
-                                        if lat_u[n] <= off || slab[idx] <= off {
-                                            return None;
-                                        }
                                         let q = spec.position(lx[a + da], ly[b + db], lz[c + dc]);
-                                        let w = lat[n]
-                                            - f64::from(sdf.segment_winding_change(q, p, stack));
-                                        let clear =
-                                            corner_error(method, lat[n]) + drift + CARRY_MARGIN;
-                                        Some((w, (w - 0.5).abs() > clear))
+                                        carry_to(
+                                            sdf,
+                                            method,
+                                            (q, lat[n], lat_u[n]),
+                                            (p, slab[idx]),
+                                            drift,
+                                            off,
+                                            stack,
+                                        )
                                     };
                                     let w = match on_lattice {
                                         Some(((ia, ib), ic)) => lat[ia + cx * (ib + cy * ic)],

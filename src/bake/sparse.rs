@@ -47,8 +47,8 @@ use super::Progress;
 use super::boundary::BoundaryField;
 use super::caps::Caps;
 use super::sign::{
-    CARRY_DRIFT, CARRY_MARGIN, CapEvals, CapRegion, caps_bound_fine, caps_bound_over,
-    carry_from_farthest, corner_error, fine_index, mostly_near_caps,
+    CapEvals, CapRegion, caps_bound_fine, caps_bound_over, carry_drift, carry_from_farthest,
+    carry_to, fine_index, mostly_near_caps,
 };
 use super::sign::{find, union, winding, windings, windings_at};
 use super::unsigned::{UnsignedScratch, unsigned_at, unsigned_box};
@@ -159,6 +159,17 @@ pub fn bake_mesh_sparse(
         )
     };
     let closed = sdf.is_closed();
+    // Brick corners (open meshes): `cd` per axis, x fastest; corner `c` is the sample at the
+    // lowest corner of brick `c`'s region, clamped to the grid.
+    let cd = bdims + UVec3::ONE;
+    let corner_coords = |n: usize| {
+        UVec3::new(
+            n as u32 % cd.x,
+            (n as u32 / cd.x) % cd.y,
+            n as u32 / (cd.x * cd.y),
+        )
+    };
+    let corner_sample = |c: UVec3| (c * BRICK).min(dims - UVec3::ONE);
 
     // 1. Activation.
     let t0 = Instant::now();
@@ -222,18 +233,10 @@ pub fn bake_mesh_sparse(
     // The corners' winding numbers, kept for carrying to band samples (open meshes).
     let mut corner_w: Vec<f64> = Vec::new();
     if !closed {
-        let cd = bdims + UVec3::ONE;
-        let corner_pos = |c: UVec3| {
-            let s = (c * BRICK).min(dims - UVec3::ONE);
-            spec.position(s.x, s.y, s.z)
-        };
         let ncorner = (cd.x * cd.y * cd.z) as usize;
         let corner = |n: usize| {
-            corner_pos(UVec3::new(
-                n as u32 % cd.x,
-                (n as u32 / cd.x) % cd.y,
-                n as u32 / (cd.x * cd.y),
-            ))
+            let s = corner_sample(corner_coords(n));
+            spec.position(s.x, s.y, s.z)
         };
         let w = windings_at(sdf, method, ncorner, corner, CORNER_MARGIN);
         evaluations += ncorner as u64;
@@ -642,18 +645,11 @@ pub fn bake_mesh_sparse(
         // winding number would give the same side. Beetle's band at 256 evaluated every one of
         // its 1.7 M samples.
         let field = BoundaryField::build(sdf.mesh());
-        let cd = bdims + UVec3::ONE;
-        let corner_sample = |c: UVec3| (c * BRICK).min(dims - UVec3::ONE);
         // The corners' unsigned distances (a dense brick's sample, else at least the band).
-        let corner_u: Vec<f32> = (0..(cd.x * cd.y * cd.z) as usize)
+        let corner_u: Vec<f32> = (0..corner_w.len())
             .into_par_iter()
             .map(|n| {
-                let c = UVec3::new(
-                    n as u32 % cd.x,
-                    (n as u32 / cd.x) % cd.y,
-                    n as u32 / (cd.x * cd.y),
-                );
-                let s = corner_sample(c);
+                let s = corner_sample(corner_coords(n));
                 match slot_of[bidx(s / BRICK)] {
                     u32::MAX => f32::INFINITY,
                     slot => {
@@ -673,17 +669,11 @@ pub fn bake_mesh_sparse(
                 |(slots, points, ws, lanes, stack), (values, d)| {
                     let lo = d.coords * BRICK;
                     let (rlo, rhi) = brick_region(dims, d.coords);
-                    let (plo, phi) = (
+                    let drift = carry_drift(
+                        field.as_ref(),
                         spec.position(rlo.x, rlo.y, rlo.z),
                         spec.position(rhi.x, rhi.y, rhi.z),
                     );
-                    // The segment to the nearest corner lies in the region and is at most
-                    // half its diagonal long.
-                    let half = 0.5 * f64::from((phi - plo).length()) * (1.0 + 1e-6);
-                    let drift = field
-                        .as_ref()
-                        .map(|f| f.gradient_bound(plo, phi, CARRY_DRIFT / half) * half)
-                        .filter(|e| e.is_finite());
                     slots.clear();
                     points.clear();
                     for (l, v) in values.iter_mut().enumerate() {
@@ -704,16 +694,17 @@ pub fn bake_mesh_sparse(
                             let q = corner_sample(c);
                             let w = if q == s {
                                 Some(corner_w[n])
-                            } else if corner_u[n] > off && *v > off {
-                                let qp = spec.position(q.x, q.y, q.z);
-                                let p = spec.position(s.x, s.y, s.z);
-                                let w = corner_w[n]
-                                    - f64::from(sdf.segment_winding_change(qp, p, stack));
-                                let clear =
-                                    corner_error(method, corner_w[n]) + drift + CARRY_MARGIN;
-                                ((w - 0.5).abs() > clear).then_some(w)
                             } else {
-                                None
+                                carry_to(
+                                    sdf,
+                                    method,
+                                    (spec.position(q.x, q.y, q.z), corner_w[n], corner_u[n]),
+                                    (spec.position(s.x, s.y, s.z), *v),
+                                    drift,
+                                    off,
+                                    stack,
+                                )
+                                .and_then(|(w, clear)| clear.then_some(w))
                             };
                             if let Some(w) = w {
                                 if w > 0.5 {

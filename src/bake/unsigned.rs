@@ -57,30 +57,30 @@ pub fn unsigned_box(
     let size = hi - lo;
     debug_assert_eq!(out.len(), (size.x * size.y * size.z) as usize);
     scratch.seeds.clear();
-    let mut tk = lo.z;
-    while tk < hi.z {
-        let mut tj = lo.y;
-        while tj < hi.y {
-            let mut ti = lo.x;
-            while ti < hi.x {
-                let tlo = UVec3::new(ti, tj, tk);
-                let thi = (tlo + TILE).min(hi);
-                tile_frontier(sdf, spec, tlo, thi, scratch);
-                unsigned_tile(
-                    sdf,
-                    spec,
-                    (lo, size),
-                    (tlo, thi),
-                    out,
-                    tris.as_deref_mut(),
-                    scratch,
-                );
-                ti += TILE.x;
-            }
-            tj += TILE.y;
-        }
-        tk += TILE.z;
+    for tlo in steps(lo, hi, TILE) {
+        let thi = (tlo + TILE).min(hi);
+        tile_frontier(sdf, spec, tlo, thi, scratch);
+        unsigned_tile(
+            sdf,
+            spec,
+            (lo, size),
+            (tlo, thi),
+            out,
+            tris.as_deref_mut(),
+            scratch,
+        );
     }
+}
+
+/// The first corners of the blocks of `step` samples that tile `lo..hi`, x fastest.
+fn steps(lo: UVec3, hi: UVec3, step: UVec3) -> impl Iterator<Item = UVec3> {
+    (lo.z..hi.z).step_by(step.z as usize).flat_map(move |k| {
+        (lo.y..hi.y).step_by(step.y as usize).flat_map(move |j| {
+            (lo.x..hi.x)
+                .step_by(step.x as usize)
+                .map(move |i| UVec3::new(i, j, k))
+        })
+    })
 }
 
 /// The frontier of the tile `lo..hi` into `scratch.roots`: bounded by the largest distance
@@ -135,48 +135,38 @@ fn unsigned_tile(
 ) {
     let bvh = sdf.bvh();
     let packed = sdf.packed();
-    let mut k = tlo.z;
-    while k < thi.z {
-        let mut j = tlo.y;
-        while j < thi.y {
-            let mut i = tlo.x;
-            while i < thi.x {
-                let mut pts = [Vec3::ZERO; LANES];
-                let mut coords = [UVec3::ZERO; LANES];
-                for (l, (pt, c)) in pts.iter_mut().zip(coords.iter_mut()).enumerate() {
-                    let l = l as u32;
-                    let s = UVec3::new(
-                        i + l % PACKET.x,
-                        j + (l / PACKET.x) % PACKET.y,
-                        k + l / (PACKET.x * PACKET.y),
-                    )
-                    .min(thi - UVec3::ONE);
-                    *c = s;
-                    *pt = spec.position(s.x, s.y, s.z);
-                }
-                let pk = PointPacket::from_points(&pts);
-                let r = bvh.closest_packet_any_tie(
-                    packed,
-                    &pk,
-                    &scratch.seeds,
-                    &scratch.roots,
-                    &mut scratch.packet,
-                );
-                scratch.seeds.clear();
-                for l in 0..LANES {
-                    let c = coords[l] - lo;
-                    let idx = (c.x + size.x * (c.y + size.y * c.z)) as usize;
-                    let (d, t) = lane_result(sdf, &r, l, pts[l], &mut scratch.seeds);
-                    out[idx] = d;
-                    if let Some(tr) = tris.as_deref_mut() {
-                        tr[idx] = t;
-                    }
-                }
-                i += PACKET.x;
-            }
-            j += PACKET.y;
+    for UVec3 { x: i, y: j, z: k } in steps(tlo, thi, PACKET) {
+        let mut pts = [Vec3::ZERO; LANES];
+        let mut coords = [UVec3::ZERO; LANES];
+        for (l, (pt, c)) in pts.iter_mut().zip(coords.iter_mut()).enumerate() {
+            let l = l as u32;
+            let s = UVec3::new(
+                i + l % PACKET.x,
+                j + (l / PACKET.x) % PACKET.y,
+                k + l / (PACKET.x * PACKET.y),
+            )
+            .min(thi - UVec3::ONE);
+            *c = s;
+            *pt = spec.position(s.x, s.y, s.z);
         }
-        k += PACKET.z;
+        let pk = PointPacket::from_points(&pts);
+        let r = bvh.closest_packet_any_tie(
+            packed,
+            &pk,
+            &scratch.seeds,
+            &scratch.roots,
+            &mut scratch.packet,
+        );
+        scratch.seeds.clear();
+        for l in 0..LANES {
+            let c = coords[l] - lo;
+            let idx = (c.x + size.x * (c.y + size.y * c.z)) as usize;
+            let (d, t) = lane_result(sdf, &r, l, pts[l], &mut scratch.seeds);
+            out[idx] = d;
+            if let Some(tr) = tris.as_deref_mut() {
+                tr[idx] = t;
+            }
+        }
     }
 }
 

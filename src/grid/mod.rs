@@ -423,10 +423,6 @@ pub fn finite_corners(c: [f32; 8], h: f32) -> [f32; 8] {
     out
 }
 
-/// `max(0, min boundary value - h / sqrt 2)`: a lower bound on the distance from any point of
-/// the sample box's boundary to the surface, valid when the surface lies inside the box (`h /
-/// sqrt 2` is the farthest a boundary point can be from a boundary sample). `value(i, j, k)` is
-/// the grid's value at a sample; only boundary samples are visited.
 /// The least and the greatest of `values` (NaN ignored; infinities for none), in parallel
 /// chunks that compile to vector compares: a serial fold over armadillo's band at 1024
 /// (33 M values) took a quarter of a second after the bake.
@@ -443,6 +439,10 @@ pub fn min_max(values: &[f32]) -> (f32, f32) {
         .reduce(|| none, join)
 }
 
+/// `max(0, min boundary value - h / sqrt 2)`: a lower bound on the distance from any point of
+/// the sample box's boundary to the surface, valid when the surface lies inside the box (`h /
+/// sqrt 2` is the farthest a boundary point can be from a boundary sample). `value(i, j, k)` is
+/// the grid's value at a sample; only boundary samples are visited.
 pub(crate) fn boundary_floor(spec: &GridSpec, value: impl Fn(u32, u32, u32) -> f32 + Sync) -> f32 {
     use rayon::prelude::*;
     let d = spec.dims;
