@@ -16,7 +16,10 @@
 //! up to the segment's length times the bound over a box holding it. Far from the boundary
 //! that is nearly nothing, however close the segment runs to the surface: the lattice path of
 //! the dense bake carries signs from its lattice corners that way (issue 13: "the winding
-//! number's gradient is the field of the boundary edges").
+//! number's gradient is the field of the boundary edges"), and where that bound is not tight
+//! enough, to second order: the corner's gradient along the segment
+//! ([`BoundaryField::gradient`]) within half its squared length times a bound of the field's
+//! Jacobian ([`BoundaryField::hessian_bound`]).
 
 use glam::{DVec3, Vec3};
 
@@ -124,6 +127,63 @@ impl BoundaryField {
                 children: (node.right != u32::MAX).then_some((n + 1, node.right)),
             })
         })
+    }
+
+    /// The winding number's gradient at `p` off the surface: the Biot-Savart field of the
+    /// boundary edges, summed edge by edge in f64 (a straight segment's field in closed form).
+    /// Zero on an edge's line; callers keep `p` off the boundary.
+    #[must_use]
+    pub fn gradient(&self, p: Vec3) -> DVec3 {
+        let p = p.as_dvec3();
+        let mut g = DVec3::ZERO;
+        for &(a, b, m) in &self.edges {
+            let (u, v) = (a - p, b - p);
+            let (lu, lv) = (u.length(), v.length());
+            let den = lu * lv * (lu * lv + u.dot(v));
+            if den > 0.0 {
+                g += u.cross(v) * (m * (lu + lv) / den);
+            }
+        }
+        g * (1.0 / (4.0 * std::f64::consts::PI))
+    }
+
+    /// An upper bound of the operator norm of the winding number's Hessian (the field's
+    /// Jacobian) at every point of the box `[min, max]` off the surface, or infinity once it
+    /// reaches `limit` or the box touches a boundary edge's box: the Jacobian of the kernel
+    /// `y / |y|^3` is `(I - 3 y y^T / |y|^2) / |y|^3`, of norm `2 / |y|^3`, so a sum of
+    /// `2 L / (4 pi d^3)` over tree nodes (`L` the node's edge length times multiplicity, `d`
+    /// the distance between the boxes), opening nodes whose term is above `limit / 64`. With
+    /// [`BoundaryField::gradient`] at a corner it bounds the remainder of the corner's
+    /// first-order Taylor expansion along a segment in the box: half the squared length times
+    /// this.
+    #[must_use]
+    pub fn hessian_bound(&self, min: Vec3, max: Vec3, limit: f64) -> f64 {
+        let (lo, hi) = (min.as_dvec3(), max.as_dvec3());
+        bounded_sum(limit, |n| {
+            let node = self.nodes[n as usize];
+            let d2 = box_gap2(node.lo, node.hi, lo, hi);
+            Some(Term {
+                value: (d2 > 0.0)
+                    .then(|| 2.0 * node.length / (4.0 * std::f64::consts::PI * d2 * d2.sqrt())),
+                children: (node.right != u32::MAX).then_some((n + 1, node.right)),
+            })
+        })
+    }
+
+    /// [`BoundaryField::hessian_bound`] edge by edge, with each edge's exact distance to the
+    /// box: its slow obvious twin for the tests (never larger).
+    #[must_use]
+    pub fn hessian_bound_by_edges(&self, min: Vec3, max: Vec3) -> f64 {
+        let (lo, hi) = (min.as_dvec3(), max.as_dvec3());
+        let mut sum = 0.0;
+        for &(a, b, m) in &self.edges {
+            let d = segment_box_distance(a, b, lo, hi);
+            if d <= 0.0 {
+                return f64::INFINITY;
+            }
+            sum += 2.0 * m * (b - a).length() / (4.0 * std::f64::consts::PI * d * d * d);
+        }
+        sum
     }
 
     /// The same bound edge by edge, with each edge's exact distance to the box: the slow
@@ -348,5 +408,62 @@ mod tests {
         }
         assert!(checked > 200, "only {checked} pairs clear of the rim");
         assert!(crossed > 20, "only {crossed} pairs cross the surface");
+    }
+
+    #[test]
+    fn the_gradient_and_the_hessian_bound_carry_winding_numbers_to_second_order() {
+        // The pairs of the test above: the exact winding number at `p` is the one at `q` less
+        // the crossings plus the gradient at `q` along `p - q`, up to half the squared length
+        // times the Hessian bound over a box holding both; and the tree bound is never below
+        // the edge-by-edge one.
+        let m = cup(0.3);
+        let sdf = crate::query::MeshSdf::new(&m, crate::query::SignMethod::Winding);
+        let f = BoundaryField::build(sdf.mesh()).unwrap();
+        let mut stack = Vec::new();
+        let (mut checked, mut tighter) = (0, 0);
+        for i in 0..400 {
+            let t = i as f32 * 0.7371;
+            let q = Vec3::new(
+                t.sin() * 1.3,
+                (1.7 * t).cos() * 1.3,
+                (0.9 * t).sin() * 1.2 - 0.2,
+            );
+            let (q, p) = if i % 2 == 0 {
+                (
+                    q,
+                    q + Vec3::new((3.1 * t).cos(), (2.3 * t).sin(), (1.3 * t).cos()) * 0.15,
+                )
+            } else {
+                let u = q.normalize();
+                let s = if i % 4 == 1 { 1.0 } else { -1.0 };
+                (
+                    u * (1.0 - 0.08 * s),
+                    u * (1.0 + 0.08 * s) + Vec3::new(0.01, -0.02, 0.0),
+                )
+            };
+            let (lo, hi) = (q.min(p), q.max(p));
+            let h = f.hessian_bound(lo, hi, f64::INFINITY);
+            if !h.is_finite() {
+                continue;
+            }
+            assert!(h >= f.hessian_bound_by_edges(lo, hi), "pair {i}");
+            let k = sdf.segment_winding_change(q, p, &mut stack);
+            let (wq, wp) = (sdf.winding_number_exact(q), sdf.winding_number_exact(p));
+            let d = (p - q).as_dvec3();
+            let second = wq - f64::from(k) + f.gradient(q).dot(d);
+            let slack = 0.5 * d.length_squared() * h;
+            assert!(
+                (wp - second).abs() <= slack + 1e-9,
+                "w({p}) = {wp}, second-order {second} from w({q}) = {wq}, bound {slack}"
+            );
+            let first = f.gradient_bound(lo, hi, f64::INFINITY) * d.length();
+            tighter += usize::from(slack < first);
+            checked += 1;
+        }
+        assert!(checked > 200, "only {checked} pairs clear of the rim");
+        assert!(
+            tighter > checked / 2,
+            "{tighter} of {checked} tighter than first order"
+        );
     }
 }

@@ -36,7 +36,7 @@
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use glam::Vec3;
+use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 
 use super::boundary::BoundaryField;
@@ -556,6 +556,68 @@ pub(super) fn carry_to(
     Some((w, (w - 0.5).abs() > clear))
 }
 
+/// Most boundary edges for which the lattice carries its corners' values to second order
+/// ([`SecondOrder`]): each corner's gradient is a sum over every edge.
+const SECOND_ORDER_EDGES: usize = 2048;
+
+/// The second-order carry over one lattice cell, for samples whose first-order carry did not
+/// decide: the corner's winding number less the crossings plus its gradient along the way
+/// ([`BoundaryField::gradient`]), within the corner's error and half the squared length
+/// times the Hessian bound over the cell ([`BoundaryField::hessian_bound`]). Under an open
+/// sheet far from its rim the first-order drift is a few hundredths, the second-order
+/// remainder thousandths. The bound and the corners' gradients are computed on first use.
+struct SecondOrder<'a> {
+    field: Option<&'a BoundaryField>,
+    lo: Vec3,
+    hi: Vec3,
+    /// Above this the remainder would exceed the first-order drift over the cell.
+    limit: f64,
+    hessian: Option<f64>,
+    gradients: [Option<DVec3>; 8],
+}
+
+impl<'a> SecondOrder<'a> {
+    fn new(field: Option<&'a BoundaryField>, drift: Option<f64>, lo: Vec3, hi: Vec3) -> Self {
+        let half = 0.5 * f64::from((hi - lo).length()) * (1.0 + 1e-6);
+        let field = field.filter(|f| f.num_edges() <= SECOND_ORDER_EDGES);
+        SecondOrder {
+            field: field.filter(|_| drift.is_some()),
+            lo,
+            hi,
+            limit: 2.0 * drift.unwrap_or(0.0) / (half * half),
+            hessian: None,
+            gradients: [None; 8],
+        }
+    }
+
+    /// `(k, q, wq)`: the cell's corner `k` (x, y, z bits), its position and winding number;
+    /// `(p, w)`: the sample and the first-order carried value (the corner's less the
+    /// crossings). Returns the value carried to second order and whether it decides the side,
+    /// or `(w, false)` where the cell has no finite bound.
+    fn carry(
+        &mut self,
+        method: SignMethod,
+        (k, q, wq): (usize, Vec3, f64),
+        (p, w): (Vec3, f64),
+    ) -> (f64, bool) {
+        let Some(field) = self.field else {
+            return (w, false);
+        };
+        let (lo, hi, limit) = (self.lo, self.hi, self.limit);
+        let h = *self
+            .hessian
+            .get_or_insert_with(|| field.hessian_bound(lo, hi, limit));
+        if !h.is_finite() {
+            return (w, false);
+        }
+        let g = *self.gradients[k].get_or_insert_with(|| field.gradient(q));
+        let d = (p - q).as_dvec3();
+        let w2 = w + g.dot(d);
+        let clear = corner_error(method, wq) + 0.5 * d.length_squared() * h + 1e-9 + CARRY_MARGIN;
+        (w2, (w2 - 0.5).abs() > clear)
+    }
+}
+
 fn lattice_coords(n: u32) -> Vec<u32> {
     let mut v: Vec<u32> = (0..n).step_by(LATTICE as usize).collect();
     if *v.last().expect("n >= 2") != n - 1 {
@@ -698,15 +760,16 @@ fn sign_lattice(
                     if uniform {
                         whole += 1;
                     }
+                    let (cell_lo, cell_hi) = (
+                        spec.position(lx[a], ly[b], lz[c]),
+                        spec.position(lx[a + 1], ly[b + 1], lz[c + 1]),
+                    );
                     let drift = if uniform {
                         None
                     } else {
-                        carry_drift(
-                            field,
-                            spec.position(lx[a], ly[b], lz[c]),
-                            spec.position(lx[a + 1], ly[b + 1], lz[c + 1]),
-                        )
+                        carry_drift(field, cell_lo, cell_hi)
                     };
+                    let mut second = SecondOrder::new(field, drift, cell_lo, cell_hi);
                     let nearest =
                         |i: u32, l: &[u32], a: usize| usize::from(l[a + 1] - i < i - l[a]);
                     let off = 1e-3 * spec.voxel_size;
@@ -723,7 +786,7 @@ fn sign_lattice(
                                         .ok()
                                         .zip(ly.binary_search(&j).ok())
                                         .zip(lz.binary_search(&(k as u32)).ok());
-                                    let carried = |stack: &mut Vec<u32>| {
+                                    let mut carried = |stack: &mut Vec<u32>| {
                                         let drift = drift?;
                                         let (da, db, dc) = (
                                             nearest(i, &lx, a),
@@ -732,7 +795,7 @@ fn sign_lattice(
                                         );
                                         let n = (a + da) + cx * ((b + db) + cy * (c + dc));
                                         let q = spec.position(lx[a + da], ly[b + db], lz[c + dc]);
-                                        carry_to(
+                                        let first = carry_to(
                                             sdf,
                                             method,
                                             (q, lat[n], lat_u[n]),
@@ -740,7 +803,15 @@ fn sign_lattice(
                                             drift,
                                             off,
                                             stack,
-                                        )
+                                        );
+                                        match first {
+                                            Some((w, false)) => Some(second.carry(
+                                                method,
+                                                (da + 2 * db + 4 * dc, q, lat[n]),
+                                                (p, w),
+                                            )),
+                                            decided => decided,
+                                        }
                                     };
                                     let w = match on_lattice {
                                         Some(((ia, ib), ic)) => lat[ia + cx * (ib + cy * ic)],
