@@ -180,7 +180,7 @@ impl Caps {
     }
 
     /// [`Caps::winding_number_about`] at every point of `ps` into `out`, about `level(i)` for
-    /// point `i`, eight to a walk of the caps' tree
+    /// point `i`, sixteen to a walk of the caps' tree
     /// ([`FastWinding::winding_numbers_about_into`]: the same values).
     pub fn winding_numbers_about_into(
         &self,
@@ -188,7 +188,7 @@ impl Caps {
         level: impl Fn(usize) -> f64,
         margin: f64,
         out: &mut [f64],
-        stack: &mut Vec<(u32, u8)>,
+        stack: &mut Vec<(u32, u16)>,
     ) {
         self.fast
             .winding_numbers_about_into(ps, level, margin, out, stack);

@@ -122,7 +122,7 @@ pub(super) fn windings(
     ps: &[Vec3],
     margin: f64,
     out: &mut [f64],
-    lanes: &mut Vec<(u32, u8)>,
+    lanes: &mut Vec<(u32, u16)>,
 ) {
     if method == SignMethod::Winding {
         for (o, &p) in out.iter_mut().zip(ps) {
@@ -631,7 +631,7 @@ fn lattice_coords(n: u32) -> Vec<u32> {
 #[derive(Default)]
 struct Pending {
     stack: Vec<u32>,
-    lanes: Vec<(u32, u8)>,
+    lanes: Vec<(u32, u16)>,
     slots: Vec<usize>,
     points: Vec<Vec3>,
     /// Samples whose carried value came within [`NEAR_HALF`] of 1/2 (fast method only): the
@@ -843,7 +843,7 @@ fn sign_lattice(
                     }
                 }
             }
-            // The samples left, eight neighbours to a walk of the winding tree.
+            // The samples left, sixteen neighbours to a walk of the winding tree.
             let mut sign_from = |slots: &[usize], ws: &[f64]| {
                 for (&idx, &w) in slots.iter().zip(ws) {
                     if w > 0.5 && slab[idx] > 0.0 {
@@ -952,7 +952,7 @@ pub(crate) struct CapEvals {
     caps: Vec<(usize, Vec3, i64)>,
     points: Vec<Vec3>,
     values: Vec<f64>,
-    lanes: Vec<(u32, u8)>,
+    lanes: Vec<(u32, u16)>,
 }
 
 impl CapEvals {
@@ -1371,7 +1371,7 @@ fn sign_capped(
                     }
                 }
             });
-            // The row's samples left to winding numbers, eight neighbours to a walk.
+            // The row's samples left to winding numbers, sixteen neighbours to a walk.
             let e = queue.flush(sdf, caps, |i, inside| {
                 if inside {
                     row[i] = -row[i];

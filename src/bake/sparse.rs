@@ -962,7 +962,7 @@ fn sign_band_capped(
                         *v = -*v;
                     }
                 }
-                // The brick's samples left to winding numbers, eight neighbours to a walk.
+                // The brick's samples left to winding numbers, sixteen neighbours to a walk.
                 n += queue.flush(sdf, caps, |l, inside| {
                     if inside {
                         values[l] = -values[l];

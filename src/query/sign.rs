@@ -462,7 +462,7 @@ impl MeshSdf {
         ps: &[Vec3],
         margin: f64,
         out: &mut [f64],
-        lanes: &mut Vec<(u32, u8)>,
+        lanes: &mut Vec<(u32, u16)>,
     ) {
         self.fast()
             .winding_numbers_about_into(ps, |_| 0.5, margin, out, lanes);
@@ -472,7 +472,7 @@ impl MeshSdf {
     /// `ps` into `out`, eight neighbouring points to a walk ([`FastWinding::winding_numbers_into`]):
     /// for points known to be near 1/2, where [`MeshSdf::winding_numbers_for_side_into`] would
     /// walk its coarse pass for nothing. Compared with 1/2 these values decide as that method's.
-    pub fn winding_numbers_into(&self, ps: &[Vec3], out: &mut [f64], lanes: &mut Vec<(u32, u8)>) {
+    pub fn winding_numbers_into(&self, ps: &[Vec3], out: &mut [f64], lanes: &mut Vec<(u32, u16)>) {
         self.fast().winding_numbers_into(ps, out, lanes);
     }
 

@@ -70,7 +70,7 @@ fn in_walks(
 #[inline(always)]
 fn push_angles<const L: usize>(
     near: &mut [AngleSum; L],
-    open: u8,
+    open: u16,
     q: &[[f64; L]; 3],
     [a, b, c]: [DVec3; 3],
 ) {
@@ -271,11 +271,14 @@ pub const COARSE_CLEAR: f64 = 0.3;
 pub const WINDING_LANES: usize = 4;
 
 /// Points per walk of the batch methods ([`FastWinding::winding_numbers_about_into`],
-/// [`FastWinding::winding_numbers_into`]; at most 8, the lane masks' bits). Eight rather than
+/// [`FastWinding::winding_numbers_into`]; at most 16, the lane masks' bits). Eight rather than
 /// four: the points a bake leaves to a winding number lie by a surface, side by side, and walk
 /// nearly the same nodes (signs at 128³: beetle 0.143 to 0.108 s, `TestScene.gltf` 0.160 to
-/// 0.145 s, the bunny 0.065 to 0.060 s; the engine and the teapot even).
-pub const WALK_LANES: usize = 8;
+/// 0.145 s, the bunny 0.065 to 0.060 s; the engine and the teapot even). Sixteen rather than
+/// eight (AVX2 machine, min of 3 alternated runs at 256³): `TestScene.gltf` 0.534 to 0.468 s,
+/// beetle 0.617 to 0.567 s; the bunny, the engine, suzanne and the teapot at 128³ even, and
+/// `query` of 500k points no slower.
+pub const WALK_LANES: usize = 16;
 
 impl FastWinding {
     /// The tree of `bvh` with its long triangles cut into pieces, and per-node moments
@@ -441,7 +444,7 @@ impl FastWinding {
         &self,
         ps: &[Vec3; WINDING_LANES],
         margin: f64,
-        stack: &mut Vec<(u32, u8)>,
+        stack: &mut Vec<(u32, u16)>,
     ) -> [f64; WINDING_LANES] {
         self.winding_numbers_about(ps, &[0.5; WINDING_LANES], margin, stack)
     }
@@ -455,7 +458,7 @@ impl FastWinding {
         ps: &[Vec3; WINDING_LANES],
         levels: &[f64; WINDING_LANES],
         margin: f64,
-        stack: &mut Vec<(u32, u8)>,
+        stack: &mut Vec<(u32, u16)>,
     ) -> [f64; WINDING_LANES] {
         self.about_lanes(ps, levels, margin, stack)
     }
@@ -466,16 +469,16 @@ impl FastWinding {
         ps: &[Vec3; L],
         levels: &[f64; L],
         margin: f64,
-        stack: &mut Vec<(u32, u8)>,
+        stack: &mut Vec<(u32, u16)>,
     ) -> [f64; L] {
-        let all = u8::MAX >> (8 - L);
+        let all = u16::MAX >> (16 - L);
         let mut w = [0.0; L];
         let mut rest = all;
         if self.beta > COARSE_BETA {
             w = self.sum_lanes(ps, all, COARSE_BETA * COARSE_BETA, stack);
             rest = 0;
             for (l, (&v, &level)) in w.iter().zip(levels).enumerate() {
-                rest |= u8::from((v - level).abs() <= COARSE_CLEAR + margin) << l;
+                rest |= u16::from((v - level).abs() <= COARSE_CLEAR + margin) << l;
             }
         }
         if rest != 0 {
@@ -498,7 +501,7 @@ impl FastWinding {
         level: impl Fn(usize) -> f64,
         margin: f64,
         out: &mut [f64],
-        stack: &mut Vec<(u32, u8)>,
+        stack: &mut Vec<(u32, u16)>,
     ) {
         in_walks(ps.len(), out, |at| {
             let levels = at.map(&level);
@@ -511,8 +514,8 @@ impl FastWinding {
     /// values. For points known to be near 1/2, where the coarse pass of
     /// [`FastWinding::winding_numbers_about_into`] would be walked for nothing; compared with
     /// 1/2 the values decide as that method's do.
-    pub fn winding_numbers_into(&self, ps: &[Vec3], out: &mut [f64], stack: &mut Vec<(u32, u8)>) {
-        let all = u8::MAX >> (8 - WALK_LANES);
+    pub fn winding_numbers_into(&self, ps: &[Vec3], out: &mut [f64], stack: &mut Vec<(u32, u16)>) {
+        let all = u16::MAX >> (16 - WALK_LANES);
         in_walks(ps.len(), out, |at| {
             self.sum_lanes(&at.map(|i| ps[i]), all, self.beta * self.beta, stack)
         });
@@ -522,9 +525,9 @@ impl FastWinding {
     fn sum_lanes<const L: usize>(
         &self,
         ps: &[Vec3; L],
-        active: u8,
+        active: u16,
         beta2: f64,
-        stack: &mut Vec<(u32, u8)>,
+        stack: &mut Vec<(u32, u16)>,
     ) -> [f64; L] {
         #[cfg(target_arch = "x86_64")]
         if crate::query::packet::simd_level() != crate::query::packet::SimdLevel::Baseline {
@@ -539,9 +542,9 @@ impl FastWinding {
     fn sum_lanes_avx2<const L: usize>(
         &self,
         ps: &[Vec3; L],
-        active: u8,
+        active: u16,
         beta2: f64,
-        stack: &mut Vec<(u32, u8)>,
+        stack: &mut Vec<(u32, u16)>,
     ) -> [f64; L] {
         self.sum_lanes_impl(ps, active, beta2, stack)
     }
@@ -555,9 +558,9 @@ impl FastWinding {
     fn sum_lanes_impl<const L: usize>(
         &self,
         ps: &[Vec3; L],
-        active: u8,
+        active: u16,
         beta2: f64,
-        stack: &mut Vec<(u32, u8)>,
+        stack: &mut Vec<(u32, u16)>,
     ) -> [f64; L] {
         let q = ps.map(Vec3::as_dvec3);
         let qs = [q.map(|v| v.x), q.map(|v| v.y), q.map(|v| v.z)];
@@ -572,13 +575,13 @@ impl FastWinding {
             let limit = beta2 * f64::from(f.radius2);
             let mut r = [[0.0; L]; 3];
             let mut d2 = [0.0; L];
-            let mut far = 0u8;
+            let mut far = 0u16;
             for l in 0..L {
                 // `DVec3::length_squared` of `c - q`, term by term.
                 let (x, y, z) = (c.x - qx[l], c.y - qy[l], c.z - qz[l]);
                 (r[0][l], r[1][l], r[2][l]) = (x, y, z);
                 d2[l] = x * x + y * y + z * z;
-                far |= u8::from(d2[l] > limit) << l;
+                far |= u16::from(d2[l] > limit) << l;
             }
             far &= mask;
             if far != 0 {
@@ -1202,12 +1205,12 @@ mod tests {
                     let want = fast.winding_number_about(*p, level, 0.05, &mut stack);
                     assert_eq!(g.to_bits(), want.to_bits(), "{p} about {level}");
                 }
-                // Eleven points about their own levels: a group of eight and a short one.
-                let eleven: Vec<Vec3> = (0..11)
+                // Points about their own levels: a whole group and a short one.
+                let eleven: Vec<Vec3> = (0..WALK_LANES + 3)
                     .map(|n| ps[n % 4] + Vec3::splat(n as f32 * 0.01))
                     .collect();
                 let level = |n: usize| [-0.5, 0.5, 1.5][n % 3];
-                let mut got = vec![0.0; 11];
+                let mut got = vec![0.0; WALK_LANES + 3];
                 fast.winding_numbers_about_into(&eleven, level, 0.05, &mut got, &mut lanes);
                 for (n, (p, g)) in eleven.iter().zip(got).enumerate() {
                     let want = fast.winding_number_about(*p, level(n), 0.05, &mut stack);
