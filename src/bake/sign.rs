@@ -560,13 +560,13 @@ pub(super) fn carry_to(
 /// ([`SecondOrder`]): each corner's gradient is a sum over every edge.
 const SECOND_ORDER_EDGES: usize = 2048;
 
-/// The second-order carry over one lattice cell, for samples whose first-order carry did not
+/// The second-order carry over one lattice cell (or band brick), for samples whose first-order carry did not
 /// decide: the corner's winding number less the crossings plus its gradient along the way
 /// ([`BoundaryField::gradient`]), within the corner's error and half the squared length
 /// times the Hessian bound over the cell ([`BoundaryField::hessian_bound`]). Under an open
 /// sheet far from its rim the first-order drift is a few hundredths, the second-order
 /// remainder thousandths. The bound and the corners' gradients are computed on first use.
-struct SecondOrder<'a> {
+pub(super) struct SecondOrder<'a> {
     field: Option<&'a BoundaryField>,
     lo: Vec3,
     hi: Vec3,
@@ -577,7 +577,12 @@ struct SecondOrder<'a> {
 }
 
 impl<'a> SecondOrder<'a> {
-    fn new(field: Option<&'a BoundaryField>, drift: Option<f64>, lo: Vec3, hi: Vec3) -> Self {
+    pub(super) fn new(
+        field: Option<&'a BoundaryField>,
+        drift: Option<f64>,
+        lo: Vec3,
+        hi: Vec3,
+    ) -> Self {
         let half = 0.5 * f64::from((hi - lo).length()) * (1.0 + 1e-6);
         let field = field.filter(|f| f.num_edges() <= SECOND_ORDER_EDGES);
         SecondOrder {
@@ -594,7 +599,7 @@ impl<'a> SecondOrder<'a> {
     /// `(p, w)`: the sample and the first-order carried value (the corner's less the
     /// crossings). Returns the value carried to second order and whether it decides the side,
     /// or `(w, false)` where the cell has no finite bound.
-    fn carry(
+    pub(super) fn carry(
         &mut self,
         method: SignMethod,
         (k, q, wq): (usize, Vec3, f64),

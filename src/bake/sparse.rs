@@ -47,8 +47,8 @@ use super::Progress;
 use super::boundary::BoundaryField;
 use super::caps::Caps;
 use super::sign::{
-    CapEvals, CapRegion, caps_bound_fine, caps_bound_over, carry_drift, carry_from_farthest,
-    carry_to, fine_index, mostly_near_caps,
+    CapEvals, CapRegion, SecondOrder, caps_bound_fine, caps_bound_over, carry_drift,
+    carry_from_farthest, carry_to, fine_index, mostly_near_caps,
 };
 use super::sign::{find, union, winding, windings, windings_at};
 use super::unsigned::{UnsignedScratch, unsigned_at, unsigned_box};
@@ -669,11 +669,12 @@ pub fn bake_mesh_sparse(
                 |(slots, points, ws, lanes, stack), (values, d)| {
                     let lo = d.coords * BRICK;
                     let (rlo, rhi) = brick_region(dims, d.coords);
-                    let drift = carry_drift(
-                        field.as_ref(),
+                    let (blo, bhi) = (
                         spec.position(rlo.x, rlo.y, rlo.z),
                         spec.position(rhi.x, rhi.y, rhi.z),
                     );
+                    let drift = carry_drift(field.as_ref(), blo, bhi);
+                    let mut second = SecondOrder::new(field.as_ref(), drift, blo, bhi);
                     slots.clear();
                     points.clear();
                     for (l, v) in values.iter_mut().enumerate() {
@@ -695,16 +696,27 @@ pub fn bake_mesh_sparse(
                             let w = if q == s {
                                 Some(corner_w[n])
                             } else {
+                                let (qp, sp) =
+                                    (spec.position(q.x, q.y, q.z), spec.position(s.x, s.y, s.z));
                                 carry_to(
                                     sdf,
                                     method,
-                                    (spec.position(q.x, q.y, q.z), corner_w[n], corner_u[n]),
-                                    (spec.position(s.x, s.y, s.z), *v),
+                                    (qp, corner_w[n], corner_u[n]),
+                                    (sp, *v),
                                     drift,
                                     off,
                                     stack,
                                 )
-                                .and_then(|(w, clear)| clear.then_some(w))
+                                .and_then(|(w, clear)| {
+                                    if clear {
+                                        return Some(w);
+                                    }
+                                    // To second order where the drift did not decide.
+                                    let k = (near.x + 2 * near.y + 4 * near.z) as usize;
+                                    let (w, clear) =
+                                        second.carry(method, (k, qp, corner_w[n]), (sp, w));
+                                    clear.then_some(w)
+                                })
                             };
                             if let Some(w) = w {
                                 if w > 0.5 {
@@ -716,7 +728,7 @@ pub fn bake_mesh_sparse(
                         slots.push(l);
                         points.push(spec.position(s.x, s.y, s.z));
                     }
-                    // Eight neighbouring samples to a walk of the winding tree.
+                    // Sixteen neighbouring samples to a walk of the winding tree.
                     ws.clear();
                     ws.resize(points.len(), 0.0);
                     windings(sdf, method, points, 0.0, ws, lanes);
