@@ -531,10 +531,29 @@ impl FastWinding {
         stack: &mut Vec<(u32, u16)>,
     ) -> [f64; L] {
         #[cfg(target_arch = "x86_64")]
-        if crate::query::packet::simd_level() != crate::query::packet::SimdLevel::Baseline {
-            // SAFETY: `simd_level` checked that the CPU has AVX2 and FMA (AVX-512 implies both).
-            return unsafe { self.sum_lanes_avx2(ps, active, beta2, stack) };
+        match crate::query::packet::simd_level() {
+            // SAFETY: `simd_level` checked that the CPU supports the enabled features.
+            crate::query::packet::SimdLevel::Avx512 => {
+                return unsafe { self.sum_lanes_avx512(ps, active, beta2, stack) };
+            }
+            // SAFETY: `simd_level` checked that the CPU has AVX2 and FMA.
+            crate::query::packet::SimdLevel::Avx2 => {
+                return unsafe { self.sum_lanes_avx2(ps, active, beta2, stack) };
+            }
+            crate::query::packet::SimdLevel::Baseline => {}
         }
+        self.sum_lanes_impl(ps, active, beta2, stack)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq,avx2,fma")]
+    fn sum_lanes_avx512<const L: usize>(
+        &self,
+        ps: &[Vec3; L],
+        active: u16,
+        beta2: f64,
+        stack: &mut Vec<(u32, u16)>,
+    ) -> [f64; L] {
         self.sum_lanes_impl(ps, active, beta2, stack)
     }
 
