@@ -114,7 +114,7 @@ pub(super) fn winding(
     }
 }
 
-/// [`winding`] at every point of `ps` into `out`; for the fast method eight neighbouring points
+/// [`winding`] at every point of `ps` into `out`; for the fast method sixteen neighbouring points
 /// to a walk of the tree ([`MeshSdf::winding_numbers_for_side_into`], the same values).
 pub(super) fn windings(
     sdf: &MeshSdf,

@@ -455,7 +455,7 @@ impl MeshSdf {
     }
 
     /// [`MeshSdf::winding_number_for_side`] at every point of `ps` into `out` (the same
-    /// values), eight neighbouring points to a walk of the tree
+    /// values), sixteen neighbouring points to a walk of the tree
     /// ([`FastWinding::winding_numbers_about_into`]): pass points in spatial order.
     pub fn winding_numbers_for_side_into(
         &self,
@@ -469,7 +469,7 @@ impl MeshSdf {
     }
 
     /// The fast winding number in full ([`FastWinding::winding_number`]) at every point of
-    /// `ps` into `out`, eight neighbouring points to a walk ([`FastWinding::winding_numbers_into`]):
+    /// `ps` into `out`, sixteen neighbouring points to a walk ([`FastWinding::winding_numbers_into`]):
     /// for points known to be near 1/2, where [`MeshSdf::winding_numbers_for_side_into`] would
     /// walk its coarse pass for nothing. Compared with 1/2 these values decide as that method's.
     pub fn winding_numbers_into(&self, ps: &[Vec3], out: &mut [f64], lanes: &mut Vec<(u32, u16)>) {
@@ -687,7 +687,7 @@ impl MeshSdf {
                 } else if let Some(caps) = capped {
                     self.sign_capped_run(caps, points, &mut out, &mut stack);
                 } else if self.method == SignMethod::FastWinding && !want_w {
-                    // Eight Morton neighbours to a walk of the winding tree.
+                    // Sixteen Morton neighbours to a walk of the winding tree.
                     let (slots, ps): (Vec<usize>, Vec<Vec3>) = out
                         .iter()
                         .zip(closest.iter())
