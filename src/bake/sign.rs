@@ -651,6 +651,14 @@ struct Pending {
 /// and the drift are together far below the difference.
 const NEAR_HALF: f64 = 0.15;
 
+/// Corners of a lattice cell within the coarse pass's clearance of 1/2 from which the cell's
+/// samples left to evaluation skip that pass too, as those carried near 1/2 do: by an open
+/// mesh's boundary the coarse pass rarely decides, and walking it first cost beetle's signs
+/// 15% (0.058 to 0.049 s at 128³, 0.395 to 0.341 s at 256³; `TestScene.gltf` 0.070 to 0.057 s
+/// at 128³; the teapot even; 1 corner instead of 4 the same). The values decide alike either
+/// way.
+const UNCLEAR_CORNERS: usize = 4;
+
 /// The lattice path; `field` is the mesh's [`BoundaryField`] (`None`: no boundary, nothing is
 /// carried).
 fn sign_lattice(
@@ -748,6 +756,11 @@ fn sign_lattice(
                         corner(1, 1, 1),
                     ];
                     let all_in = ws.iter().all(|&w| w > 0.5 + LATTICE_MARGIN);
+                    let unclear = ws
+                        .iter()
+                        .filter(|&&w| (w - 0.5).abs() < COARSE_CLEAR)
+                        .count()
+                        >= UNCLEAR_CORNERS;
                     let all_out = ws.iter().all(|&w| w < 0.5 - LATTICE_MARGIN);
                     let mut surface_free = true;
                     'scan: for k in k0..k1 {
@@ -826,6 +839,11 @@ fn sign_lattice(
                                                 if method == SignMethod::FastWinding
                                                     && (w - 0.5).abs() < NEAR_HALF =>
                                             {
+                                                near_slots.push(idx);
+                                                near_points.push(p);
+                                                continue;
+                                            }
+                                            _ if method == SignMethod::FastWinding && unclear => {
                                                 near_slots.push(idx);
                                                 near_points.push(p);
                                                 continue;
