@@ -657,7 +657,7 @@ const NEAR_HALF: f64 = 0.15;
 /// 15% (0.058 to 0.049 s at 128³, 0.395 to 0.341 s at 256³; `TestScene.gltf` 0.070 to 0.057 s
 /// at 128³; the teapot even; 1 corner instead of 4 the same). The values decide alike either
 /// way.
-const UNCLEAR_CORNERS: usize = 4;
+pub(super) const UNCLEAR_CORNERS: usize = 4;
 
 /// The lattice path; `field` is the mesh's [`BoundaryField`] (`None`: no boundary, nothing is
 /// carried).

@@ -50,7 +50,7 @@ use super::sign::{
     CapEvals, CapRegion, SecondOrder, caps_bound_fine, caps_bound_over, carry_drift,
     carry_from_farthest, carry_to, fine_index, mostly_near_caps,
 };
-use super::sign::{find, union, winding, windings, windings_at};
+use super::sign::{UNCLEAR_CORNERS, find, union, winding, windings, windings_at};
 use super::unsigned::{UnsignedScratch, unsigned_at, unsigned_box};
 use crate::aabb::Aabb;
 use crate::error::{Error, Result};
@@ -60,6 +60,7 @@ use crate::grid::sparse::{
 };
 use crate::query::bvh::BOUND_SLACK;
 use crate::query::closest_point_triangle::closest_point_triangle;
+use crate::query::winding_number::COARSE_CLEAR;
 use crate::query::{MeshSdf, SignMethod};
 
 /// What a sparse bake did.
@@ -675,6 +676,16 @@ pub fn bake_mesh_sparse(
                     );
                     let drift = carry_drift(field.as_ref(), blo, bhi);
                     let mut second = SecondOrder::new(field.as_ref(), drift, blo, bhi);
+                    // Leftovers skip the coarse pass where the brick's corners sit near 1/2
+                    // (as the dense lattice's do).
+                    let unclear = (0..8u32)
+                        .filter(|&k| {
+                            let c = d.coords + UVec3::new(k & 1, (k >> 1) & 1, k >> 2);
+                            let n = (c.x + cd.x * (c.y + cd.y * c.z)) as usize;
+                            (corner_w[n] - 0.5).abs() < COARSE_CLEAR
+                        })
+                        .count()
+                        >= UNCLEAR_CORNERS;
                     slots.clear();
                     points.clear();
                     for (l, v) in values.iter_mut().enumerate() {
@@ -731,7 +742,11 @@ pub fn bake_mesh_sparse(
                     // Sixteen neighbouring samples to a walk of the winding tree.
                     ws.clear();
                     ws.resize(points.len(), 0.0);
-                    windings(sdf, method, points, 0.0, ws, lanes);
+                    if unclear && method == SignMethod::FastWinding {
+                        sdf.winding_numbers_into(points, ws, lanes);
+                    } else {
+                        windings(sdf, method, points, 0.0, ws, lanes);
+                    }
                     for (&l, &w) in slots.iter().zip(ws.iter()) {
                         if w > 0.5 {
                             values[l] = -values[l];
