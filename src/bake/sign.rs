@@ -560,8 +560,9 @@ pub(super) fn carry_to(
 /// ([`SecondOrder`]): each corner's gradient is a sum over every edge.
 const SECOND_ORDER_EDGES: usize = 2048;
 
-/// The second-order carry over one lattice cell (or band brick), for samples whose first-order carry did not
-/// decide: the corner's winding number less the crossings plus its gradient along the way
+/// The second-order carry over one lattice cell (or band brick), for samples whose
+/// first-order carry did not decide: the corner's winding number less the crossings plus its
+/// gradient along the way
 /// ([`BoundaryField::gradient`]), within the corner's error and half the squared length
 /// times the Hessian bound over the cell ([`BoundaryField::hessian_bound`]). Under an open
 /// sheet far from its rim the first-order drift is a few hundredths, the second-order
