@@ -361,23 +361,17 @@ mod tests {
         assert!(f.gradient_bound(rim - 0.01, rim + 0.01, 1e9).is_infinite());
     }
 
-    #[test]
-    fn the_bound_holds_the_winding_numbers_change_off_the_surface() {
-        // Pairs of points on straight paths that cross the cup's surface or pass near it: the
-        // exact winding numbers differ by the crossings up to length times the box's bound.
-        let m = cup(0.3);
-        let sdf = crate::query::MeshSdf::new(&m, crate::query::SignMethod::Winding);
-        let f = BoundaryField::build(sdf.mesh()).unwrap();
-        let mut stack = Vec::new();
-        let (mut checked, mut crossed) = (0, 0);
-        for i in 0..400 {
+    /// 400 pairs of points `(q, p)` around the cup of [`cup`]: half short segments in all
+    /// directions, half radial ones through the sphere in either direction.
+    fn segment_pairs() -> impl Iterator<Item = (Vec3, Vec3)> {
+        (0..400).map(|i| {
             let t = i as f32 * 0.7371;
             let q = Vec3::new(
                 t.sin() * 1.3,
                 (1.7 * t).cos() * 1.3,
                 (0.9 * t).sin() * 1.2 - 0.2,
             );
-            let (q, p) = if i % 2 == 0 {
+            if i % 2 == 0 {
                 (
                     q,
                     q + Vec3::new((3.1 * t).cos(), (2.3 * t).sin(), (1.3 * t).cos()) * 0.15,
@@ -390,7 +384,20 @@ mod tests {
                     u * (1.0 - 0.08 * s),
                     u * (1.0 + 0.08 * s) + Vec3::new(0.01, -0.02, 0.0),
                 )
-            };
+            }
+        })
+    }
+
+    #[test]
+    fn the_bound_holds_the_winding_numbers_change_off_the_surface() {
+        // Pairs of points on straight paths that cross the cup's surface or pass near it: the
+        // exact winding numbers differ by the crossings up to length times the box's bound.
+        let m = cup(0.3);
+        let sdf = crate::query::MeshSdf::new(&m, crate::query::SignMethod::Winding);
+        let f = BoundaryField::build(sdf.mesh()).unwrap();
+        let mut stack = Vec::new();
+        let (mut checked, mut crossed) = (0, 0);
+        for (q, p) in segment_pairs() {
             let (lo, hi) = (q.min(p), q.max(p));
             let g = f.gradient_bound(lo, hi, f64::INFINITY);
             if !g.is_finite() {
@@ -421,26 +428,7 @@ mod tests {
         let f = BoundaryField::build(sdf.mesh()).unwrap();
         let mut stack = Vec::new();
         let (mut checked, mut tighter) = (0, 0);
-        for i in 0..400 {
-            let t = i as f32 * 0.7371;
-            let q = Vec3::new(
-                t.sin() * 1.3,
-                (1.7 * t).cos() * 1.3,
-                (0.9 * t).sin() * 1.2 - 0.2,
-            );
-            let (q, p) = if i % 2 == 0 {
-                (
-                    q,
-                    q + Vec3::new((3.1 * t).cos(), (2.3 * t).sin(), (1.3 * t).cos()) * 0.15,
-                )
-            } else {
-                let u = q.normalize();
-                let s = if i % 4 == 1 { 1.0 } else { -1.0 };
-                (
-                    u * (1.0 - 0.08 * s),
-                    u * (1.0 + 0.08 * s) + Vec3::new(0.01, -0.02, 0.0),
-                )
-            };
+        for (i, (q, p)) in segment_pairs().enumerate() {
             let (lo, hi) = (q.min(p), q.max(p));
             let h = f.hessian_bound(lo, hi, f64::INFINITY);
             if !h.is_finite() {

@@ -596,31 +596,35 @@ impl<'a> SecondOrder<'a> {
         }
     }
 
-    /// `(k, q, wq)`: the cell's corner `k` (x, y, z bits), its position and winding number;
-    /// `(p, w)`: the sample and the first-order carried value (the corner's less the
-    /// crossings). Returns the value carried to second order and whether it decides the side,
-    /// or `(w, false)` where the cell has no finite bound.
+    /// `first`: the first-order carry of [`carry_to`] to the sample `p` from the cell's
+    /// corner `k` (x, y, z bits) at `q` with winding number `wq`. Where it did not decide, the
+    /// value carried to second order and whether that decides the side (`first` unchanged
+    /// where the cell has no finite bound); `first` itself where it decided or is `None`.
     pub(super) fn carry(
         &mut self,
         method: SignMethod,
+        first: Option<(f64, bool)>,
         (k, q, wq): (usize, Vec3, f64),
-        (p, w): (Vec3, f64),
-    ) -> (f64, bool) {
+        p: Vec3,
+    ) -> Option<(f64, bool)> {
+        let (w, false) = first? else {
+            return first;
+        };
         let Some(field) = self.field else {
-            return (w, false);
+            return first;
         };
         let (lo, hi, limit) = (self.lo, self.hi, self.limit);
         let h = *self
             .hessian
             .get_or_insert_with(|| field.hessian_bound(lo, hi, limit));
         if !h.is_finite() {
-            return (w, false);
+            return first;
         }
         let g = *self.gradients[k].get_or_insert_with(|| field.gradient(q));
         let d = (p - q).as_dvec3();
         let w2 = w + g.dot(d);
         let clear = corner_error(method, wq) + 0.5 * d.length_squared() * h + 1e-9 + CARRY_MARGIN;
-        (w2, (w2 - 0.5).abs() > clear)
+        Some((w2, (w2 - 0.5).abs() > clear))
     }
 }
 
@@ -658,7 +662,16 @@ const NEAR_HALF: f64 = 0.15;
 /// 15% (0.058 to 0.049 s at 128³, 0.395 to 0.341 s at 256³; `TestScene.gltf` 0.070 to 0.057 s
 /// at 128³; the teapot even; 1 corner instead of 4 the same). The values decide alike either
 /// way.
-pub(super) const UNCLEAR_CORNERS: usize = 4;
+const UNCLEAR_CORNERS: usize = 4;
+
+/// Whether [`UNCLEAR_CORNERS`] of a cell's or brick's corner winding numbers `ws` are within
+/// the coarse pass's clearance of 1/2: its samples left to evaluation then skip that pass.
+pub(super) fn corners_unclear(ws: impl IntoIterator<Item = f64>) -> bool {
+    ws.into_iter()
+        .filter(|w| (w - 0.5).abs() < COARSE_CLEAR)
+        .count()
+        >= UNCLEAR_CORNERS
+}
 
 /// The lattice path; `field` is the mesh's [`BoundaryField`] (`None`: no boundary, nothing is
 /// carried).
@@ -757,11 +770,7 @@ fn sign_lattice(
                         corner(1, 1, 1),
                     ];
                     let all_in = ws.iter().all(|&w| w > 0.5 + LATTICE_MARGIN);
-                    let unclear = ws
-                        .iter()
-                        .filter(|&&w| (w - 0.5).abs() < COARSE_CLEAR)
-                        .count()
-                        >= UNCLEAR_CORNERS;
+                    let unclear = corners_unclear(ws);
                     let all_out = ws.iter().all(|&w| w < 0.5 - LATTICE_MARGIN);
                     let mut surface_free = true;
                     'scan: for k in k0..k1 {
@@ -823,28 +832,25 @@ fn sign_lattice(
                                             off,
                                             stack,
                                         );
-                                        match first {
-                                            Some((w, false)) => Some(second.carry(
-                                                method,
-                                                (da + 2 * db + 4 * dc, q, lat[n]),
-                                                (p, w),
-                                            )),
-                                            decided => decided,
-                                        }
+                                        second.carry(
+                                            method,
+                                            first,
+                                            (da + 2 * db + 4 * dc, q, lat[n]),
+                                            p,
+                                        )
                                     };
                                     let w = match on_lattice {
                                         Some(((ia, ib), ic)) => lat[ia + cx * (ib + cy * ic)],
                                         None => match carried(stack) {
                                             Some((w, true)) => w,
-                                            Some((w, false))
-                                                if method == SignMethod::FastWinding
-                                                    && (w - 0.5).abs() < NEAR_HALF =>
+                                            // Carried near 1/2, or in a cell whose corners
+                                            // are: the full evaluation alone.
+                                            c if method == SignMethod::FastWinding
+                                                && (unclear
+                                                    || c.is_some_and(|(w, _)| {
+                                                        (w - 0.5).abs() < NEAR_HALF
+                                                    })) =>
                                             {
-                                                near_slots.push(idx);
-                                                near_points.push(p);
-                                                continue;
-                                            }
-                                            _ if method == SignMethod::FastWinding && unclear => {
                                                 near_slots.push(idx);
                                                 near_points.push(p);
                                                 continue;

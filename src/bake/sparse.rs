@@ -50,7 +50,7 @@ use super::sign::{
     CapEvals, CapRegion, SecondOrder, caps_bound_fine, caps_bound_over, carry_drift,
     carry_from_farthest, carry_to, fine_index, mostly_near_caps,
 };
-use super::sign::{UNCLEAR_CORNERS, find, union, winding, windings, windings_at};
+use super::sign::{corners_unclear, find, union, winding, windings, windings_at};
 use super::unsigned::{UnsignedScratch, unsigned_at, unsigned_box};
 use crate::aabb::Aabb;
 use crate::error::{Error, Result};
@@ -60,7 +60,6 @@ use crate::grid::sparse::{
 };
 use crate::query::bvh::BOUND_SLACK;
 use crate::query::closest_point_triangle::closest_point_triangle;
-use crate::query::winding_number::COARSE_CLEAR;
 use crate::query::{MeshSdf, SignMethod};
 
 /// What a sparse bake did.
@@ -678,14 +677,10 @@ pub fn bake_mesh_sparse(
                     let mut second = SecondOrder::new(field.as_ref(), drift, blo, bhi);
                     // Leftovers skip the coarse pass where the brick's corners sit near 1/2
                     // (as the dense lattice's do).
-                    let unclear = (0..8u32)
-                        .filter(|&k| {
-                            let c = d.coords + UVec3::new(k & 1, (k >> 1) & 1, k >> 2);
-                            let n = (c.x + cd.x * (c.y + cd.y * c.z)) as usize;
-                            (corner_w[n] - 0.5).abs() < COARSE_CLEAR
-                        })
-                        .count()
-                        >= UNCLEAR_CORNERS;
+                    let unclear = corners_unclear((0..8u32).map(|k| {
+                        let c = d.coords + UVec3::new(k & 1, (k >> 1) & 1, k >> 2);
+                        corner_w[(c.x + cd.x * (c.y + cd.y * c.z)) as usize]
+                    }));
                     slots.clear();
                     points.clear();
                     for (l, v) in values.iter_mut().enumerate() {
@@ -709,7 +704,7 @@ pub fn bake_mesh_sparse(
                             } else {
                                 let (qp, sp) =
                                     (spec.position(q.x, q.y, q.z), spec.position(s.x, s.y, s.z));
-                                carry_to(
+                                let first = carry_to(
                                     sdf,
                                     method,
                                     (qp, corner_w[n], corner_u[n]),
@@ -717,17 +712,12 @@ pub fn bake_mesh_sparse(
                                     drift,
                                     off,
                                     stack,
-                                )
-                                .and_then(|(w, clear)| {
-                                    if clear {
-                                        return Some(w);
-                                    }
-                                    // To second order where the drift did not decide.
-                                    let k = (near.x + 2 * near.y + 4 * near.z) as usize;
-                                    let (w, clear) =
-                                        second.carry(method, (k, qp, corner_w[n]), (sp, w));
-                                    clear.then_some(w)
-                                })
+                                );
+                                // To second order where the drift did not decide.
+                                let k = (near.x + 2 * near.y + 4 * near.z) as usize;
+                                second
+                                    .carry(method, first, (k, qp, corner_w[n]), sp)
+                                    .and_then(|(w, clear)| clear.then_some(w))
                             };
                             if let Some(w) = w {
                                 if w > 0.5 {

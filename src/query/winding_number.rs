@@ -276,9 +276,8 @@ pub const WINDING_LANES: usize = 4;
 /// nearly the same nodes (signs at 128³: beetle 0.143 to 0.108 s, `TestScene.gltf` 0.160 to
 /// 0.145 s, the bunny 0.065 to 0.060 s; the engine and the teapot even). Sixteen rather than
 /// eight (AVX-512 EPYC, the walk in its AVX2 build; min of 3 alternated runs at 256³):
-/// `TestScene.gltf` 0.534 to 0.468 s,
-/// beetle 0.617 to 0.567 s; the bunny, the engine, suzanne and the teapot at 128³ even, and
-/// `query` of 500k points no slower.
+/// `TestScene.gltf` 0.534 to 0.468 s, beetle 0.617 to 0.567 s; the bunny, the engine, suzanne
+/// and the teapot at 128³ even, and `query` of 500k points no slower.
 pub const WALK_LANES: usize = 16;
 
 impl FastWinding {
