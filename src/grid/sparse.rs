@@ -6,7 +6,10 @@
 //! the cells from them to the next sample, its *region* (in index space the box
 //! `[b * BRICK, min((b + 1) * BRICK, n - 1)]`). A brick is **dense** when the surface comes
 //! within the band of its region (or the sign may change there, for open meshes): it stores
-//! all its samples, exactly as a dense bake of the same spec would. Every other brick is
+//! all its samples, each closer to the surface than `band + CLAMP_MARGIN` voxels exactly as a
+//! dense bake of the same spec would; a farther one holds its distance too or, where the bake
+//! searched no farther (closed meshes), the *clamp* ([`band_clamp`]), a lower bound of it,
+//! as a narrow-band level set clamps its values. Every other brick is
 //! **empty**: it stores one signed number, a lower bound on the distance from its region's
 //! centre to the surface (negative inside; exact near the band, where it matters for shading).
 //!
@@ -14,9 +17,10 @@
 //!
 //! A band grid never reports a surface the dense grid of the same spec does not have:
 //!
-//! - **Band samples are exact**: a dense brick's samples equal the dense grid's bit for bit,
-//!   and every cell the surface crosses has all eight corners stored (the band is at least
-//!   [`MIN_BAND`] voxels, more than a cell diagonal).
+//! - **Band samples are exact**: a dense brick's samples within `band + CLAMP_MARGIN` voxels
+//!   of the surface equal the dense grid's bit for bit (a farther one reads its distance or
+//!   the clamp, never more), and every cell the surface crosses has all eight corners stored
+//!   and exact (the band is at least [`MIN_BAND`] voxels, more than a cell diagonal).
 //! - **Outside the band no sample reads below the band half-width.** Every sample of an empty
 //!   brick is at least `band * h` from the surface (that is what made its brick empty), so
 //!   its value is `max(floor, centre bound - |s - centre|)` with the sign of the brick, where
@@ -40,12 +44,17 @@
 //!   how near a surface passes, so a lower bound there (the floor, where a dense grid reads
 //!   the real distance) would darken everything. [`SparseGrid::sample_and_estimate`] gives
 //!   them, outside the stored cells, the bricks' centre distances interpolated (exact within
-//!   a few bricks of the band) and never below the bound; marchers still step and stop by the
-//!   bound alone ([`Sdf::distance_and_estimate`]).
+//!   a few bricks of the band) and never below the bound, and in stored cells with a clamped
+//!   corner that corner's estimate from the brick's samples nearest the surface (an upper
+//!   bound, close to the distance: `SparseGrid::brick_estimates`); marchers still step and
+//!   stop by the bound alone ([`Sdf::distance_and_estimate`]).
 //!
-//! Where all eight corners of `p`'s cell are stored (everywhere within the band) sampling is
-//! the dense grid's trilinear interpolant, bit for bit. The value is 1-Lipschitz between
+//! Where all eight corners of `p`'s cell are stored and exact (everywhere within the band:
+//! the corners are then within `band + 0.87` voxels of the surface) sampling is the dense
+//! grid's trilinear interpolant, bit for bit; with a clamped corner it is below it. The value is 1-Lipschitz between
 //! samples outside the band and `sqrt 3`-Lipschitz in it, like the dense grid.
+
+use std::sync::OnceLock;
 
 use glam::{UVec3, Vec3};
 use rayon::prelude::*;
@@ -92,7 +101,20 @@ pub struct SparseGrid {
     outside_floor: f32,
     /// The least magnitude of any empty-brick sample (see [`SparseGrid::floor`]).
     floor: f32,
+    /// What a stored sample beyond the band reads where the bake searched no farther.
+    clamp: f32,
+    /// The clamp rounded to f16, as a grid written with `--f16` holds it.
+    clamp_f16: f32,
+    /// Per stored brick, made on first use by shading: its samples nearest the surface
+    /// (`|v| < h`), as index-space positions and distances ([`SparseGrid::brick_sources`]).
+    sources: Vec<OnceLock<Box<[Source]>>>,
+    /// Per stored brick, made on first use by shading: each sample's estimate, its value
+    /// where that is not the floor ([`SparseGrid::brick_estimates`]).
+    estimates: Vec<OnceLock<Box<[f32]>>>,
 }
+
+/// A sample near the surface, for shading estimates: index-space position and distance.
+type Source = (Vec3, f32);
 
 /// What a sparse grid is made of, for [`SparseGrid::from_parts`] and the file format.
 #[derive(Clone, Debug)]
@@ -114,6 +136,23 @@ pub struct SparseParts {
 #[must_use]
 pub fn band_floor(band: f32, voxel_size: f32) -> f32 {
     band * voxel_size * crate::query::bvh::BOUND_SLACK
+}
+
+/// Voxels beyond the band half-width within which a band bake of a closed mesh still gives
+/// stored samples their exact distance. Soft shadows step by the lower bound and measure by
+/// the estimate, so where the bound is the clamp they take shorter steps than on the dense
+/// grid and sample its penumbra elsewhere; at 0 that moved 2 of `chair_model.obj`'s 332 hits
+/// at 256³ more than 0.05 (0.6%, over the 0.5%), at 1 none. The distance pass at
+/// 512³ (armadillo) costs 8% more than at 0, 33% less than with no clamp.
+pub const CLAMP_MARGIN: f32 = 1.0;
+
+/// What a closed mesh's band bake stores at a sample of a stored brick whose distance is at
+/// least this (`band + CLAMP_MARGIN` voxels, shrunk like [`band_floor`]): this value itself,
+/// a lower bound of its distance. Such samples are not band samples (they lie beyond the
+/// floor); [`SparseGrid::sample_and_estimate`] gives shading an estimate there instead.
+#[must_use]
+pub fn band_clamp(band: f32, voxel_size: f32) -> f32 {
+    band_floor(band + CLAMP_MARGIN, voxel_size)
 }
 
 /// Bricks per axis for `dims` samples.
@@ -209,7 +248,14 @@ impl SparseGrid {
             empty,
             outside_floor: 0.0,
             floor: band_floor(band, spec.voxel_size),
+            clamp: band_clamp(band, spec.voxel_size),
+            clamp_f16: half::f16::from_f32(band_clamp(band, spec.voxel_size)).to_f32(),
+            sources: Vec::new(),
+            estimates: Vec::new(),
         };
+        let stored = g.values.len() / BRICK_SAMPLES;
+        g.sources = (0..stored).map(|_| OnceLock::new()).collect();
+        g.estimates = (0..stored).map(|_| OnceLock::new()).collect();
         // As for the dense grid (an empty brick's bound already covers its whole region, so the
         // half-cell allowance is only conservative there).
         g.outside_floor = super::boundary_floor(&g.spec, |i, j, k| g.value_at_index(i, j, k));
@@ -354,6 +400,21 @@ impl SparseGrid {
         })
     }
 
+    /// What a stored sample reads where the bake did not search as far as its distance (see
+    /// [`band_clamp`]): a lower bound, not a band sample.
+    #[must_use]
+    pub fn clamp(&self) -> f32 {
+        self.clamp
+    }
+
+    /// Whether stored value `v` is the clamp (a lower bound of the sample's distance, not the
+    /// distance), in f32 or, for a grid stored as f16, rounded to f16.
+    #[must_use]
+    #[inline]
+    pub fn is_clamped(&self, v: f32) -> bool {
+        v.abs() == self.clamp || v.abs() == self.clamp_f16
+    }
+
     /// World-space centre of brick `bc`'s region.
     #[must_use]
     #[inline]
@@ -439,7 +500,9 @@ impl SparseGrid {
     }
 
     /// [`SparseGrid::sample`] and the best estimate of the signed distance at `p`, for shading
-    /// (soft shadows, ambient occlusion). In the band both are the trilinear interpolant.
+    /// (soft shadows, ambient occlusion). In the band both are the trilinear interpolant; in
+    /// a stored cell with a clamped corner the estimate interpolates the corners' estimates
+    /// (`SparseGrid::brick_estimates`; the brick centres' where a corner has none).
     /// Elsewhere the sample is a lower bound that says nothing of how far the surface is,
     /// while a dense grid would read the distance itself; the estimate interpolates the
     /// bricks' centre distances instead (exact for the empty bricks near the band, the centre
@@ -448,7 +511,22 @@ impl SparseGrid {
     #[must_use]
     pub fn sample_and_estimate(&self, p: Vec3) -> (f32, f32) {
         let (x, base) = match self.locate(p) {
-            Located::Value(v) => return (v, v),
+            Located::Value(v) => {
+                if !self.spec.sample_bounds().contains(p) {
+                    return (v, v);
+                }
+                let d = self.spec.dims;
+                let x = self
+                    .spec
+                    .to_index_space(p)
+                    .clamp(Vec3::ZERO, (d - UVec3::ONE).as_vec3());
+                let base = x.floor().as_uvec3().min(d - UVec3::splat(2));
+                let e = self.cell_estimate(base, x - base.as_vec3(), |s| {
+                    let c = self.centre_lattice(s.as_vec3());
+                    c.abs().max(self.floor)
+                });
+                return (v, e.map_or(v, |e| e.abs().max(v.abs()).copysign(v)));
+            }
             Located::Bound { x, base } => (x, base),
         };
         let lower = self.bound_at(p, base);
@@ -457,6 +535,130 @@ impl SparseGrid {
         let c = self.centre_lattice(x);
         let coarse = if lower.is_sign_negative() { -c } else { c };
         (lower, coarse.max(lower.abs()).copysign(lower))
+    }
+
+    /// The estimate at index-space offset `t` in stored cell `base` where a corner reads the
+    /// floor (a bound, not its distance): the corners' estimates
+    /// ([`SparseGrid::brick_estimates`]; `fallback`'s magnitude at a corner without one)
+    /// interpolated, or `None` where every corner is exact (the value is the estimate).
+    fn cell_estimate(&self, base: UVec3, t: Vec3, fallback: impl Fn(UVec3) -> f32) -> Option<f32> {
+        let k = self.cell_corners(base)?;
+        if !k.iter().any(|&c| self.is_clamped(c)) {
+            return None;
+        }
+        let mut e = [0f32; 8];
+        for (n, (e, &v)) in e.iter_mut().zip(&k).enumerate() {
+            if !self.is_clamped(v) {
+                *e = v;
+                continue;
+            }
+            let n = n as u32;
+            let s = base + UVec3::new(n & 1, (n >> 1) & 1, (n >> 2) & 1);
+            let bc = s / BRICK;
+            let slot = self.table[self.brick_index(bc)] as usize;
+            let l = s % BRICK;
+            let est = self.brick_estimates(slot, bc)[(l.x + BRICK * (l.y + BRICK * l.z)) as usize];
+            *e = if est.is_nan() {
+                fallback(s).copysign(v)
+            } else {
+                est
+            };
+        }
+        Some(trilinear_corners(&e, t))
+    }
+
+    /// The samples of stored brick `bc` (in `slot`) nearest the surface, `|v| < h`: their
+    /// index-space positions and distances.
+    fn brick_sources(&self, slot: usize, bc: UVec3) -> &[Source] {
+        self.sources[slot].get_or_init(|| {
+            let h = self.spec.voxel_size;
+            let lo = bc * BRICK;
+            let vals = &self.values[slot * BRICK_SAMPLES..(slot + 1) * BRICK_SAMPLES];
+            let mut out = Vec::new();
+            for (l, &v) in vals.iter().enumerate() {
+                let l = l as u32;
+                let s = lo + UVec3::new(l % BRICK, (l / BRICK) % BRICK, l / (BRICK * BRICK));
+                if s.cmplt(self.spec.dims).all() && v.abs() < h {
+                    out.push((s.as_vec3(), v.abs()));
+                }
+            }
+            out.into_boxed_slice()
+        })
+    }
+
+    /// Estimates of stored brick `bc` (in `slot`), sample by sample: the value itself where
+    /// it is not the floor; at a floored sample (a bound: the bake searched no farther) the
+    /// least `|v_s| + |s' - s|` over the samples `s` nearest the surface (`|v| < h`) in the
+    /// stored bricks within two of this one, an upper bound of the distance that is close to it
+    /// (a sample near the foot of the perpendicular makes it nearly exact), with the sample's
+    /// sign; NaN where no such sample is near. Made once per brick, on first use: only
+    /// shading reads it.
+    fn brick_estimates(&self, slot: usize, bc: UVec3) -> &[f32] {
+        self.estimates[slot].get_or_init(|| {
+            let h = self.spec.voxel_size;
+            let vals = &self.values[slot * BRICK_SAMPLES..(slot + 1) * BRICK_SAMPLES];
+            let mut out = vals.to_vec();
+            if !vals.iter().any(|&v| self.is_clamped(v)) {
+                return out.into_boxed_slice();
+            }
+            // The sources of the stored bricks within two of this one (every sample of a stored
+            // brick is within the band plus the region's diagonal, under 17 voxels, of the
+            // surface), nearest bricks first, with their boxes.
+            // (ring, box lo, box hi, sources)
+            let mut near: Vec<(i32, Vec3, Vec3, &[Source])> = Vec::new();
+            let b = bc.as_ivec3();
+            const R: i32 = 2;
+            for dz in -R..=R {
+                for dy in -R..=R {
+                    for dx in -R..=R {
+                        let n = b + glam::IVec3::new(dx, dy, dz);
+                        if n.cmplt(glam::IVec3::ZERO).any() || n.cmpge(self.bdims.as_ivec3()).any()
+                        {
+                            continue;
+                        }
+                        let n = n.as_uvec3();
+                        let e = self.table[self.brick_index(n)];
+                        if e & EMPTY != 0 {
+                            continue;
+                        }
+                        let src = self.brick_sources(e as usize, n);
+                        if src.is_empty() {
+                            continue;
+                        }
+                        let lo = (n * BRICK).as_vec3();
+                        let ring = dx * dx + dy * dy + dz * dz;
+                        near.push((ring, lo, lo + Vec3::splat((BRICK - 1) as f32), src));
+                    }
+                }
+            }
+            near.sort_by_key(|e| e.0);
+            let lo = bc * BRICK;
+            for (l, o) in out.iter_mut().enumerate() {
+                if !self.is_clamped(*o) {
+                    continue;
+                }
+                let l = l as u32;
+                let s = (lo + UVec3::new(l % BRICK, (l / BRICK) % BRICK, l / (BRICK * BRICK)))
+                    .as_vec3();
+                // In voxels: the least |v_s| / h + |s' - s| over the sources.
+                let mut best = f32::INFINITY;
+                for &(_, blo, bhi, src) in &near {
+                    let gap = (blo - s).max(s - bhi).max(Vec3::ZERO).length();
+                    if gap >= best {
+                        continue;
+                    }
+                    for &(q, d) in src {
+                        best = best.min(d / h + (s - q).length());
+                    }
+                }
+                *o = if best.is_finite() {
+                    (best * h).max(self.floor).copysign(*o)
+                } else {
+                    f32::NAN
+                };
+            }
+            out.into_boxed_slice()
+        })
     }
 
     /// Signed distance at brick centre `bc`: the stored centre bound of an empty brick (exact
@@ -470,8 +672,11 @@ impl SparseGrid {
         let (lo, hi) = brick_region(self.spec.dims, bc);
         let c = (lo + hi).as_vec3() * 0.5;
         let base = c.floor().as_uvec3().min(self.spec.dims - UVec3::splat(2));
-        self.cell_corners(base)
-            .map_or(0.0, |k| trilinear_corners(&k, c - base.as_vec3()))
+        let t = c - base.as_vec3();
+        // A floored corner without an estimate counts as the floor (a bound).
+        self.cell_estimate(base, t, |_| self.floor)
+            .or_else(|| self.cell_corners(base).map(|k| trilinear_corners(&k, t)))
+            .unwrap_or(0.0)
     }
 
     /// The signed brick-centre distances interpolated trilinearly at index-space point `x` (centres

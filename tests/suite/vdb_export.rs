@@ -198,7 +198,8 @@ fn export_and_check(name: &str, m: &TriMesh, res: u32) {
         },
         m,
     );
-    // Band: the dense bricks' samples active, equal to the band (and dense) samples.
+    // Band: the dense bricks' samples active (but clamped ones), equal to the band (and
+    // dense) samples.
     let (band, _) = bake_mesh_sparse(&sdf, &spec, 3.0, None).unwrap();
     let pb = dir.path().join("band.vdb");
     vdb::write_sparse(&pb, &band, &meta).unwrap();
@@ -207,7 +208,11 @@ fn export_and_check(name: &str, m: &TriMesh, res: u32) {
     for k in 0..d.z {
         for j in 0..d.y {
             for i in 0..d.x {
-                exp.push(band.stored(i, j, k).unwrap_or(f32::NAN));
+                exp.push(
+                    band.stored(i, j, k)
+                        .filter(|&v| !band.is_clamped(v))
+                        .unwrap_or(f32::NAN),
+                );
             }
         }
     }

@@ -15,8 +15,10 @@
 //!   `ScaleTranslateMap` with scale `h` and translation `origin`: voxel `(i, j, k)`'s centre is
 //!   `origin + h (i, j, k)`, exactly where sdfbake's sample is.
 //! - **Leaves are bricks**: sdfbake's 8³ bricks start at multiples of 8, as VDB leaves do, so a
-//!   dense brick becomes one leaf whose real samples are its active voxels (values bit for bit);
-//!   its slots past the grid's end are inactive.
+//!   dense brick becomes one leaf whose real samples are its active voxels (values bit for bit),
+//!   except samples that read the clamp (a closed mesh's samples more than a voxel past the
+//!   band, [`crate::grid::sparse::band_clamp`]), which are inactive `±background` as in
+//!   OpenVDB's own level sets; its slots past the grid's end are inactive.
 //! - **Everything else is an inactive tile** of `±background` with the sign of the region: an
 //!   empty brick is a tile of its lower internal node (a lower node whose 16³ bricks are all
 //!   empty with one sign is a tile of the upper node); parts of nodes outside the sample box
@@ -119,9 +121,13 @@ impl Source<'_> {
                 for z in 0..BRICK {
                     let n = ((x << 6) | (y << 3) | z) as usize;
                     let s = lo + UVec3::new(x, y, z);
-                    if s.cmplt(dims).all() {
+                    let clamped = |v: f32| matches!(self, Source::Sparse(g) if g.is_clamped(v));
+                    if s.cmplt(dims).all() && !clamped(self.value(s)) {
                         values[n] = self.value(s);
                         mask[n >> 6] |= 1 << (n & 63);
+                    } else if s.cmplt(dims).all() {
+                        // Clamped: beyond the band, a lower bound.
+                        values[n] = background.copysign(self.value(s));
                     } else {
                         // Past the grid's end: inactive, signed like the nearest sample.
                         let v = self.value(s.min(dims - UVec3::ONE));
@@ -141,7 +147,7 @@ pub fn write_dense(path: impl AsRef<Path>, grid: &DenseGrid, meta: &GridMeta) ->
 }
 
 /// Writes a narrow-band grid as a VDB level set: the dense bricks' samples are the active
-/// voxels, everything else inactive `±band * h`.
+/// voxels (but those that read the clamp), everything else inactive `±band * h`.
 pub fn write_sparse(path: impl AsRef<Path>, grid: &SparseGrid, meta: &GridMeta) -> Result<()> {
     let background = grid.band() * grid.spec().voxel_size;
     write(
