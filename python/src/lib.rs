@@ -275,8 +275,10 @@ impl Grid {
     /// A narrow-band grid's storage: a dict with `band` (voxels), `brick_dims` (bricks per
     /// axis, x y z), `brick_size` (samples per brick side), `table` (uint32 per brick, x
     /// fastest: a dense brick's slot in `values`, or 2**31 + slot in `empty`), `values`
-    /// (float32, the dense bricks' samples, brick after brick, x fastest inside a brick) and
-    /// `empty` (float32, a signed distance bound per empty brick).
+    /// (float32, the dense bricks' samples, brick after brick, x fastest inside a brick),
+    /// `empty` (float32, a signed distance bound per empty brick) and `clamp` (float32: a
+    /// stored sample of magnitude `clamp` is a lower bound of its distance, not the distance;
+    /// a closed mesh's band bake searches no farther).
     fn bricks<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let s = match &self.grid {
             sdfbake::Grid::Sparse(s) => s,
@@ -294,6 +296,7 @@ impl Grid {
         d.set_item("table", PyArray1::from_vec(py, p.table))?;
         d.set_item("values", vec_f32(py, p.values))?;
         d.set_item("empty", vec_f32(py, p.empty))?;
+        d.set_item("clamp", s.clamp())?;
         Ok(d)
     }
 

@@ -76,6 +76,11 @@ def test_band_bake_equals_cli(cli, tmp_path):
     b = g.bricks()
     assert b["brick_size"] == 8 and b["table"].size == int(np.prod(b["brick_dims"]))
     assert b["values"].size % 512 == 0
+    # The bunny is closed: its band bake leaves samples beyond the band at the clamp, one voxel
+    # past the band (a lower bound of their distance).
+    h = g.voxel_size
+    assert 4 * h * (1 - 2e-5) <= b["clamp"] <= 4 * h
+    assert np.count_nonzero(np.abs(b["values"]) == np.float32(b["clamp"])) > 0
 
 
 def test_values_share_memory_and_are_read_only():

@@ -64,10 +64,10 @@ pub fn bake_mesh(
         unsigned_box(
             sdf,
             spec,
-            UVec3::new(0, 0, k0),
-            UVec3::new(d.x, d.y, k1),
+            (UVec3::new(0, 0, k0), UVec3::new(d.x, d.y, k1)),
             vals,
             tr,
+            None,
             scratch,
         );
         if let Some(cb) = progress {

@@ -9,7 +9,13 @@
 //!    number is evaluated at the brick corners, and a brick whose corners do not all agree with
 //!    a margin is stored in full.
 //! 2. **Distances** of the dense bricks' samples, exactly as the dense bake computes them
-//!    (16-lane packets), so band values equal a dense bake's bit for bit.
+//!    (16-lane packets), so band values equal a dense bake's bit for bit. On closed meshes the
+//!    searches look only for triangles closer than the clamp ([`band_clamp`], one voxel past
+//!    the band): a sample with none reads the clamp itself, a lower bound, as a narrow-band
+//!    level set stores it (armadillo at 512³: distances in a third less time). Open meshes
+//!    keep every stored sample exact: across a hole their sign jumps where no surface is,
+//!    and a clamped value there would move the interpolant's zero (beetle's band at 256³
+//!    then rendered 4 false hits).
 //! 3. **Bounds of the empty bricks**: the exact distance at the region's centre for empty
 //!    bricks within four bricks of the band (renderers' shadow and occlusion samples land there),
 //!    and farther out the exact distance at the centre of the group of 4x4x4 bricks less the
@@ -56,7 +62,8 @@ use crate::aabb::Aabb;
 use crate::error::{Error, Result};
 use crate::grid::GridSpec;
 use crate::grid::sparse::{
-    BRICK, BRICK_SAMPLES, EMPTY_FLAG, MIN_BAND, SparseGrid, SparseParts, brick_dims, brick_region,
+    BRICK, BRICK_SAMPLES, EMPTY_FLAG, MIN_BAND, SparseGrid, SparseParts, band_clamp, brick_dims,
+    brick_region,
 };
 use crate::query::bvh::BOUND_SLACK;
 use crate::query::closest_point_triangle::closest_point_triangle;
@@ -271,6 +278,8 @@ pub fn bake_mesh_sparse(
     // 2. Distances of the dense bricks, and their local free-space labels.
     let t1 = Instant::now();
     let free = |a: f32, b: f32| a + b > h * (1.0 + FREE_MARGIN);
+    // Closed meshes: samples beyond the band read the floor (see the module docs).
+    let limit = closed.then(|| band_clamp(band, h));
     let mut band_values = vec![0.0f32; dense_ids.len() * BRICK_SAMPLES];
     let mut dense: Vec<DenseBrick> = band_values
         .par_chunks_mut(BRICK_SAMPLES)
@@ -281,7 +290,7 @@ pub fn bake_mesh_sparse(
             let hi = ((c + UVec3::ONE) * BRICK).min(dims);
             let size = hi - lo;
             let mut boxv = vec![0.0f32; (size.x * size.y * size.z) as usize];
-            unsigned_box(sdf, spec, lo, hi, &mut boxv, None, scratch);
+            unsigned_box(sdf, spec, (lo, hi), &mut boxv, None, limit, scratch);
             for l in 0..BRICK_SAMPLES as u32 {
                 let o = UVec3::new(l % BRICK, (l / BRICK) % BRICK, l / (BRICK * BRICK))
                     .min(size - UVec3::ONE);

@@ -321,7 +321,7 @@ impl MeshBvh {
         seeds: &[u32],
         scratch: &mut PacketScratch,
     ) -> PacketClosest {
-        self.closest_packet_dispatch::<true>(packed, p, seeds, &[], scratch)
+        self.closest_packet_dispatch::<true>(packed, p, seeds, &[], f32::INFINITY, scratch)
     }
 
     /// [`MeshBvh::closest_packet`] where a tie may go to any of the tied triangles (the first
@@ -329,6 +329,8 @@ impl MeshBvh {
     /// distances. The search starts from `roots` where it is not empty: nodes that together
     /// hold every triangle that can be closest for any of the points, such as a
     /// [`MeshBvh::frontier`] of a box around them (from the root of the tree otherwise).
+    /// Only triangles with squared distance below `limit2` are taken (`f32::INFINITY`: all):
+    /// a lane with none keeps `limit2` and `u32::MAX`.
     #[must_use]
     pub fn closest_packet_any_tie(
         &self,
@@ -336,9 +338,10 @@ impl MeshBvh {
         p: &PointPacket,
         seeds: &[u32],
         roots: &[u32],
+        limit2: f32,
         scratch: &mut PacketScratch,
     ) -> PacketClosest {
-        self.closest_packet_dispatch::<false>(packed, p, seeds, roots, scratch)
+        self.closest_packet_dispatch::<false>(packed, p, seeds, roots, limit2, scratch)
     }
 
     fn closest_packet_dispatch<const TIES: bool>(
@@ -347,6 +350,7 @@ impl MeshBvh {
         p: &PointPacket,
         seeds: &[u32],
         roots: &[u32],
+        limit2: f32,
         scratch: &mut PacketScratch,
     ) -> PacketClosest {
         #[cfg(target_arch = "x86_64")]
@@ -354,18 +358,18 @@ impl MeshBvh {
             // SAFETY: `simd_level` checked that the CPU supports the enabled features.
             SimdLevel::Avx512 => {
                 return unsafe {
-                    self.closest_packet_avx512::<TIES>(packed, p, seeds, roots, scratch)
+                    self.closest_packet_avx512::<TIES>(packed, p, seeds, roots, limit2, scratch)
                 };
             }
             // SAFETY: as above.
             SimdLevel::Avx2 => {
                 return unsafe {
-                    self.closest_packet_avx2::<TIES>(packed, p, seeds, roots, scratch)
+                    self.closest_packet_avx2::<TIES>(packed, p, seeds, roots, limit2, scratch)
                 };
             }
             SimdLevel::Baseline => {}
         }
-        self.closest_packet_impl::<TIES>(packed, p, seeds, roots, scratch)
+        self.closest_packet_impl::<TIES>(packed, p, seeds, roots, limit2, scratch)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -376,9 +380,10 @@ impl MeshBvh {
         p: &PointPacket,
         seeds: &[u32],
         roots: &[u32],
+        limit2: f32,
         scratch: &mut PacketScratch,
     ) -> PacketClosest {
-        self.closest_packet_impl::<TIES>(packed, p, seeds, roots, scratch)
+        self.closest_packet_impl::<TIES>(packed, p, seeds, roots, limit2, scratch)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -389,9 +394,10 @@ impl MeshBvh {
         p: &PointPacket,
         seeds: &[u32],
         roots: &[u32],
+        limit2: f32,
         scratch: &mut PacketScratch,
     ) -> PacketClosest {
-        self.closest_packet_impl::<TIES>(packed, p, seeds, roots, scratch)
+        self.closest_packet_impl::<TIES>(packed, p, seeds, roots, limit2, scratch)
     }
 
     #[inline(always)]
@@ -401,9 +407,10 @@ impl MeshBvh {
         p: &PointPacket,
         seeds: &[u32],
         roots: &[u32],
+        limit2: f32,
         scratch: &mut PacketScratch,
     ) -> PacketClosest {
-        let mut best = [f32::INFINITY; LANES];
+        let mut best = [limit2; LANES];
         let mut tri = [u32::MAX; LANES];
         for &t in seeds {
             take_closer::<TIES>(&packed[t as usize], p, t, &mut best, &mut tri);

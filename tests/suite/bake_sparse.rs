@@ -1,6 +1,9 @@
 //! Narrow-band bakes against the dense bake of the same spec: band samples are bit-identical,
-//! every empty brick's sign equals the dense signs of all its samples and its bound never
-//! exceeds their distances, and sampling never overestimates distance outside the band.
+//! stored samples that read the clamp (closed meshes, more than a voxel past the band) lie at
+//! least that far from the surface, with the dense sign, and their shading estimates are
+//! upper bounds close to the distance; every empty brick's sign equals the dense signs of
+//! all its samples and its bound never exceeds their distances, and sampling never
+//! overestimates distance outside the band.
 
 use crate::common;
 
@@ -11,7 +14,13 @@ use sdfbake::grid::sparse::{BRICK, SparseGrid};
 use sdfbake::mesh::TriMesh;
 use sdfbake::query::{MeshSdf, SignMethod};
 
+/// The band grid and its stored samples.
 fn compare(name: &str, m: &TriMesh, res: u32, band: f32) -> (SparseGrid, u64) {
+    compare_counting(name, m, res, band).0
+}
+
+/// [`compare`], and how many stored samples read the clamp.
+fn compare_counting(name: &str, m: &TriMesh, res: u32, band: f32) -> ((SparseGrid, u64), u64) {
     let sdf = MeshSdf::new(m, SignMethod::FastWinding);
     let spec = GridSpec::from_bounds_res(m.bounds(), res, 2.0).unwrap();
     let (dense, _) = bake_mesh(&sdf, &spec, None);
@@ -19,12 +28,43 @@ fn compare(name: &str, m: &TriMesh, res: u32, band: f32) -> (SparseGrid, u64) {
     let h = spec.voxel_size;
     let d = spec.dims;
     let mut band_checked = 0u64;
+    let mut clamped = 0u64;
+    // Estimate less distance at clamped samples, in voxels.
+    let mut over = Vec::new();
     let mut sign_mismatch = Vec::new();
     for k in 0..d.z {
         for j in 0..d.y {
             for i in 0..d.x {
                 let want = dense.value_at_index(i, j, k);
                 match sparse.stored(i, j, k) {
+                    Some(v) if sparse.is_clamped(v) => {
+                        // Not searched: the sample is at least the clamp from the surface.
+                        assert!(
+                            want.abs() >= v.abs() * (1.0 - 1e-6)
+                                && want.abs() >= (band + 1.0) * h * 0.999,
+                            "{name}: clamped sample [{i},{j},{k}] reads {v}, dense {want}"
+                        );
+                        assert_eq!(v < 0.0, want < 0.0, "{name}: sign at [{i},{j},{k}]");
+                        // Shading's estimate there, where the sample's cell is stored (else
+                        // it is the brick centres', as outside the band).
+                        let p = spec.position(i, j, k);
+                        let x = spec.to_index_space(p);
+                        let cell = x
+                            .floor()
+                            .max(Vec3::ZERO)
+                            .as_uvec3()
+                            .min(d - UVec3::splat(2));
+                        if spec.sample_bounds().contains(p) && sparse.cell_corners(cell).is_some() {
+                            let (_, est) = sparse.sample_and_estimate(p);
+                            assert!(
+                                est * want > 0.0 && est.abs() >= want.abs() * (1.0 - 1e-5),
+                                "{name}: estimate {est}, distance {want} at [{i},{j},{k}]"
+                            );
+                            over.push((est.abs() - want.abs()) / h);
+                        }
+                        clamped += 1;
+                        band_checked += 1;
+                    }
                     Some(v) => {
                         assert_eq!(
                             v.to_bits(),
@@ -59,7 +99,21 @@ fn compare(name: &str, m: &TriMesh, res: u32, band: f32) -> (SparseGrid, u64) {
     );
     // Every sample within the band is stored.
     assert_eq!(stats.band_cells, band_checked);
-    (sparse, band_checked)
+    if !over.is_empty() {
+        // Upper bounds from the samples nearest the surface: within 1.74 voxels (a sample
+        // next to the foot of the perpendicular, both within half a cell diagonal) wherever
+        // that sample is in a brick near this one; nearly exact typically.
+        over.sort_by(f32::total_cmp);
+        let (lo, hi) = (over[0], over[over.len() - 1]);
+        let median = over[over.len() / 2];
+        // Bunny at 128: 0.018 voxels (median), 0.35 (most); scene.gltf at 72: 0.043, 0.44.
+        assert!(
+            median < 0.1 && hi < 1.74,
+            "{name}: estimates at clamped samples {median} (median), {hi} (most) voxels over, \
+             {lo} (least)"
+        );
+    }
+    ((sparse, band_checked), clamped)
 }
 
 #[test]
@@ -71,10 +125,15 @@ fn sparse_bake_matches_dense_on_bundled_meshes() {
         ("scene.gltf", 72),
     ] {
         let (m, _) = sdfbake::mesh::load(common::data_dir().join(name)).unwrap();
-        let (sparse, band) = compare(name, &m, res, 3.0);
+        let ((sparse, band), clamped) = compare_counting(name, &m, res, 3.0);
         if name == "bunny.obj" {
             let total = sparse.spec().num_samples();
             assert!(band < total / 2, "{name}: {band} of {total} samples stored");
+            // A closed mesh: its band bake searches no farther than the clamp.
+            assert!(
+                clamped > band / 4,
+                "{name}: {clamped} of {band} stored samples clamped"
+            );
         }
     }
 }
@@ -218,8 +277,18 @@ fn sampling_outside_the_band_never_overestimates_and_keeps_the_sign() {
             .to_index_space(p)
             .clamp(glam::Vec3::ZERO, (spec.dims - UVec3::ONE).as_vec3());
         let cell = x.floor().as_uvec3().min(spec.dims - UVec3::splat(2));
-        if sparse.cell_corners(cell).is_some() && b.contains(p) {
+        let exact = sparse
+            .cell_corners(cell)
+            .is_some_and(|c| !c.iter().any(|&x| sparse.is_clamped(x)));
+        if exact && b.contains(p) {
             assert_eq!(v.to_bits(), dense.sample(p).to_bits(), "band sample at {p}");
+        } else if sparse.cell_corners(cell).is_some() && b.contains(p) {
+            // A clamped corner: below the dense interpolant, with its sign.
+            let want = dense.sample(p);
+            assert!(
+                v.abs() <= want.abs() && v * want > 0.0,
+                "at {p}: {v}, dense {want}"
+            );
         } else {
             assert!(v.abs() <= truth + 1e-6, "at {p}: {v} overestimates {truth}");
             if truth > h {

@@ -1,7 +1,8 @@
 //! README's Python reader of the native format, taken from README.md itself and run with
-//! `/usr/bin/python3` + numpy on a band grid (layout 1) and a dense one (layout 0): the stored
-//! mask is the grid's, stored values are bit for bit, and the densified values outside the band
-//! match `SparseGrid::to_dense` (up to float rounding). Skips loudly without numpy.
+//! `/usr/bin/python3` + numpy on a band grid (layout 1) and a dense one (layout 0): the mask
+//! of exact samples is the grid's (stored and not clamped), stored values are bit for bit, and
+//! the densified values outside the band match `SparseGrid::to_dense` (up to float rounding).
+//! Skips loudly without numpy.
 
 use crate::common;
 
@@ -99,7 +100,7 @@ fn readme_python_reader_reads_both_native_layouts() {
             AnyGrid::Sparse(s) => {
                 let want = s.to_dense();
                 let d = s.spec().dims;
-                let (mut n_stored, mut n_empty) = (0, 0);
+                let (mut n_stored, mut n_empty, mut n_clamped) = (0, 0, 0);
                 for k in 0..d.z {
                     for j in 0..d.y {
                         for i in 0..d.x {
@@ -107,9 +108,12 @@ fn readme_python_reader_reads_both_native_layouts() {
                             let w = want.value_at_index(i, j, k);
                             match s.stored(i, j, k) {
                                 Some(x) => {
-                                    assert_eq!(m[at], 1, "[{i},{j},{k}] stored");
+                                    // Exact, unless clamped.
+                                    let exact = u8::from(!s.is_clamped(x));
+                                    assert_eq!(m[at], exact, "[{i},{j},{k}] stored: {x}");
                                     assert_eq!(v[at].to_bits(), x.to_bits(), "[{i},{j},{k}]");
                                     n_stored += 1;
+                                    n_clamped += usize::from(exact == 0);
                                 }
                                 None => {
                                     assert_eq!(m[at], 0, "[{i},{j},{k}] empty");
@@ -126,7 +130,11 @@ fn readme_python_reader_reads_both_native_layouts() {
                         }
                     }
                 }
-                assert!(n_stored > 0 && n_empty > 0, "{n_stored} {n_empty}");
+                // The bundled bunny is closed: its band has clamped samples.
+                assert!(
+                    n_stored > 0 && n_empty > 0 && n_clamped > 0,
+                    "{n_stored} {n_empty} {n_clamped}"
+                );
             }
         }
     }
