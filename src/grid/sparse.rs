@@ -78,8 +78,16 @@ const EMPTY: u32 = EMPTY_FLAG;
 
 /// What [`SparseGrid::locate`] found at a point.
 enum Located {
-    /// The field's value there (outside the box, or in a stored cell).
-    Value(f32),
+    /// The field's value there, outside the box.
+    Outside(f32),
+    /// Index-space position `x` in cell `base`, whose corners are all stored: the value is
+    /// their trilinear interpolant.
+    Stored {
+        value: f32,
+        corners: [f32; 8],
+        x: Vec3,
+        base: UVec3,
+    },
     /// Index-space position `x` in cell `base`, which has an empty corner.
     Bound { x: Vec3, base: UVec3 },
 }
@@ -474,18 +482,19 @@ impl SparseGrid {
     #[must_use]
     pub fn sample(&self, p: Vec3) -> f32 {
         match self.locate(p) {
-            Located::Value(v) => v,
+            Located::Outside(v) | Located::Stored { value: v, .. } => v,
             Located::Bound { base, .. } => self.bound_at(p, base),
         }
     }
 
-    /// Where `p` falls: outside the box or in a stored cell, its value; else its index-space
-    /// position and cell, whose value is a bound ([`SparseGrid::bound_at`]).
+    /// Where `p` falls: outside the box, its value; in a stored cell, its value, the cell's
+    /// corners and where it is; else its index-space position and cell, whose value is a bound
+    /// ([`SparseGrid::bound_at`]).
     #[inline]
     fn locate(&self, p: Vec3) -> Located {
         let b = self.spec.sample_bounds();
         if !b.contains(p) {
-            return Located::Value(b.distance(p) + self.outside_floor);
+            return Located::Outside(b.distance(p) + self.outside_floor);
         }
         let d = self.spec.dims;
         let x = self
@@ -494,7 +503,12 @@ impl SparseGrid {
             .clamp(Vec3::ZERO, (d - UVec3::ONE).as_vec3());
         let base = x.floor().as_uvec3().min(d - UVec3::splat(2));
         match self.cell_corners(base) {
-            Some(c) => Located::Value(trilinear_corners(&c, x - base.as_vec3())),
+            Some(corners) => Located::Stored {
+                value: trilinear_corners(&corners, x - base.as_vec3()),
+                corners,
+                x,
+                base,
+            },
             None => Located::Bound { x, base },
         }
     }
@@ -511,17 +525,14 @@ impl SparseGrid {
     #[must_use]
     pub fn sample_and_estimate(&self, p: Vec3) -> (f32, f32) {
         let (x, base) = match self.locate(p) {
-            Located::Value(v) => {
-                if !self.spec.sample_bounds().contains(p) {
-                    return (v, v);
-                }
-                let d = self.spec.dims;
-                let x = self
-                    .spec
-                    .to_index_space(p)
-                    .clamp(Vec3::ZERO, (d - UVec3::ONE).as_vec3());
-                let base = x.floor().as_uvec3().min(d - UVec3::splat(2));
-                let e = self.cell_estimate(base, x - base.as_vec3(), |s| {
+            Located::Outside(v) => return (v, v),
+            Located::Stored {
+                value: v,
+                corners,
+                x,
+                base,
+            } => {
+                let e = self.cell_estimate(base, &corners, x - base.as_vec3(), |s| {
                     let c = self.centre_lattice(s.as_vec3());
                     c.abs().max(self.floor)
                 });
@@ -537,17 +548,22 @@ impl SparseGrid {
         (lower, coarse.max(lower.abs()).copysign(lower))
     }
 
-    /// The estimate at index-space offset `t` in stored cell `base` where a corner reads the
-    /// floor (a bound, not its distance): the corners' estimates
+    /// The estimate at index-space offset `t` in stored cell `base`, whose corners read `k`,
+    /// where a corner reads the clamp (a bound, not its distance): the corners' estimates
     /// ([`SparseGrid::brick_estimates`]; `fallback`'s magnitude at a corner without one)
     /// interpolated, or `None` where every corner is exact (the value is the estimate).
-    fn cell_estimate(&self, base: UVec3, t: Vec3, fallback: impl Fn(UVec3) -> f32) -> Option<f32> {
-        let k = self.cell_corners(base)?;
+    fn cell_estimate(
+        &self,
+        base: UVec3,
+        k: &[f32; 8],
+        t: Vec3,
+        fallback: impl Fn(UVec3) -> f32,
+    ) -> Option<f32> {
         if !k.iter().any(|&c| self.is_clamped(c)) {
             return None;
         }
         let mut e = [0f32; 8];
-        for (n, (e, &v)) in e.iter_mut().zip(&k).enumerate() {
+        for (n, (e, &v)) in e.iter_mut().zip(k).enumerate() {
             if !self.is_clamped(v) {
                 *e = v;
                 continue;
@@ -673,10 +689,12 @@ impl SparseGrid {
         let c = (lo + hi).as_vec3() * 0.5;
         let base = c.floor().as_uvec3().min(self.spec.dims - UVec3::splat(2));
         let t = c - base.as_vec3();
-        // A floored corner without an estimate counts as the floor (a bound).
-        self.cell_estimate(base, t, |_| self.floor)
-            .or_else(|| self.cell_corners(base).map(|k| trilinear_corners(&k, t)))
-            .unwrap_or(0.0)
+        let Some(k) = self.cell_corners(base) else {
+            return 0.0;
+        };
+        // A clamped corner without an estimate counts as the floor (a bound).
+        self.cell_estimate(base, &k, t, |_| self.floor)
+            .unwrap_or_else(|| trilinear_corners(&k, t))
     }
 
     /// The signed brick-centre distances interpolated trilinearly at index-space point `x` (centres

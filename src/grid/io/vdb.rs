@@ -121,16 +121,14 @@ impl Source<'_> {
                 for z in 0..BRICK {
                     let n = ((x << 6) | (y << 3) | z) as usize;
                     let s = lo + UVec3::new(x, y, z);
-                    let clamped = |v: f32| matches!(self, Source::Sparse(g) if g.is_clamped(v));
-                    if s.cmplt(dims).all() && !clamped(self.value(s)) {
-                        values[n] = self.value(s);
+                    let real = s.cmplt(dims).all();
+                    let v = self.value(s.min(dims - UVec3::ONE));
+                    if real && !matches!(self, Source::Sparse(g) if g.is_clamped(v)) {
+                        values[n] = v;
                         mask[n >> 6] |= 1 << (n & 63);
-                    } else if s.cmplt(dims).all() {
-                        // Clamped: beyond the band, a lower bound.
-                        values[n] = background.copysign(self.value(s));
                     } else {
-                        // Past the grid's end: inactive, signed like the nearest sample.
-                        let v = self.value(s.min(dims - UVec3::ONE));
+                        // Past the grid's end (signed like the nearest sample), or clamped
+                        // (beyond the band, a lower bound): inactive.
                         values[n] = background.copysign(v);
                     }
                 }
