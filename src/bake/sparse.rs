@@ -116,6 +116,8 @@ struct DenseBrick {
     labels: Vec<u16>,
     /// Per label: (slot of its sample farthest from the surface, that distance).
     label_best: Vec<(u16, f32)>,
+    /// The least distance of its samples (closed meshes).
+    nearest: f32,
 }
 
 /// Bakes `sdf`'s mesh into a narrow-band grid on `spec` with a band of `band` voxels (at least
@@ -289,22 +291,32 @@ pub fn bake_mesh_sparse(
             let lo = c * BRICK;
             let hi = ((c + UVec3::ONE) * BRICK).min(dims);
             let size = hi - lo;
-            let mut boxv = vec![0.0f32; (size.x * size.y * size.z) as usize];
-            unsigned_box(sdf, spec, (lo, hi), &mut boxv, None, limit, scratch);
-            for l in 0..BRICK_SAMPLES as u32 {
-                let o = UVec3::new(l % BRICK, (l / BRICK) % BRICK, l / (BRICK * BRICK))
-                    .min(size - UVec3::ONE);
-                values[l as usize] = boxv[(o.x + size.x * (o.y + size.y * o.z)) as usize];
+            if size == UVec3::splat(BRICK) {
+                unsigned_box(sdf, spec, (lo, hi), values, None, limit, scratch);
+            } else {
+                // A brick cut by the grid's end: padding slots repeat the last sample.
+                let mut boxv = vec![0.0f32; (size.x * size.y * size.z) as usize];
+                unsigned_box(sdf, spec, (lo, hi), &mut boxv, None, limit, scratch);
+                for l in 0..BRICK_SAMPLES as u32 {
+                    let o = UVec3::new(l % BRICK, (l / BRICK) % BRICK, l / (BRICK * BRICK))
+                        .min(size - UVec3::ONE);
+                    values[l as usize] = boxv[(o.x + size.x * (o.y + size.y * o.z)) as usize];
+                }
             }
             let (labels, label_best) = if closed {
                 local_labels(values, size, &free)
             } else {
                 (Vec::new(), Vec::new())
             };
+            // Padding slots repeat real samples.
+            let nearest = values
+                .iter()
+                .fold(f32::INFINITY, |m, &v| if v < m { v } else { m });
             DenseBrick {
                 coords: c,
                 labels,
                 label_best,
+                nearest,
             }
         })
         .collect();
@@ -326,31 +338,33 @@ pub fn bake_mesh_sparse(
     // Centre bounds: exact for empty bricks within NEAR bricks of a dense one (where renderers'
     // shadow and occlusion samples land), from the group's exact distance farther out; never
     // below what activation guarantees (no triangle within band + half diagonal of the centre).
-    let mut near = vec![false; nb];
-    for &b in &dense_ids {
-        let c = bcoords(b).as_ivec3();
-        let r = NEAR as i32;
-        for dz in -r..=r {
-            for dy in -r..=r {
-                for dx in -r..=r {
-                    let n = c + glam::IVec3::new(dx, dy, dz);
-                    if n.cmpge(glam::IVec3::ZERO).all() && n.cmplt(bdims.as_ivec3()).all() {
-                        near[bidx(n.as_uvec3())] = true;
-                    }
-                }
-            }
-        }
-    }
+    let near = dilate(&active, bdims, NEAR);
     // The near empty bricks' exact centre distances, in brick order (neighbours along x share
     // packets).
     let near_ids: Vec<u32> = (0..nb as u32)
         .filter(|&b| near[b as usize] && slot_of[b as usize] == u32::MAX)
         .collect();
-    let near_centres: Vec<Vec3> = near_ids
+    // Queried in blocks of 4 x 2 x 2 bricks, so that a packet's centres lie together.
+    let mut keyed: Vec<(u64, u32)> = near_ids
         .par_iter()
-        .map(|&b| region_box(bcoords(b as usize)).center())
+        .enumerate()
+        .map(|(i, &b)| {
+            let c = bcoords(b as usize);
+            let block = u64::from(c.z / 2) << 42 | u64::from(c.y / 2) << 21 | u64::from(c.x / 4);
+            (block << 3 | u64::from(c.z % 2 * 2 + c.y % 2), i as u32)
+        })
         .collect();
-    let near_d = unsigned_at(sdf, &near_centres);
+    keyed.par_sort_unstable();
+    let order: Vec<u32> = keyed.into_iter().map(|(_, i)| i).collect();
+    let near_centres: Vec<Vec3> = order
+        .par_iter()
+        .map(|&i| region_box(bcoords(near_ids[i as usize] as usize)).center())
+        .collect();
+    let ordered_d = unsigned_at(sdf, &near_centres);
+    let mut near_d = vec![0.0f32; near_ids.len()];
+    for (&i, &d) in order.iter().zip(&ordered_d) {
+        near_d[i as usize] = d;
+    }
     drop(near_centres);
     let empty_bound: Vec<f32> = (0..nb)
         .into_par_iter()
@@ -426,6 +440,23 @@ pub fn bake_mesh_sparse(
                         match (slot_of[b], slot_of[nbi]) {
                             (u32::MAX, u32::MAX) => out.push((b as u32, nbi as u32)),
                             (sa, sb) => {
+                                // One label each side, and every edge across free: one join
+                                // (the walk below would find the same one pair).
+                                let single = |s: u32, b: usize| {
+                                    if s == u32::MAX {
+                                        return Some((b as u32, f32::INFINITY));
+                                    }
+                                    let d = &dense[s as usize];
+                                    (d.label_best.len() == 1)
+                                        .then(|| (label_base[s as usize], d.nearest))
+                                };
+                                if let (Some((na, ma)), Some((nb2, mb))) =
+                                    (single(sa, b), single(sb, nbi))
+                                    && free(ma, mb)
+                                {
+                                    out.push((na, nb2));
+                                    continue;
+                                }
                                 // Walk the shared face: sample at local index BRICK-1 in `b`,
                                 // 0 in `nbi`.
                                 let lo_b = c * BRICK;
@@ -1001,39 +1032,138 @@ fn sign_band_capped(
     Some(counts.iter().sum())
 }
 
+/// The bricks within `r` bricks (per axis, a cube) of a brick set in `bits`, in brick order:
+/// three separable passes, each a running count of set bricks in a window of `2r + 1` along
+/// one axis (marking the cube around each of armadillo's 64,690 band bricks at 1024³ one by
+/// one took 60 ms on one core).
+fn dilate(bits: &[u64], bdims: UVec3, r: u32) -> Vec<bool> {
+    let n = (bdims.x * bdims.y * bdims.z) as usize;
+    let mut cur: Vec<bool> = (0..n)
+        .map(|i| bits[i / 64] & (1 << (i % 64)) != 0)
+        .collect();
+    let dims = [bdims.x as usize, bdims.y as usize, bdims.z as usize];
+    let strides = [1, dims[0], dims[0] * dims[1]];
+    let r = r as usize;
+    for axis in 0..3 {
+        let (len, stride) = (dims[axis], strides[axis]);
+        let mut next = vec![false; n];
+        // Every line along `axis`: its first element, then a running window count.
+        for start in 0..n {
+            if (start / stride) % len != 0 {
+                continue;
+            }
+            let at = |i: usize| start + i * stride;
+            let mut count = 0usize;
+            for i in 0..len.min(r) {
+                count += usize::from(cur[at(i)]);
+            }
+            for i in 0..len {
+                if i + r < len {
+                    count += usize::from(cur[at(i + r)]);
+                }
+                if i > r {
+                    count -= usize::from(cur[at(i - r - 1)]);
+                }
+                next[at(i)] = count > 0;
+            }
+        }
+        cur = next;
+    }
+    cur
+}
+
 /// Free-space labels of one brick's real samples (`size` per axis; padding slots get
-/// `u16::MAX`), and each label's sample farthest from the surface.
-fn local_labels(
+/// `u16::MAX`), numbered in the order they first appear (x fastest), and each label's sample
+/// farthest from the surface (its first in that order where several tie). Two neighbouring
+/// samples share a label when `free` says the edge between them is; `free` must not decrease
+/// in either argument.
+///
+/// A brick whose nearest sample is free of itself is one label. Otherwise the samples are
+/// joined in runs along x first and the runs across y and z, one union per change of the pair
+/// of runs: armadillo's band at 1024³ spent a quarter of its distance stage here with one union
+/// per free edge.
+fn local_labels<F: Fn(f32, f32) -> bool + ?Sized>(
     values: &[f32],
     size: UVec3,
-    free: &dyn Fn(f32, f32) -> bool,
+    free: &F,
 ) -> (Vec<u16>, Vec<(u16, f32)>) {
     let slot = |x: u32, y: u32, z: u32| (x + BRICK * (y + BRICK * z)) as usize;
-    let mut parent: Vec<u32> = (0..BRICK_SAMPLES as u32).collect();
-    for z in 0..size.z {
-        for y in 0..size.y {
-            for x in 0..size.x {
-                let a = slot(x, y, z);
-                for (dx, dy, dz) in [(1, 0, 0), (0, 1, 0), (0, 0, 1)] {
-                    let (nx, ny, nz) = (x + dx, y + dy, z + dz);
-                    if nx < size.x && ny < size.y && nz < size.z {
-                        let b = slot(nx, ny, nz);
-                        if free(values[a], values[b]) {
-                            union(&mut parent, a as u32, b as u32);
-                        }
+    let mut labels = vec![u16::MAX; BRICK_SAMPLES];
+    let mut nearest = f32::INFINITY;
+    let mut far = (0u16, f32::NEG_INFINITY);
+    if size == UVec3::splat(BRICK) {
+        // Whole bricks in one pass that vectorises (samples are never NaN).
+        nearest = values
+            .iter()
+            .fold(nearest, |m, &v| if v < m { v } else { m });
+        let top = values.iter().fold(far.1, |m, &v| if v > m { v } else { m });
+        let a = values.iter().position(|&v| v == top).unwrap_or(0);
+        far = (a as u16, top);
+    } else {
+        for z in 0..size.z {
+            for y in 0..size.y {
+                for x in 0..size.x {
+                    let a = slot(x, y, z);
+                    nearest = nearest.min(values[a]);
+                    if values[a] > far.1 {
+                        far = (a as u16, values[a]);
                     }
                 }
             }
         }
     }
-    let mut labels = vec![u16::MAX; BRICK_SAMPLES];
+    if free(nearest, nearest) {
+        for z in 0..size.z {
+            for y in 0..size.y {
+                let a = slot(0, y, z);
+                labels[a..a + size.x as usize].fill(0);
+            }
+        }
+        return (labels, vec![far]);
+    }
+    // Runs along x: `run[a]` is the run of sample `a`, numbered in scan order.
+    let mut run = [0u16; BRICK_SAMPLES];
+    let mut runs = 0u16;
+    for z in 0..size.z {
+        for y in 0..size.y {
+            let a = slot(0, y, z);
+            run[a] = runs;
+            for x in 1..size.x {
+                if !free(values[a + x as usize - 1], values[a + x as usize]) {
+                    runs += 1;
+                }
+                run[a + x as usize] = runs;
+            }
+            runs += 1;
+        }
+    }
+    let mut parent: Vec<u32> = (0..u32::from(runs)).collect();
+    for z in 0..size.z {
+        for y in 0..size.y {
+            for (dy, dz, step) in [(1, 0, BRICK as usize), (0, 1, (BRICK * BRICK) as usize)] {
+                if y + dy >= size.y || z + dz >= size.z {
+                    continue;
+                }
+                let a0 = slot(0, y, z);
+                let mut last = (u16::MAX, u16::MAX);
+                for a in a0..a0 + size.x as usize {
+                    let b = a + step;
+                    let pair = (run[a], run[b]);
+                    if pair != last && free(values[a], values[b]) {
+                        union(&mut parent, u32::from(pair.0), u32::from(pair.1));
+                        last = pair;
+                    }
+                }
+            }
+        }
+    }
     let mut best: Vec<(u16, f32)> = Vec::new();
-    let mut label_of_root = vec![u16::MAX; BRICK_SAMPLES];
+    let mut label_of_root = vec![u16::MAX; usize::from(runs)];
     for z in 0..size.z {
         for y in 0..size.y {
             for x in 0..size.x {
                 let a = slot(x, y, z);
-                let r = find(&mut parent, a as u32) as usize;
+                let r = find(&mut parent, u32::from(run[a])) as usize;
                 if label_of_root[r] == u16::MAX {
                     label_of_root[r] = best.len() as u16;
                     best.push((a as u16, values[a]));
@@ -1047,4 +1177,137 @@ fn local_labels(
         }
     }
     (labels, best)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::measure::rng::SplitMix64 as Rng;
+
+    /// The obvious twin of [`local_labels`]: one union per free edge.
+    fn labels_one_edge_at_a_time(
+        values: &[f32],
+        size: UVec3,
+        free: &dyn Fn(f32, f32) -> bool,
+    ) -> (Vec<u16>, Vec<(u16, f32)>) {
+        let slot = |x: u32, y: u32, z: u32| (x + BRICK * (y + BRICK * z)) as usize;
+        let mut parent: Vec<u32> = (0..BRICK_SAMPLES as u32).collect();
+        for z in 0..size.z {
+            for y in 0..size.y {
+                for x in 0..size.x {
+                    let a = slot(x, y, z);
+                    for (nx, ny, nz) in [(x + 1, y, z), (x, y + 1, z), (x, y, z + 1)] {
+                        if nx < size.x && ny < size.y && nz < size.z {
+                            let b = slot(nx, ny, nz);
+                            if free(values[a], values[b]) {
+                                union(&mut parent, a as u32, b as u32);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        let mut labels = vec![u16::MAX; BRICK_SAMPLES];
+        let mut best: Vec<(u16, f32)> = Vec::new();
+        let mut label_of_root = vec![u16::MAX; BRICK_SAMPLES];
+        for z in 0..size.z {
+            for y in 0..size.y {
+                for x in 0..size.x {
+                    let a = slot(x, y, z);
+                    let r = find(&mut parent, a as u32) as usize;
+                    if label_of_root[r] == u16::MAX {
+                        label_of_root[r] = best.len() as u16;
+                        best.push((a as u16, values[a]));
+                    }
+                    let l = label_of_root[r];
+                    labels[a] = l;
+                    if values[a] > best[l as usize].1 {
+                        best[l as usize] = (a as u16, values[a]);
+                    }
+                }
+            }
+        }
+        (labels, best)
+    }
+
+    #[test]
+    fn brick_labels_by_runs_equal_labels_by_single_edges() {
+        let mut rng = Rng::new(11);
+        let free = |a: f32, b: f32| a + b > 1.0;
+        let mut many = 0;
+        for case in 0..400 {
+            // Whole bricks and bricks cut short; distances around a plane, with ties and
+            // noise, so that labels split and merge; every fourth brick clear of the surface.
+            let size = if case % 3 == 0 {
+                UVec3::new(
+                    1 + rng.below(8) as u32,
+                    1 + rng.below(8) as u32,
+                    1 + rng.below(8) as u32,
+                )
+            } else {
+                UVec3::splat(BRICK)
+            };
+            let n = Vec3::new((rng.next_f64() as f32) - 0.5, (rng.next_f64() as f32) - 0.5, (rng.next_f64() as f32) - 0.5);
+            let offset = if case % 4 == 0 { 20.0 } else { 4.0 * (rng.next_f64() as f32) };
+            let mut values = vec![0.0f32; BRICK_SAMPLES];
+            for (l, v) in values.iter_mut().enumerate() {
+                let o = UVec3::new(l as u32 % BRICK, (l as u32 / BRICK) % BRICK, l as u32 / 64)
+                    .min(size - UVec3::ONE);
+                let p = o.as_vec3();
+                let d = (p.dot(n) - offset).abs() + 0.6 * (rng.next_f64() as f32);
+                *v = (d * 4.0).round() / 4.0;
+            }
+            // Padding repeats the last real sample, as bakes lay bricks out.
+            for l in 0..BRICK_SAMPLES {
+                let o = UVec3::new(l as u32 % BRICK, (l as u32 / BRICK) % BRICK, l as u32 / 64)
+                    .min(size - UVec3::ONE);
+                values[l] = values[(o.x + BRICK * (o.y + BRICK * o.z)) as usize];
+            }
+            let fast = local_labels(&values, size, &free);
+            let slow = labels_one_edge_at_a_time(&values, size, &free);
+            assert_eq!(fast, slow, "case {case}, size {size}");
+            many += usize::from(fast.1.len() > 1);
+        }
+        assert!(many > 100, "only {many} bricks had several labels");
+    }
+
+    #[test]
+    fn dilation_by_passes_equals_marking_each_cube() {
+        let mut rng = Rng::new(5);
+        for (bdims, r) in [
+            (UVec3::new(13, 7, 9), 2),
+            (UVec3::new(5, 11, 3), 4),
+            (UVec3::new(1, 1, 6), 1),
+        ] {
+            let nb = (bdims.x * bdims.y * bdims.z) as usize;
+            let mut bits = vec![0u64; nb.div_ceil(64)];
+            for i in 0..nb {
+                if rng.below(17) == 0 {
+                    bits[i / 64] |= 1 << (i % 64);
+                }
+            }
+            let fast = dilate(&bits, bdims, r);
+            let mut slow = vec![false; nb];
+            for i in (0..nb).filter(|&i| bits[i / 64] & (1 << (i % 64)) != 0) {
+                let c = UVec3::new(
+                    i as u32 % bdims.x,
+                    (i as u32 / bdims.x) % bdims.y,
+                    i as u32 / (bdims.x * bdims.y),
+                )
+                .as_ivec3();
+                for (j, s) in slow.iter_mut().enumerate() {
+                    let o = UVec3::new(
+                        j as u32 % bdims.x,
+                        (j as u32 / bdims.x) % bdims.y,
+                        j as u32 / (bdims.x * bdims.y),
+                    )
+                    .as_ivec3();
+                    if (o - c).abs().max_element() <= r as i32 {
+                        *s = true;
+                    }
+                }
+            }
+            assert_eq!(fast, slow, "{bdims} r {r}");
+        }
+    }
 }

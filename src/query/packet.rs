@@ -483,3 +483,184 @@ impl MeshBvh {
         }
     }
 }
+
+/// Tree-order triangles with their axis-aligned boxes, structure-of-arrays and padded to a
+/// multiple of [`LANES`] with empty boxes, for [`MeshBvh::closest_among`].
+#[derive(Clone, Debug, Default)]
+pub struct Candidates {
+    t: Vec<u32>,
+    min: [Vec<f32>; 3],
+    max: [Vec<f32>; 3],
+}
+
+impl Candidates {
+    fn clear(&mut self) {
+        self.t.clear();
+        for a in 0..3 {
+            self.min[a].clear();
+            self.max[a].clear();
+        }
+    }
+
+    fn push(&mut self, t: u32, min: Vec3, max: Vec3) {
+        self.t.push(t);
+        for a in 0..3 {
+            self.min[a].push(min[a]);
+            self.max[a].push(max[a]);
+        }
+    }
+
+    /// Pads to a whole number of lanes with boxes no bound can reach.
+    fn pad(&mut self) {
+        while !self.t.len().is_multiple_of(LANES) {
+            self.push(u32::MAX, Vec3::INFINITY, Vec3::NEG_INFINITY);
+        }
+    }
+
+    /// Number of candidates, padding included.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+
+    /// True when there are none.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+}
+
+/// A candidate is skipped for a packet only when its box lies this much (squared, relative)
+/// beyond the limit: far more than the rounding of either the box distance or the kernel's.
+const CULL_SLACK: f32 = 0.99;
+
+impl MeshBvh {
+    /// Tree-order triangles whose boxes come within `sqrt(u2)` of the box `lo..=hi` (by the
+    /// shrunk bound every traversal uses), with their boxes, into `out`: every triangle
+    /// that is closer than `sqrt(u2)` to some point of the box, and a few more.
+    pub fn candidates_near_box(
+        &self,
+        lo: Vec3,
+        hi: Vec3,
+        u2: f32,
+        out: &mut Candidates,
+        stack: &mut Vec<u32>,
+    ) {
+        let lb = |min: Vec3, max: Vec3| {
+            (min - hi).max(lo - max).max(Vec3::ZERO).length_squared() * BOUND_SLACK
+        };
+        out.clear();
+        stack.clear();
+        stack.push(0);
+        while let Some(n) = stack.pop() {
+            let node = &self.nodes[n as usize];
+            if lb(node.min, node.max) > u2 {
+                continue;
+            }
+            if node.is_leaf() {
+                for t in node.start..node.end {
+                    let [a, b, c] = self.tris[t as usize];
+                    let (min, max) = (a.min(b).min(c), a.max(b).max(c));
+                    if lb(min, max) <= u2 {
+                        out.push(t, min, max);
+                    }
+                }
+            } else {
+                stack.push(node.right);
+                stack.push(n + 1);
+            }
+        }
+        out.pad();
+    }
+
+    /// The closest of `cands` (from [`MeshBvh::candidates_near_box`] for a box holding the
+    /// packet's points) closer than `sqrt(limit2)` for each lane, as
+    /// [`MeshBvh::closest_packet_any_tie`] with `limit2` finds it: the same distances, by the
+    /// same lane kernel, without a tree walk. A candidate whose box is farther than the limit
+    /// from the packet's own box is skipped (sixteen candidates to a vector test).
+    #[must_use]
+    pub fn closest_among(
+        &self,
+        packed: &[PackedTri],
+        p: &PointPacket,
+        cands: &Candidates,
+        limit2: f32,
+    ) -> PacketClosest {
+        #[cfg(target_arch = "x86_64")]
+        match simd_level() {
+            // SAFETY: `simd_level` checked that the CPU supports the enabled features.
+            SimdLevel::Avx512 => return unsafe { closest_among_avx512(packed, p, cands, limit2) },
+            // SAFETY: as above.
+            SimdLevel::Avx2 => return unsafe { closest_among_avx2(packed, p, cands, limit2) },
+            SimdLevel::Baseline => {}
+        }
+        closest_among_impl(packed, p, cands, limit2)
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq,avx2,fma")]
+fn closest_among_avx512(
+    packed: &[PackedTri],
+    p: &PointPacket,
+    cands: &Candidates,
+    limit2: f32,
+) -> PacketClosest {
+    closest_among_impl(packed, p, cands, limit2)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn closest_among_avx2(
+    packed: &[PackedTri],
+    p: &PointPacket,
+    cands: &Candidates,
+    limit2: f32,
+) -> PacketClosest {
+    closest_among_impl(packed, p, cands, limit2)
+}
+
+#[inline(always)]
+fn closest_among_impl(
+    packed: &[PackedTri],
+    p: &PointPacket,
+    cands: &Candidates,
+    limit2: f32,
+) -> PacketClosest {
+    let mut lo = [f32::INFINITY; 3];
+    let mut hi = [f32::NEG_INFINITY; 3];
+    for l in 0..LANES {
+        for (a, c) in [p.x[l], p.y[l], p.z[l]].into_iter().enumerate() {
+            lo[a] = min(lo[a], c);
+            hi[a] = max(hi[a], c);
+        }
+    }
+    let mut best = [limit2; LANES];
+    let mut tri = [u32::MAX; LANES];
+    for base in (0..cands.t.len()).step_by(LANES) {
+        let mut lb = [0.0f32; LANES];
+        for a in 0..3 {
+            let (cmin, cmax) = (
+                &cands.min[a][base..base + LANES],
+                &cands.max[a][base..base + LANES],
+            );
+            for l in 0..LANES {
+                let g = max(max(cmin[l] - hi[a], lo[a] - cmax[l]), 0.0);
+                lb[l] += g * g;
+            }
+        }
+        let mut near = 0u32;
+        for l in 0..LANES {
+            near |= u32::from(lb[l] * CULL_SLACK < limit2) << l;
+        }
+        while near != 0 {
+            let t = cands.t[base + near.trailing_zeros() as usize];
+            near &= near - 1;
+            take_closer::<false>(&packed[t as usize], p, t, &mut best, &mut tri);
+        }
+    }
+    PacketClosest {
+        distance_squared: best,
+        tree_triangle: tri,
+    }
+}
