@@ -67,6 +67,7 @@ use crate::grid::sparse::{
 };
 use crate::query::bvh::BOUND_SLACK;
 use crate::query::closest_point_triangle::closest_point_triangle;
+use crate::query::ray_triangle::RayShear;
 use crate::query::{MeshSdf, SignMethod};
 
 /// What a sparse bake did.
@@ -108,6 +109,10 @@ const NEAR: u32 = 4;
 /// and a neighbour sample in known space with that neighbour's root, if one was found).
 type Pocket = (u32, UVec3, Option<(u32, UVec3)>);
 
+/// One side of a brick face during the joins: a dense brick's values and labels and its first
+/// label node, or (no values) an empty brick's run node.
+type FaceSide<'a> = (Option<(&'a [f32], &'a [u16])>, u32);
+
 /// A dense brick during the bake: its coordinates and, for closed meshes, the local free-space
 /// label of each real sample. Its samples (`BRICK`³ slots) live in the bake's one band buffer,
 /// at the brick's slot, so the finished grid takes them without a copy.
@@ -118,6 +123,10 @@ struct DenseBrick {
     label_best: Vec<(u16, f32)>,
     /// The least distance of its samples (closed meshes).
     nearest: f32,
+    /// Closed meshes: the tree-order triangles within the clamp of its samples, from the
+    /// distance search (a superset of those any segment between its samples and their
+    /// neighbours crosses).
+    near_tris: Vec<u32>,
 }
 
 /// Bakes `sdf`'s mesh into a narrow-band grid on `spec` with a band of `band` voxels (at least
@@ -312,11 +321,17 @@ pub fn bake_mesh_sparse(
             let nearest = values
                 .iter()
                 .fold(f32::INFINITY, |m, &v| if v < m { v } else { m });
+            let near_tris = if closed {
+                scratch.candidates().collect()
+            } else {
+                Vec::new()
+            };
             DenseBrick {
                 coords: c,
                 labels,
                 label_best,
                 nearest,
+                near_tris,
             }
         })
         .collect();
@@ -400,26 +415,27 @@ pub fn bake_mesh_sparse(
     let t2 = Instant::now();
     let mut empty_inside = vec![false; nb];
     if closed {
-        // Nodes: one per brick (empty bricks use theirs), then every local label of every dense
-        // brick.
+        // Nodes: one per run of empty bricks along x, then every local label of every dense
+        // brick. (One node per brick made armadillo's band at 1024³ join 4.5 M pairs, nearly
+        // all of them between empty neighbours.)
+        let mut run_of = vec![u32::MAX; nb];
+        let mut runs = 0u32;
+        for (b, r) in run_of.iter_mut().enumerate() {
+            if slot_of[b] == u32::MAX {
+                if b % bdims.x as usize == 0 || slot_of[b - 1] != u32::MAX {
+                    runs += 1;
+                }
+                *r = runs - 1;
+            }
+        }
+        let run_of = run_of;
         let mut label_base = Vec::with_capacity(dense.len());
-        let mut total = nb as u32;
+        let mut total = runs;
         for d in &dense {
             label_base.push(total);
             total += d.label_best.len() as u32;
         }
         let mut parent: Vec<u32> = (0..total).collect();
-        let node = |b: usize, slot: usize| -> Option<u32> {
-            match slot_of[b] {
-                u32::MAX => Some(b as u32),
-                s => {
-                    let d = &dense[s as usize];
-                    let l = *d.labels.get(slot)?;
-                    (l != u16::MAX).then(|| label_base[s as usize] + l as u32)
-                }
-            }
-        };
-        let local_slot = |o: UVec3| (o.x + BRICK * (o.y + BRICK * o.z)) as usize;
         // The joins, found in parallel brick by brick (a face's samples mostly join the same
         // two labels: each run of equal pairs is kept once), then made in order. The smaller
         // root wins every union, so the partition and its roots do not depend on the order.
@@ -428,6 +444,9 @@ pub fn bake_mesh_sparse(
             .into_par_iter()
             .map(|chunk| {
                 let mut out: Vec<(u32, u32)> = Vec::new();
+                // The last pair of runs joined across y and across z: runs side by side join
+                // once per brick of overlap, kept once per stretch.
+                let mut last = [(u32::MAX, u32::MAX); 3];
                 for b in chunk * CHUNK..((chunk + 1) * CHUNK).min(nb) {
                     let c = bcoords(b);
                     for axis in 0..3 {
@@ -438,13 +457,21 @@ pub fn bake_mesh_sparse(
                         }
                         let nbi = bidx(nc);
                         match (slot_of[b], slot_of[nbi]) {
-                            (u32::MAX, u32::MAX) => out.push((b as u32, nbi as u32)),
+                            // Along x they are one run already.
+                            (u32::MAX, u32::MAX) if axis == 0 => {}
+                            (u32::MAX, u32::MAX) => {
+                                let pair = (run_of[b], run_of[nbi]);
+                                if last[axis] != pair {
+                                    out.push(pair);
+                                    last[axis] = pair;
+                                }
+                            }
                             (sa, sb) => {
                                 // One label each side, and every edge across free: one join
                                 // (the walk below would find the same one pair).
                                 let single = |s: u32, b: usize| {
                                     if s == u32::MAX {
-                                        return Some((b as u32, f32::INFINITY));
+                                        return Some((run_of[b], f32::INFINITY));
                                     }
                                     let d = &dense[s as usize];
                                     (d.label_best.len() == 1)
@@ -458,31 +485,45 @@ pub fn bake_mesh_sparse(
                                     continue;
                                 }
                                 // Walk the shared face: sample at local index BRICK-1 in `b`,
-                                // 0 in `nbi`.
+                                // 0 in `nbi`. Each side's values and labels are looked up once.
+                                let side = |s: u32, b: usize| {
+                                    if s == u32::MAX {
+                                        (None, run_of[b])
+                                    } else {
+                                        let at = s as usize * BRICK_SAMPLES;
+                                        let d = &dense[s as usize];
+                                        (
+                                            Some((
+                                                &band_values[at..at + BRICK_SAMPLES],
+                                                &d.labels[..],
+                                            )),
+                                            label_base[s as usize],
+                                        )
+                                    }
+                                };
+                                let at = |side: &FaceSide<'_>, slot: usize| match side.0 {
+                                    None => (f32::INFINITY, Some(side.1)),
+                                    Some((values, labels)) => (
+                                        values[slot],
+                                        (labels[slot] != u16::MAX)
+                                            .then(|| side.1 + u32::from(labels[slot])),
+                                    ),
+                                };
+                                let (ka, kb) = (side(sa, b), side(sb, nbi));
                                 let lo_b = c * BRICK;
                                 let size_b = (((c + UVec3::ONE) * BRICK).min(dims)) - lo_b;
                                 let size_n = (((nc + UVec3::ONE) * BRICK).min(dims)) - nc * BRICK;
                                 let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
+                                let stride = [1usize, BRICK as usize, (BRICK * BRICK) as usize];
+                                let top = (BRICK as usize - 1) * stride[axis];
                                 let face_start = out.len();
-                                for iv in 0..size_b[v].min(size_n[v]) {
-                                    for iu in 0..size_b[u].min(size_n[u]) {
-                                        let mut oa = UVec3::ZERO;
-                                        oa[axis] = BRICK - 1;
-                                        oa[u] = iu;
-                                        oa[v] = iv;
-                                        let mut ob = oa;
-                                        ob[axis] = 0;
-                                        let value = |s: u32, o: UVec3| {
-                                            if s == u32::MAX {
-                                                f32::INFINITY
-                                            } else {
-                                                band_values
-                                                    [s as usize * BRICK_SAMPLES + local_slot(o)]
-                                            }
-                                        };
-                                        if free(value(sa, oa), value(sb, ob))
-                                            && let (Some(na), Some(nb2)) =
-                                                (node(b, local_slot(oa)), node(nbi, local_slot(ob)))
+                                for iv in 0..size_b[v].min(size_n[v]) as usize {
+                                    for iu in 0..size_b[u].min(size_n[u]) as usize {
+                                        let slot_b = iu * stride[u] + iv * stride[v];
+                                        let (va, na) = at(&ka, top + slot_b);
+                                        let (vb, nb2) = at(&kb, slot_b);
+                                        if free(va, vb)
+                                            && let (Some(na), Some(nb2)) = (na, nb2)
                                             && out[face_start..].last() != Some(&(na, nb2))
                                         {
                                             out.push((na, nb2));
@@ -508,7 +549,7 @@ pub fn bake_mesh_sparse(
             vec![(f32::NEG_INFINITY, Vec3::ZERO, None); total as usize];
         for b in 0..nb {
             if slot_of[b] == u32::MAX {
-                let r = root_of[b] as usize;
+                let r = root_of[run_of[b] as usize] as usize;
                 // Empty bricks are preferred over any band sample: offset by a huge constant.
                 let score = 1e30 + empty_bound[b];
                 if score > rep[r].0 {
@@ -531,13 +572,8 @@ pub fn bake_mesh_sparse(
                 }
             }
         }
-        // A dense brick's own node stands for nothing (its samples use their labels' nodes):
-        // not a region. Counted as one it cost a winding number per dense brick (0.5 s of
-        // armadillo's band at 1024).
-        let roots: Vec<u32> = (0..total)
-            .filter(|&n| root_of[n as usize] == n)
-            .filter(|&n| n as usize >= nb || slot_of[n as usize] == u32::MAX)
-            .collect();
+        // Every root is a region: of runs of empty bricks, of band labels, or of both.
+        let roots: Vec<u32> = (0..total).filter(|&n| root_of[n as usize] == n).collect();
         // Regions that reach empty space: a winding number at their far representative, which
         // for a closed mesh is an integer (rounded: the fast estimate is far better than 1/2).
         let open_space: Vec<u32> = roots
@@ -564,7 +600,7 @@ pub fn bake_mesh_sparse(
             let l = p % BRICK;
             let slot = (l.x + BRICK * (l.y + BRICK * l.z)) as usize;
             match slot_of[b] {
-                u32::MAX => Some((b as u32, f32::INFINITY)),
+                u32::MAX => Some((run_of[b], f32::INFINITY)),
                 s => {
                     let d = &dense[s as usize];
                     let lab = d.labels[slot];
@@ -578,7 +614,7 @@ pub fn bake_mesh_sparse(
             }
         };
         let pockets: Vec<Pocket> = roots
-            .iter()
+            .par_iter()
             .filter_map(|&r| {
                 let (u, _, sample) = rep[r as usize];
                 let s = sample?;
@@ -613,8 +649,11 @@ pub fn bake_mesh_sparse(
                 match via {
                     Some((rt, t)) => {
                         let pt = spec.position(t.x, t.y, t.z);
+                        // Every triangle the segment (one voxel, from a sample of `s`'s brick)
+                        // crosses is within the clamp of the brick: its candidates hold them.
+                        let d = &dense[slot_of[bidx(s / BRICK)] as usize];
                         root_w[rt as usize].expect("known")
-                            + sdf.segment_winding_change(ps, pt, stack) as f64
+                            + segment_change_among(sdf, &d.near_tris, ps, pt) as f64
                     }
                     None => winding(sdf, method, ps, 0.0, stack),
                 }
@@ -632,7 +671,7 @@ pub fn bake_mesh_sparse(
         }
         for b in 0..nb {
             if slot_of[b] == u32::MAX {
-                empty_inside[b] = root_inside[root_of[b] as usize];
+                empty_inside[b] = root_inside[root_of[run_of[b] as usize] as usize];
             }
         }
         let label_inside: Vec<Vec<bool>> = dense
@@ -1032,6 +1071,29 @@ fn sign_band_capped(
     Some(counts.iter().sum())
 }
 
+/// The signed crossings of the segment `a..b` with the tree-order triangles `tris`, as
+/// [`MeshSdf::segment_winding_change`] counts them over the whole mesh: the same sum wherever
+/// `tris` holds every triangle the segment crosses. Triangles whose boxes miss the segment's
+/// are passed over.
+fn segment_change_among(sdf: &MeshSdf, tris: &[u32], a: Vec3, b: Vec3) -> i32 {
+    let bvh = sdf.bvh();
+    let shear = RayShear::new(a, b - a);
+    let (lo, hi) = (a.min(b), a.max(b));
+    let mut sum = 0;
+    for &t in tris {
+        let [p, q, r] = bvh.tris[t as usize];
+        if p.min(q).min(r).cmpgt(hi).any() || p.max(q).max(r).cmplt(lo).any() {
+            continue;
+        }
+        if let Some((tt, s)) = shear.crossing(p, q, r)
+            && tt < 1.0
+        {
+            sum += s;
+        }
+    }
+    sum
+}
+
 /// The bricks within `r` bricks (per axis, a cube) of a brick set in `bits`, in brick order:
 /// three separable passes, each a running count of set bricks in a window of `2r + 1` along
 /// one axis (marking the cube around each of armadillo's 64,690 band bricks at 1024³ one by
@@ -1047,11 +1109,13 @@ fn dilate(bits: &[u64], bdims: UVec3, r: u32) -> Vec<bool> {
     for axis in 0..3 {
         let (len, stride) = (dims[axis], strides[axis]);
         let mut next = vec![false; n];
-        // Every line along `axis`: its first element, then a running window count.
-        for start in 0..n {
-            if (start / stride) % len != 0 {
-                continue;
-            }
+        // Every line along `axis`: its first element (those whose coordinate along `axis` is
+        // 0: `stride` consecutive ones in every block of `stride * len`), then a running
+        // window count.
+        let starts = (0..n)
+            .step_by(stride * len)
+            .flat_map(|block| block..block + stride);
+        for start in starts {
             let at = |i: usize| start + i * stride;
             let mut count = 0usize;
             for i in 0..len.min(r) {
@@ -1247,8 +1311,16 @@ mod tests {
             } else {
                 UVec3::splat(BRICK)
             };
-            let n = Vec3::new((rng.next_f64() as f32) - 0.5, (rng.next_f64() as f32) - 0.5, (rng.next_f64() as f32) - 0.5);
-            let offset = if case % 4 == 0 { 20.0 } else { 4.0 * (rng.next_f64() as f32) };
+            let n = Vec3::new(
+                (rng.next_f64() as f32) - 0.5,
+                (rng.next_f64() as f32) - 0.5,
+                (rng.next_f64() as f32) - 0.5,
+            );
+            let offset = if case % 4 == 0 {
+                20.0
+            } else {
+                4.0 * (rng.next_f64() as f32)
+            };
             let mut values = vec![0.0f32; BRICK_SAMPLES];
             for (l, v) in values.iter_mut().enumerate() {
                 let o = UVec3::new(l as u32 % BRICK, (l as u32 / BRICK) % BRICK, l as u32 / 64)

@@ -41,6 +41,15 @@ pub struct UnsignedScratch {
     query: QueryScratch,
     cands: Candidates,
     stack: Vec<u32>,
+    axes: [Vec<f32>; 3],
+}
+
+impl UnsignedScratch {
+    /// The tree-order triangles the last limited [`unsigned_box`] gathered: every triangle
+    /// that comes within the limit of its box of samples.
+    pub fn candidates(&self) -> impl Iterator<Item = u32> + '_ {
+        self.cands.triangles()
+    }
 }
 
 /// Computes the unsigned distance of every sample in the box `lo..hi` (sample coordinates,
@@ -106,38 +115,43 @@ fn limited_box(
     let a = spec.position(lo.x, lo.y, lo.z);
     let b = spec.position(hi.x - 1, hi.y - 1, hi.z - 1);
     bvh.candidates_near_box(a, b, limit2, &mut scratch.cands, &mut scratch.stack);
-    for UVec3 { x: i, y: j, z: k } in steps(lo, hi, PACKET) {
-        let mut pts = [Vec3::ZERO; LANES];
-        let mut coords = [UVec3::ZERO; LANES];
-        for (l, (pt, c)) in pts.iter_mut().zip(coords.iter_mut()).enumerate() {
-            let l = l as u32;
-            let s = UVec3::new(
-                i + l % PACKET.x,
-                j + (l / PACKET.x) % PACKET.y,
-                k + l / (PACKET.x * PACKET.y),
-            )
-            .min(hi - UVec3::ONE);
-            *c = s;
-            *pt = spec.position(s.x, s.y, s.z);
+    // Each axis's sample coordinates, once per box: `GridSpec::position` component by
+    // component, so the same values.
+    for (ax, c) in scratch.axes.iter_mut().enumerate() {
+        c.clear();
+        c.extend((lo[ax]..hi[ax]).map(|i| spec.origin[ax] + spec.voxel_size * i as f32));
+    }
+    let last = size - UVec3::ONE;
+    for UVec3 { x: i, y: j, z: k } in steps(UVec3::ZERO, size, PACKET) {
+        let mut pk = PointPacket::default();
+        let mut idx = [0usize; LANES];
+        for (l, ix) in idx.iter_mut().enumerate() {
+            let l32 = l as u32;
+            let x = (i + l32 % PACKET.x).min(last.x);
+            let y = (j + (l32 / PACKET.x) % PACKET.y).min(last.y);
+            let z = (k + l32 / (PACKET.x * PACKET.y)).min(last.z);
+            pk.x[l] = scratch.axes[0][x as usize];
+            pk.y[l] = scratch.axes[1][y as usize];
+            pk.z[l] = scratch.axes[2][z as usize];
+            *ix = (x + size.x * (y + size.y * z)) as usize;
         }
-        let r = bvh.closest_among(
-            packed,
-            &PointPacket::from_points(&pts),
-            &scratch.cands,
-            limit2,
-        );
-        for (l, &c) in coords.iter().enumerate() {
-            let c = c - lo;
-            let idx = (c.x + size.x * (c.y + size.y * c.z)) as usize;
+        let r = bvh.closest_among(packed, &pk, &scratch.cands, limit2);
+        for (l, &i) in idx.iter().enumerate() {
             let t = r.tree_triangle[l];
-            let (d, id) = if t == u32::MAX {
-                (limit, u32::MAX)
+            out[i] = if t == u32::MAX {
+                limit
             } else {
-                (r.distance_squared[l].sqrt(), bvh.tri_ids[t as usize])
+                r.distance_squared[l].sqrt()
             };
-            out[idx] = d;
-            if let Some(tr) = tris.as_deref_mut() {
-                tr[idx] = id;
+        }
+        if let Some(tr) = tris.as_deref_mut() {
+            for (l, &i) in idx.iter().enumerate() {
+                let t = r.tree_triangle[l];
+                tr[i] = if t == u32::MAX {
+                    u32::MAX
+                } else {
+                    bvh.tri_ids[t as usize]
+                };
             }
         }
     }

@@ -528,6 +528,11 @@ impl Candidates {
     pub fn is_empty(&self) -> bool {
         self.t.is_empty()
     }
+
+    /// The candidates' tree-order indices, padding left out.
+    pub fn triangles(&self) -> impl Iterator<Item = u32> + '_ {
+        self.t.iter().copied().filter(|&t| t != u32::MAX)
+    }
 }
 
 /// A candidate is skipped for a packet only when its box lies this much (squared, relative)
