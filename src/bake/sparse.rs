@@ -12,7 +12,9 @@
 //!    (16-lane packets), so band values equal a dense bake's bit for bit. On closed meshes the
 //!    searches look only for triangles closer than the clamp ([`band_clamp`], one voxel past
 //!    the band): a sample with none reads the clamp itself, a lower bound, as a narrow-band
-//!    level set stores it (armadillo at 512³: distances in a third less time). Open meshes
+//!    level set stores it. Those triangles are gathered once per brick and every packet takes
+//!    the closest of them, without a tree walk; the same list counts the crossings of each
+//!    pocket's way out (step 4) while the brick is at hand. Open meshes
 //!    keep every stored sample exact: across a hole their sign jumps where no surface is,
 //!    and a clamped value there would move the interpolant's zero (beetle's band at 256³
 //!    then rendered 4 false hits).
@@ -24,9 +26,10 @@
 //!    centres' distances are packet queries too, sixteen neighbouring centres to a traversal
 //!    (scalar queries were a tenth of armadillo's band at 1024).
 //! 4. **Signs.** Closed meshes: regions of free space, as in the dense bake, but over bricks:
-//!    empty bricks join their empty neighbours and every dense-brick region touching them (the
-//!    edge from a band sample to an empty brick's sample is always free, since the latter is at
-//!    least `band >= 2` voxels from the surface); dense bricks are labelled inside and joined
+//!    empty bricks (one node per run of them along x) join their empty neighbours and every
+//!    dense-brick region touching them (the edge from a band sample to an empty brick's sample
+//!    is always free, since the latter is at least `band >= 2` voxels from the surface); dense
+//!    bricks are labelled inside and joined
 //!    across their faces. One winding number per region, at its point farthest from the
 //!    surface. Open meshes: empty bricks take the sign their agreeing corners gave. Band samples
 //!    (fast winding) go through caps over the holes ([`super::caps`]): one winding number of
@@ -105,9 +108,26 @@ const GROUP: u32 = 4;
 /// (armadillo 512³: the exact queries are few against the band's samples).
 const NEAR: u32 = 4;
 
-/// A region inside the band without empty space in it: (its root, its representative sample,
-/// and a neighbour sample in known space with that neighbour's root, if one was found).
-type Pocket = (u32, UVec3, Option<(u32, UVec3)>);
+/// A region inside the band without empty space in it: its root, its representative sample,
+/// and how that sample's winding number is found.
+type Pocket = (u32, UVec3, Via);
+
+/// How a pocket's representative gets its winding number.
+#[derive(Clone, Copy, Debug)]
+enum Via {
+    /// Already known: a neighbour's in known space plus the crossings between them, counted
+    /// when the brick was baked.
+    Known(f64),
+    /// From a neighbour sample in known space (its root, its coordinates) and the crossings.
+    Through(u32, UVec3),
+    /// An evaluation of its own.
+    Own,
+}
+
+/// A band label's way out, found while its brick is baked (closed meshes): (label, slot of a
+/// neighbour in another label of the same brick, that label, the signed crossings of the
+/// one-voxel segment from the label's farthest sample to it).
+type LabelVia = (u16, u16, u16, i32);
 
 /// One side of a brick face during the joins: a dense brick's values and labels and its first
 /// label node, or (no values) an empty brick's run node.
@@ -127,6 +147,9 @@ struct DenseBrick {
     /// distance search (a superset of those any segment between its samples and their
     /// neighbours crosses).
     near_tris: Vec<u32>,
+    /// Closed meshes: for labels whose farthest sample is under a voxel from the surface (the
+    /// pockets, nearly always), a way out to another label ([`LabelVia`]), in label order.
+    vias: Vec<LabelVia>,
 }
 
 /// Bakes `sdf`'s mesh into a narrow-band grid on `spec` with a band of `band` voxels (at least
@@ -321,8 +344,21 @@ pub fn bake_mesh_sparse(
             let nearest = values
                 .iter()
                 .fold(f32::INFINITY, |m, &v| if v < m { v } else { m });
-            let near_tris = if closed {
+            let near_tris: Vec<u32> = if closed {
                 scratch.candidates().collect()
+            } else {
+                Vec::new()
+            };
+            let vias = if closed {
+                label_vias(
+                    sdf,
+                    spec,
+                    (lo, size),
+                    values,
+                    &labels,
+                    &label_best,
+                    &near_tris,
+                )
             } else {
                 Vec::new()
             };
@@ -332,6 +368,7 @@ pub fn bake_mesh_sparse(
                 label_best,
                 nearest,
                 near_tris,
+                vias,
             }
         })
         .collect();
@@ -619,9 +656,25 @@ pub fn bake_mesh_sparse(
                 let (u, _, sample) = rep[r as usize];
                 let s = sample?;
                 if u <= 0.0 {
-                    return Some((r, s, None));
+                    return Some((r, s, Via::Own));
                 }
-                let mut via = None;
+                // The way out its brick found, when the representative is its root label's own
+                // farthest sample: no sample of the band is read again.
+                let si = slot_of[bidx(s / BRICK)] as usize;
+                let d = &dense[si];
+                let o = s % BRICK;
+                let slot = (o.x + BRICK * (o.y + BRICK * o.z)) as u16;
+                if let Some(l) = r.checked_sub(label_base[si])
+                    && d.label_best.get(l as usize).is_some_and(|b| b.0 == slot)
+                    && let Ok(i) = d.vias.binary_search_by_key(&(l as u16), |v| v.0)
+                {
+                    let (_, _, tl, crossings) = d.vias[i];
+                    let rt = root_of[(label_base[si] + u32::from(tl)) as usize];
+                    if let Some(w) = root_w[rt as usize] {
+                        return Some((r, s, Via::Known(w + f64::from(crossings))));
+                    }
+                }
+                let mut via = Via::Own;
                 for (axis, dir) in [(0usize, 1i32), (0, -1), (1, 1), (1, -1), (2, 1), (2, -1)] {
                     let mut t = s.as_ivec3();
                     t[axis] += dir;
@@ -634,7 +687,7 @@ pub fn bake_mesh_sparse(
                     {
                         let rt = root_of[n as usize];
                         if root_w[rt as usize].is_some() {
-                            via = Some((rt, t));
+                            via = Via::Through(rt, t);
                             break;
                         }
                     }
@@ -647,7 +700,8 @@ pub fn bake_mesh_sparse(
             .map_init(Vec::new, |stack, &(_, s, via)| {
                 let ps = spec.position(s.x, s.y, s.z);
                 match via {
-                    Some((rt, t)) => {
+                    Via::Known(w) => w,
+                    Via::Through(rt, t) => {
                         let pt = spec.position(t.x, t.y, t.z);
                         // Every triangle the segment (one voxel, from a sample of `s`'s brick)
                         // crosses is within the clamp of the brick: its candidates hold them.
@@ -655,18 +709,18 @@ pub fn bake_mesh_sparse(
                         root_w[rt as usize].expect("known")
                             + segment_change_among(sdf, &d.near_tris, ps, pt) as f64
                     }
-                    None => winding(sdf, method, ps, 0.0, stack),
+                    Via::Own => winding(sdf, method, ps, 0.0, stack),
                 }
             })
             .collect();
-        evaluations += pockets.iter().filter(|p| p.2.is_none()).count() as u64;
+        evaluations += pockets.iter().filter(|p| matches!(p.2, Via::Own)).count() as u64;
         let mut root_inside = vec![false; total as usize];
         for (&r, &w) in open_space.iter().zip(&w_open) {
             root_inside[r as usize] = w > 0.5;
         }
-        for (&(r, s, _), &w) in pockets.iter().zip(&w_pocket) {
-            let u = band_values[slot_of[bidx(s / BRICK)] as usize * BRICK_SAMPLES
-                + ((s % BRICK).x + BRICK * ((s % BRICK).y + BRICK * (s % BRICK).z)) as usize];
+        for (&(r, _, _), &w) in pockets.iter().zip(&w_pocket) {
+            // The representative's own distance.
+            let u = rep[r as usize].0;
             root_inside[r as usize] = u > 0.0 && w > 0.5;
         }
         for b in 0..nb {
@@ -674,23 +728,24 @@ pub fn bake_mesh_sparse(
                 empty_inside[b] = root_inside[root_of[run_of[b] as usize] as usize];
             }
         }
-        let label_inside: Vec<Vec<bool>> = dense
-            .iter()
-            .enumerate()
-            .map(|(s, d)| {
-                (0..d.label_best.len())
-                    .map(|l| root_inside[root_of[(label_base[s] + l as u32) as usize] as usize])
-                    .collect()
-            })
-            .collect();
         band_values
             .par_chunks_mut(BRICK_SAMPLES)
             .zip(dense.par_iter_mut())
-            .zip(label_inside.par_iter())
-            .for_each(|((values, d), ins)| {
-                for (v, &l) in values.iter_mut().zip(&d.labels) {
-                    if l != u16::MAX && ins[l as usize] {
-                        *v = -*v;
+            .zip(label_base.par_iter())
+            .for_each(|((values, d), &base)| {
+                let inside = |l: u16| root_inside[root_of[(base + u32::from(l)) as usize] as usize];
+                let full = d.labels.iter().all(|&l| l != u16::MAX);
+                if d.label_best.len() == 1 && full {
+                    // One label over a whole brick: all or nothing.
+                    if inside(0) {
+                        values.iter_mut().for_each(|v| *v = -*v);
+                    }
+                } else {
+                    let ins: Vec<bool> = (0..d.label_best.len() as u16).map(inside).collect();
+                    for (v, &l) in values.iter_mut().zip(&d.labels) {
+                        if l != u16::MAX && ins[l as usize] {
+                            *v = -*v;
+                        }
                     }
                 }
                 // Labels are done with: free them before the grid is assembled.
@@ -1069,6 +1124,58 @@ fn sign_band_capped(
         )
         .collect();
     Some(counts.iter().sum())
+}
+
+/// The ways out of one brick's labels whose farthest sample is within a voxel of the surface:
+/// for each, the first of its six neighbours (+x, -x, +y, -y, +z, -z) inside the brick that
+/// lies in another label, off the surface, and the signed crossings of the segment to it
+/// among `near_tris` (every triangle within the clamp of the brick). A pocket is nearly
+/// always such a label alone; counting its crossings here, while the brick is at hand,
+/// spared the sign pass a second read of the band (armadillo at 1024³: 286,006 pockets).
+fn label_vias(
+    sdf: &MeshSdf,
+    spec: &GridSpec,
+    (lo, size): (UVec3, UVec3),
+    values: &[f32],
+    labels: &[u16],
+    label_best: &[(u16, f32)],
+    near_tris: &[u32],
+) -> Vec<LabelVia> {
+    let mut out = Vec::new();
+    let h = spec.voxel_size;
+    for (l, &(slot, u)) in label_best.iter().enumerate() {
+        if !(u > 0.0 && u < h) {
+            continue;
+        }
+        let o = UVec3::new(
+            u32::from(slot) % BRICK,
+            (u32::from(slot) / BRICK) % BRICK,
+            u32::from(slot) / (BRICK * BRICK),
+        );
+        for (axis, dir) in [(0usize, 1i32), (0, -1), (1, 1), (1, -1), (2, 1), (2, -1)] {
+            let mut t = o.as_ivec3();
+            t[axis] += dir;
+            if t.cmplt(glam::IVec3::ZERO).any() || t.cmpge(size.as_ivec3()).any() {
+                continue;
+            }
+            let t = t.as_uvec3();
+            let ts = (t.x + BRICK * (t.y + BRICK * t.z)) as usize;
+            let lt = labels[ts];
+            if lt == u16::MAX || usize::from(lt) == l || values[ts] <= 0.0 {
+                continue;
+            }
+            let (ps, pt) = (lo + o, lo + t);
+            let crossings = segment_change_among(
+                sdf,
+                near_tris,
+                spec.position(ps.x, ps.y, ps.z),
+                spec.position(pt.x, pt.y, pt.z),
+            );
+            out.push((l as u16, ts as u16, lt, crossings));
+            break;
+        }
+    }
+    out
 }
 
 /// The signed crossings of the segment `a..b` with the tree-order triangles `tris`, as
