@@ -1451,6 +1451,58 @@ mod tests {
     }
 
     #[test]
+    fn crossings_among_a_bricks_candidates_equal_the_tree_walks() {
+        let mesh = crate::mesh::shapes::icosphere(1.0, 3).unwrap();
+        let sdf = MeshSdf::new(&mesh, SignMethod::FastWinding);
+        let h = 0.05;
+        let spec = GridSpec::new(Vec3::splat(-1.3), h, UVec3::splat(53)).unwrap();
+        let mut scratch = UnsignedScratch::default();
+        let mut rng = Rng::new(3);
+        let (mut crossing, mut segments) = (0, 0);
+        for _ in 0..60 {
+            // A brick by the surface: its candidates within the clamp, then one-voxel segments
+            // between its samples.
+            let lo = UVec3::new(
+                rng.below(46) as u32,
+                rng.below(46) as u32,
+                rng.below(46) as u32,
+            );
+            let hi = lo + UVec3::splat(BRICK);
+            let mut values = vec![0.0f32; BRICK_SAMPLES];
+            let limit = band_clamp(3.0, h);
+            unsigned_box(
+                &sdf,
+                &spec,
+                (lo, hi),
+                &mut values,
+                None,
+                Some(limit),
+                &mut scratch,
+            );
+            let cands: Vec<u32> = scratch.candidates().collect();
+            let mut stack = Vec::new();
+            for l in 0..BRICK_SAMPLES as u32 {
+                let o = UVec3::new(l % BRICK, (l / BRICK) % BRICK, l / (BRICK * BRICK));
+                for t in [o + UVec3::X, o + UVec3::Y, o + UVec3::Z] {
+                    if t.cmpge(UVec3::splat(BRICK)).any() {
+                        continue;
+                    }
+                    let (a, b) = (lo + o, lo + t);
+                    let (pa, pb) = (spec.position(a.x, a.y, a.z), spec.position(b.x, b.y, b.z));
+                    let among = segment_change_among(&sdf, &cands, pa, pb);
+                    assert_eq!(among, sdf.segment_winding_change(pa, pb, &mut stack));
+                    crossing += usize::from(among != 0);
+                    segments += 1;
+                }
+            }
+        }
+        assert!(
+            crossing > 100,
+            "{crossing} of {segments} segments crossed the sphere"
+        );
+    }
+
+    #[test]
     fn dilation_by_passes_equals_marking_each_cube() {
         let mut rng = Rng::new(5);
         for (bdims, r) in [
