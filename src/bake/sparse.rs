@@ -907,7 +907,8 @@ pub fn bake_mesh_sparse(
         })
         .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
     let ndense = dense.len() as u64;
-    drop(dense);
+    // Each brick's vectors freed on both cores (one by one they were 20 ms at 1024³).
+    dense.into_par_iter().for_each(drop);
     let mut empty = Vec::with_capacity(nb - ndense as usize);
     let table: Vec<u32> = (0..nb)
         .map(|b| match slot_of[b] {

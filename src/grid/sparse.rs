@@ -266,8 +266,61 @@ impl SparseGrid {
         g.estimates = (0..stored).map(|_| OnceLock::new()).collect();
         // As for the dense grid (an empty brick's bound already covers its whole region, so the
         // half-cell allowance is only conservative there).
-        g.outside_floor = super::boundary_floor(&g.spec, |i, j, k| g.value_at_index(i, j, k));
+        g.outside_floor = g.boundary_floor();
         Ok(g)
+    }
+
+    /// [`super::boundary_floor`] of this grid: the same minimum over the grid's boundary
+    /// samples, with the grid's faces read a row at a time, each brick of a row looked up once
+    /// (sample by sample it took 40 to 50 ms of armadillo's band at 1024³, on both cores).
+    fn boundary_floor(&self) -> f32 {
+        let d = self.spec.dims;
+        let m = (0..d.z)
+            .into_par_iter()
+            .map(|k| {
+                let mut m = f32::INFINITY;
+                for j in 0..d.y {
+                    if k == 0 || k == d.z - 1 || j == 0 || j == d.y - 1 {
+                        m = m.min(self.row_min(j, k));
+                    } else {
+                        m = m.min(self.value_at_index(0, j, k)).min(self.value_at_index(
+                            d.x - 1,
+                            j,
+                            k,
+                        ));
+                    }
+                }
+                m
+            })
+            .reduce(|| f32::INFINITY, f32::min);
+        (m - self.spec.voxel_size * std::f32::consts::FRAC_1_SQRT_2).max(0.0)
+    }
+
+    /// The least [`SparseGrid::value_at_index`] along the row `(.., j, k)`.
+    fn row_min(&self, j: u32, k: u32) -> f32 {
+        let nx = self.spec.dims.x;
+        let mut m = f32::INFINITY;
+        for bx in 0..self.bdims.x {
+            let bc = UVec3::new(bx, j / BRICK, k / BRICK);
+            let e = self.table[self.brick_index(bc)];
+            let (i0, i1) = (bx * BRICK, ((bx + 1) * BRICK).min(nx));
+            if e & EMPTY == 0 {
+                let base = e as usize * BRICK_SAMPLES
+                    + (BRICK * ((j % BRICK) + BRICK * (k % BRICK))) as usize;
+                for &v in &self.values[base..base + (i1 - i0) as usize] {
+                    m = m.min(v);
+                }
+            } else {
+                // As `empty_bound` computes it, sample by sample.
+                let v = self.empty[(e & !EMPTY) as usize];
+                let c = self.region_center(bc);
+                for i in i0..i1 {
+                    let dist = (self.spec.position(i, j, k) - c).length();
+                    m = m.min((v.abs() - dist).max(self.floor).copysign(v));
+                }
+            }
+        }
+        m
     }
 
     /// A copy of the parts (see [`SparseGrid::brick_table`], [`SparseGrid::brick_values`] and
@@ -963,6 +1016,26 @@ mod tests {
             err_estimate * 10.0 < err_lower,
             "{err_estimate} vs {err_lower}"
         );
+    }
+
+    #[test]
+    fn boundary_floor_by_rows_equals_the_sample_by_sample_one() {
+        // Dims cut bricks short; boxes from roomy to cutting through the sphere, so that the
+        // faces cross empty bricks, dense bricks and insides.
+        for (n, half) in [(41u32, 1.5f32), (43, 1.1), (37, 0.9)] {
+            let h = 2.0 * half / (n - 1) as f32;
+            let spec = GridSpec::new(Vec3::splat(-half), h, UVec3::new(n, n + 3, n - 5)).unwrap();
+            let v = (0..spec.num_samples() as usize)
+                .map(|s| {
+                    let c = spec.coords(s);
+                    spec.position(c.x, c.y, c.z).length() - 1.0
+                })
+                .collect();
+            let g = DenseGrid::new(spec, v).unwrap();
+            let s = SparseGrid::from_dense(&g, 3.0).unwrap();
+            let slow = crate::grid::boundary_floor(&spec, |i, j, k| s.value_at_index(i, j, k));
+            assert_eq!(s.outside_floor.to_bits(), slow.to_bits(), "{n} {half}");
+        }
     }
 
     #[test]
