@@ -295,16 +295,13 @@ pub fn bake_with_progress(
     let t0 = Instant::now();
     let (grid, detail, prepare_seconds) = with_threads(opts.threads, || -> Result<_> {
         let tp = Instant::now();
-        // A dense bake defers the cut winding tree to the sign pass that needs it; a band's
-        // open-mesh corners need it from the start.
+        // The cut winding tree waits for the sign pass that needs it: a dense bake's lattice
+        // paths, a band's open-mesh corners (a closed mesh's band never does).
         let sign = SignOptions {
             method: opts.sign,
             ..SignOptions::default()
         };
-        let sdf = match opts.band {
-            Some(_) => MeshSdf::with_options(mesh, sign),
-            None => MeshSdf::for_queries(mesh, sign, spec.num_samples()),
-        };
+        let sdf = MeshSdf::for_queries(mesh, sign, spec.num_samples());
         let prepare = tp.elapsed().as_secs_f64();
         Ok(match opts.band {
             Some(band) => {

@@ -200,6 +200,12 @@ pub fn bake_mesh_sparse(
         )
     };
     let closed = sdf.is_closed();
+    if !closed {
+        // The corners' winding numbers below are many: the tree a field prepared for few
+        // deferred (`MeshSdf::for_bake`) is built now. A closed mesh's band evaluates one per
+        // region of free space and needs none.
+        sdf.prepare_winding_numbers();
+    }
     // Brick corners (open meshes): `cd` per axis, x fastest; corner `c` is the sample at the
     // lowest corner of brick `c`'s region, clamped to the grid.
     let cd = bdims + UVec3::ONE;

@@ -261,7 +261,16 @@ fn run_sparse(
     progress.phase("building the BVH and winding data");
     let (grid, stats, prepare) = with_threads(args.threads, || -> sdfbake::Result<_> {
         let tp = Instant::now();
-        let sdf = MeshSdf::new(m, args.sign);
+        // As for dense bakes: the cut winding tree waits for a sign pass that needs it (an
+        // open mesh's band corners; a closed mesh's band evaluates a handful).
+        let sdf = MeshSdf::for_queries(
+            m,
+            SignOptions {
+                method: args.sign,
+                ..SignOptions::default()
+            },
+            spec.num_samples(),
+        );
         let prepare = tp.elapsed().as_secs_f64();
         progress.phase("baking the band (steps: activate, distances, signs, bricks)");
         let (g, s) = bake_mesh_sparse(&sdf, spec, band, Some(&progress.callback()))?;
