@@ -10,6 +10,10 @@
 //! from the tile's [`MeshBvh::frontier`](crate::query::bvh::MeshBvh::frontier) rather than the
 //! root of the tree; it leaves out only nodes that cannot hold the closest triangle of any of
 //! the tile's samples, so the values stay the same.
+//!
+//! A search within a limit (a closed mesh's band bricks) walks no tree per packet: the
+//! triangles whose boxes come within the limit of the box are gathered once, and each packet
+//! takes the minimum over them by the same kernel.
 
 use glam::{UVec3, Vec3};
 
@@ -82,7 +86,7 @@ pub fn unsigned_box(
     scratch.seeds.clear();
     for tlo in steps(lo, hi, TILE) {
         let thi = (tlo + TILE).min(hi);
-        tile_frontier(sdf, spec, tlo, thi, limit, scratch);
+        tile_frontier(sdf, spec, tlo, thi, scratch);
         unsigned_tile(
             sdf,
             spec,
@@ -90,7 +94,6 @@ pub fn unsigned_box(
             (tlo, thi),
             out,
             tris.as_deref_mut(),
-            limit,
             scratch,
         );
     }
@@ -170,15 +173,13 @@ fn steps(lo: UVec3, hi: UVec3, step: UVec3) -> impl Iterator<Item = UVec3> {
 
 /// The frontier of the tile `lo..hi` into `scratch.roots`: bounded by the largest distance
 /// from the tile's corners to one triangle, the previous packet's first closest triangle
-/// (a neighbour's), or for a box's first tile the one closest to the tile's centre, and by
-/// the search's `limit` if that is less. Left empty (searches from the root) where that
-/// distance overflows.
+/// (a neighbour's), or for a box's first tile the one closest to the tile's centre. Left
+/// empty (searches from the root) where that distance overflows.
 fn tile_frontier(
     sdf: &MeshSdf,
     spec: &GridSpec,
     lo: UVec3,
     hi: UVec3,
-    limit: Option<f32>,
     scratch: &mut UnsignedScratch,
 ) {
     let bvh = sdf.bvh();
@@ -202,8 +203,6 @@ fn tile_frontier(
     }
     // Against rounding of the corners' distances (the frontier's own bound is shrunk too).
     let u2 = u2 * (1.0 + 1e-3);
-    // Nodes farther than the limit hold nothing the search would take.
-    let u2 = limit.map_or(u2, |l| u2.min(l * l));
     if u2.is_finite() {
         bvh.frontier(a, b, u2, FRONTIER, &mut scratch.roots);
     } else {
@@ -212,8 +211,7 @@ fn tile_frontier(
 }
 
 /// The packets of the tile `tlo..thi` of the box `(lo, size)`, searching from
-/// `scratch.roots` for triangles closer than `limit` (all of them without one).
-#[allow(clippy::too_many_arguments)]
+/// `scratch.roots`.
 fn unsigned_tile(
     sdf: &MeshSdf,
     spec: &GridSpec,
@@ -221,7 +219,6 @@ fn unsigned_tile(
     (tlo, thi): (UVec3, UVec3),
     out: &mut [f32],
     mut tris: Option<&mut [u32]>,
-    limit: Option<f32>,
     scratch: &mut UnsignedScratch,
 ) {
     let bvh = sdf.bvh();
@@ -246,18 +243,14 @@ fn unsigned_tile(
             &pk,
             &scratch.seeds,
             &scratch.roots,
-            limit.map_or(f32::INFINITY, |l| l * l),
+            f32::INFINITY,
             &mut scratch.packet,
         );
         scratch.seeds.clear();
         for l in 0..LANES {
             let c = coords[l] - lo;
             let idx = (c.x + size.x * (c.y + size.y * c.z)) as usize;
-            let (d, t) = match limit {
-                // Nothing closer than the limit.
-                Some(lim) if r.tree_triangle[l] == u32::MAX => (lim, u32::MAX),
-                _ => lane_result(sdf, &r, l, pts[l], &mut scratch.seeds),
-            };
+            let (d, t) = lane_result(sdf, &r, l, pts[l], &mut scratch.seeds);
             out[idx] = d;
             if let Some(tr) = tris.as_deref_mut() {
                 tr[idx] = t;
@@ -342,7 +335,6 @@ mod tests {
             (lo, size),
             (lo, hi),
             &mut out,
-            None,
             None,
             &mut scratch,
         );
