@@ -341,15 +341,11 @@ pub fn bake_mesh_sparse(
                     values[l as usize] = boxv[(o.x + size.x * (o.y + size.y * o.z)) as usize];
                 }
             }
-            let (labels, label_best) = if closed {
+            let (labels, label_best, nearest) = if closed {
                 local_labels(values, size, &free)
             } else {
-                (Vec::new(), Vec::new())
+                (Vec::new(), Vec::new(), f32::INFINITY)
             };
-            // Padding slots repeat real samples.
-            let nearest = values
-                .iter()
-                .fold(f32::INFINITY, |m, &v| if v < m { v } else { m });
             let near_tris: Vec<u32> = if closed {
                 scratch.candidates().collect()
             } else {
@@ -740,7 +736,8 @@ pub fn bake_mesh_sparse(
             .zip(label_base.par_iter())
             .for_each(|((values, d), &base)| {
                 let inside = |l: u16| root_inside[root_of[(base + u32::from(l)) as usize] as usize];
-                let full = d.labels.iter().all(|&l| l != u16::MAX);
+                let lo = d.coords * BRICK;
+                let full = ((d.coords + UVec3::ONE) * BRICK).min(dims) - lo == UVec3::splat(BRICK);
                 if d.label_best.len() == 1 && full {
                     // One label over a whole brick: all or nothing.
                     if inside(0) {
@@ -1070,7 +1067,7 @@ fn sign_band_capped(
                     }
                     *x = v;
                 }
-                let (labels, best) = local_labels(&u, size, free);
+                let (labels, best, _) = local_labels(&u, size, free);
                 let mut n = 0u64;
                 let rep = |slot: u16| {
                     let (_, s) = slot_pos(slot as usize);
@@ -1254,7 +1251,7 @@ fn dilate(bits: &[u64], bdims: UVec3, r: u32) -> Vec<bool> {
 /// `u16::MAX`), numbered in the order they first appear (x fastest), and each label's sample
 /// farthest from the surface (its first in that order where several tie). Two neighbouring
 /// samples share a label when `free` says the edge between them is; `free` must not decrease
-/// in either argument.
+/// in either argument. Last, the least of the real samples.
 ///
 /// A brick whose nearest sample is free of itself is one label. Otherwise the samples are
 /// joined in runs along x first and the runs across y and z, one union per change of the pair
@@ -1264,7 +1261,7 @@ fn local_labels<F: Fn(f32, f32) -> bool + ?Sized>(
     values: &[f32],
     size: UVec3,
     free: &F,
-) -> (Vec<u16>, Vec<(u16, f32)>) {
+) -> (Vec<u16>, Vec<(u16, f32)>, f32) {
     let slot = |x: u32, y: u32, z: u32| (x + BRICK * (y + BRICK * z)) as usize;
     let mut labels = vec![u16::MAX; BRICK_SAMPLES];
     let mut nearest = f32::INFINITY;
@@ -1297,7 +1294,7 @@ fn local_labels<F: Fn(f32, f32) -> bool + ?Sized>(
                 labels[a..a + size.x as usize].fill(0);
             }
         }
-        return (labels, vec![far]);
+        return (labels, vec![far], nearest);
     }
     // Runs along x: `run[a]` is the run of sample `a`, numbered in scan order.
     let mut run = [0u16; BRICK_SAMPLES];
@@ -1354,7 +1351,7 @@ fn local_labels<F: Fn(f32, f32) -> bool + ?Sized>(
             }
         }
     }
-    (labels, best)
+    (labels, best, nearest)
 }
 
 #[cfg(test)]
@@ -1449,10 +1446,13 @@ mod tests {
                     .min(size - UVec3::ONE);
                 values[l] = values[(o.x + BRICK * (o.y + BRICK * o.z)) as usize];
             }
-            let fast = local_labels(&values, size, &free);
+            let (labels, best, nearest) = local_labels(&values, size, &free);
             let slow = labels_one_edge_at_a_time(&values, size, &free);
-            assert_eq!(fast, slow, "case {case}, size {size}");
-            many += usize::from(fast.1.len() > 1);
+            assert_eq!((labels, best.clone()), slow, "case {case}, size {size}");
+            // Padding repeats real samples: the least of all slots is the least real one.
+            let least = values.iter().copied().fold(f32::INFINITY, f32::min);
+            assert_eq!(nearest, least, "case {case}, size {size}");
+            many += usize::from(best.len() > 1);
         }
         assert!(many > 100, "only {many} bricks had several labels");
     }

@@ -266,7 +266,7 @@ impl DenseGrid {
                 spec.dims.z
             )));
         }
-        let outside_floor = boundary_floor(&spec, |i, j, k| values[spec.index(i, j, k)]);
+        let outside_floor = dense_boundary_floor(&spec, &values);
         Ok(DenseGrid {
             spec,
             values,
@@ -284,6 +284,13 @@ impl DenseGrid {
     #[must_use]
     pub fn values(&self) -> &[f32] {
         &self.values
+    }
+
+    /// `max(0, min boundary sample - h / sqrt 2)`: what [`DenseGrid::sample`] adds to the box
+    /// distance outside the sample box.
+    #[must_use]
+    pub fn outside_floor(&self) -> f32 {
+        self.outside_floor
     }
 
     /// Takes the values out.
@@ -442,8 +449,13 @@ pub fn min_max(values: &[f32]) -> (f32, f32) {
 /// `max(0, min boundary value - h / sqrt 2)`: a lower bound on the distance from any point of
 /// the sample box's boundary to the surface, valid when the surface lies inside the box (`h /
 /// sqrt 2` is the farthest a boundary point can be from a boundary sample). `value(i, j, k)` is
-/// the grid's value at a sample; only boundary samples are visited.
-pub(crate) fn boundary_floor(spec: &GridSpec, value: impl Fn(u32, u32, u32) -> f32 + Sync) -> f32 {
+/// the grid's value at a sample and `row_min(j, k)` the least value of the row `(.., j, k)`
+/// (a grid reads a whole row faster than sample by sample); only boundary samples are visited.
+pub(crate) fn boundary_floor(
+    spec: &GridSpec,
+    value: impl Fn(u32, u32, u32) -> f32 + Sync,
+    row_min: impl Fn(u32, u32) -> f32 + Sync,
+) -> f32 {
     use rayon::prelude::*;
     let d = spec.dims;
     // Layers in parallel: 6 M samples on the faces of a 1024^3 band were 40 ms on one thread.
@@ -453,9 +465,7 @@ pub(crate) fn boundary_floor(spec: &GridSpec, value: impl Fn(u32, u32, u32) -> f
             let mut m = f32::INFINITY;
             for j in 0..d.y {
                 if k == 0 || k == d.z - 1 || j == 0 || j == d.y - 1 {
-                    for i in 0..d.x {
-                        m = m.min(value(i, j, k));
-                    }
+                    m = m.min(row_min(j, k));
                 } else {
                     m = m.min(value(0, j, k)).min(value(d.x - 1, j, k));
                 }
@@ -464,6 +474,20 @@ pub(crate) fn boundary_floor(spec: &GridSpec, value: impl Fn(u32, u32, u32) -> f
         })
         .reduce(|| f32::INFINITY, f32::min);
     (m - spec.voxel_size * std::f32::consts::FRAC_1_SQRT_2).max(0.0)
+}
+
+/// [`boundary_floor`] of dense `values` (x fastest) on `spec`.
+fn dense_boundary_floor(spec: &GridSpec, values: &[f32]) -> f32 {
+    boundary_floor(
+        spec,
+        |i, j, k| values[spec.index(i, j, k)],
+        |j, k| {
+            let row = spec.index(0, j, k);
+            values[row..row + spec.dims.x as usize]
+                .iter()
+                .fold(f32::INFINITY, |m, &v| m.min(v))
+        },
+    )
 }
 
 impl Sdf for DenseGrid {

@@ -266,37 +266,18 @@ impl SparseGrid {
         g.estimates = (0..stored).map(|_| OnceLock::new()).collect();
         // As for the dense grid (an empty brick's bound already covers its whole region, so the
         // half-cell allowance is only conservative there).
-        g.outside_floor = g.boundary_floor();
+        // Face rows a brick at a time (sample by sample they took 40 to 50 ms of armadillo's
+        // band at 1024³, on both cores).
+        g.outside_floor = super::boundary_floor(
+            &g.spec,
+            |i, j, k| g.value_at_index(i, j, k),
+            |j, k| g.row_min(j, k),
+        );
         Ok(g)
     }
 
-    /// [`super::boundary_floor`] of this grid: the same minimum over the grid's boundary
-    /// samples, with the grid's faces read a row at a time, each brick of a row looked up once
-    /// (sample by sample it took 40 to 50 ms of armadillo's band at 1024³, on both cores).
-    fn boundary_floor(&self) -> f32 {
-        let d = self.spec.dims;
-        let m = (0..d.z)
-            .into_par_iter()
-            .map(|k| {
-                let mut m = f32::INFINITY;
-                for j in 0..d.y {
-                    if k == 0 || k == d.z - 1 || j == 0 || j == d.y - 1 {
-                        m = m.min(self.row_min(j, k));
-                    } else {
-                        m = m.min(self.value_at_index(0, j, k)).min(self.value_at_index(
-                            d.x - 1,
-                            j,
-                            k,
-                        ));
-                    }
-                }
-                m
-            })
-            .reduce(|| f32::INFINITY, f32::min);
-        (m - self.spec.voxel_size * std::f32::consts::FRAC_1_SQRT_2).max(0.0)
-    }
-
-    /// The least [`SparseGrid::value_at_index`] along the row `(.., j, k)`.
+    /// The least [`SparseGrid::value_at_index`] along the row `(.., j, k)`, each brick of the
+    /// row looked up once.
     fn row_min(&self, j: u32, k: u32) -> f32 {
         let nx = self.spec.dims.x;
         let mut m = f32::INFINITY;
@@ -1033,7 +1014,15 @@ mod tests {
                 .collect();
             let g = DenseGrid::new(spec, v).unwrap();
             let s = SparseGrid::from_dense(&g, 3.0).unwrap();
-            let slow = crate::grid::boundary_floor(&spec, |i, j, k| s.value_at_index(i, j, k));
+            let slow = crate::grid::boundary_floor(
+                &spec,
+                |i, j, k| s.value_at_index(i, j, k),
+                |j, k| {
+                    (0..spec.dims.x)
+                        .map(|i| s.value_at_index(i, j, k))
+                        .fold(f32::INFINITY, f32::min)
+                },
+            );
             assert_eq!(s.outside_floor.to_bits(), slow.to_bits(), "{n} {half}");
         }
     }

@@ -232,13 +232,6 @@ pub fn slice_index(
     Some(x)
 }
 
-/// `max(0, min boundary sample - h / sqrt 2)`: what [`DenseGrid::sample`] adds to the box
-/// distance outside the sample box.
-fn outside_floor(grid: &DenseGrid) -> f32 {
-    let s = *grid.spec();
-    crate::grid::boundary_floor(&s, |i, j, k| grid.values()[s.index(i, j, k)])
-}
-
 /// Little-endian base64 of `values / scale` in `precision` (non-finite values clamped to the
 /// largest finite value of that precision, with their sign).
 fn encode(values: &[f32], scale: f32, precision: Precision) -> String {
@@ -307,7 +300,7 @@ pub fn config_json(page: &Page<'_>) -> serde_json::Value {
         "precision": page.precision.name(),
         "value_min": lo,
         "value_max": hi,
-        "outside_floor": outside_floor(page.grid),
+        "outside_floor": page.grid.outside_floor(),
         "scale": 0.25 * bounds.diagonal(),
         "normal_h": 0.5 * spec.voxel_size,
         "eps": page.eps,
