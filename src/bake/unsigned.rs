@@ -125,18 +125,46 @@ fn limited_box(
         c.extend((lo[ax]..hi[ax]).map(|i| spec.origin[ax] + spec.voxel_size * i as f32));
     }
     let last = size - UVec3::ONE;
+    // Each lane's offset within the packet, per axis.
+    let lane = |l: usize| {
+        let l = l as u32;
+        UVec3::new(
+            l % PACKET.x,
+            (l / PACKET.x) % PACKET.y,
+            l / (PACKET.x * PACKET.y),
+        )
+    };
+    let offsets: [UVec3; LANES] = std::array::from_fn(lane);
+    let (sx, sxy) = (size.x as usize, (size.x * size.y) as usize);
+    let whole: [usize; LANES] = std::array::from_fn(|l| {
+        offsets[l].x as usize + sx * offsets[l].y as usize + sxy * offsets[l].z as usize
+    });
     for UVec3 { x: i, y: j, z: k } in steps(UVec3::ZERO, size, PACKET) {
         let mut pk = PointPacket::default();
         let mut idx = [0usize; LANES];
-        for (l, ix) in idx.iter_mut().enumerate() {
-            let l32 = l as u32;
-            let x = (i + l32 % PACKET.x).min(last.x);
-            let y = (j + (l32 / PACKET.x) % PACKET.y).min(last.y);
-            let z = (k + l32 / (PACKET.x * PACKET.y)).min(last.z);
-            pk.x[l] = scratch.axes[0][x as usize];
-            pk.y[l] = scratch.axes[1][y as usize];
-            pk.z[l] = scratch.axes[2][z as usize];
-            *ix = (x + size.x * (y + size.y * z)) as usize;
+        if (UVec3::new(i, j, k) + PACKET).cmple(size).all() {
+            // A packet wholly inside the box (every one of a whole brick's): no clamping.
+            let base = i as usize + sx * j as usize + sxy * k as usize;
+            let (ax, ay, az) = (
+                &scratch.axes[0][i as usize..i as usize + PACKET.x as usize],
+                &scratch.axes[1][j as usize..j as usize + PACKET.y as usize],
+                &scratch.axes[2][k as usize..k as usize + PACKET.z as usize],
+            );
+            for l in 0..LANES {
+                pk.x[l] = ax[offsets[l].x as usize];
+                pk.y[l] = ay[offsets[l].y as usize];
+                pk.z[l] = az[offsets[l].z as usize];
+                idx[l] = base + whole[l];
+            }
+        } else {
+            for (l, ix) in idx.iter_mut().enumerate() {
+                let o = UVec3::new(i, j, k) + offsets[l];
+                let UVec3 { x, y, z } = o.min(last);
+                pk.x[l] = scratch.axes[0][x as usize];
+                pk.y[l] = scratch.axes[1][y as usize];
+                pk.z[l] = scratch.axes[2][z as usize];
+                *ix = (x + size.x * (y + size.y * z)) as usize;
+            }
         }
         let r = bvh.closest_among(packed, &pk, &scratch.cands, limit2);
         for (l, &i) in idx.iter().enumerate() {
