@@ -41,7 +41,7 @@
 //! and reading returns exactly those rounded values; see [`ValueType::F16`] for the error.
 
 use std::fs::File;
-use std::io::{BufReader, Read, Write};
+use std::io::{BufReader, BufWriter, Read, Write};
 use std::path::Path;
 
 use glam::{UVec3, Vec3};
@@ -111,16 +111,28 @@ fn value_type_code(v: ValueType) -> u32 {
     }
 }
 
-/// A writer that feeds every byte it passes on into a CRC-32.
-struct CrcWriter<'a, W: Write + ?Sized> {
-    inner: &'a mut W,
+/// Bytes written between two starts of writeback ([`crate::files::start_writeback`]).
+const WRITEBACK_EVERY: u64 = 8 << 20;
+
+/// A writer that feeds every byte it passes on into a CRC-32, and has the file's pages start
+/// on their way to disk every [`WRITEBACK_EVERY`] bytes, so that the atomic write's final sync
+/// has little left to wait for.
+struct CrcWriter<'a> {
+    inner: &'a mut BufWriter<File>,
     crc: crc32fast::Hasher,
+    unsynced: u64,
 }
 
-impl<W: Write + ?Sized> Write for CrcWriter<'_, W> {
+impl Write for CrcWriter<'_> {
     fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
         let n = self.inner.write(buf)?;
         self.crc.update(&buf[..n]);
+        self.unsynced += n as u64;
+        if self.unsynced >= WRITEBACK_EVERY {
+            self.inner.flush()?;
+            crate::files::start_writeback(self.inner.get_ref());
+            self.unsynced = 0;
+        }
         Ok(n)
     }
     fn flush(&mut self) -> std::io::Result<()> {
@@ -179,6 +191,7 @@ fn write_file(
         let mut cw = CrcWriter {
             inner: w,
             crc: crc32fast::Hasher::new(),
+            unsynced: 0,
         };
         cw.write_all(&head).map_err(io)?;
         cw.write_all(&meta).map_err(io)?;
@@ -684,6 +697,29 @@ mod tests {
         write_values_le(&mut out, &v, ValueType::F32).unwrap();
         let slow: Vec<u8> = v.iter().flat_map(|x| x.to_le_bytes()).collect();
         assert_eq!(out, slow);
+    }
+
+    #[test]
+    fn a_file_larger_than_a_writeback_step_has_every_byte_and_its_crc() {
+        // Three writeback steps and a bit: the flushes between them must lose nothing.
+        let rows = (3 * WRITEBACK_EVERY as usize / 4 + 1000).div_ceil(2000);
+        let spec = GridSpec::new(Vec3::ZERO, 0.5, UVec3::new(1000, rows as u32, 2)).unwrap();
+        let n = 2000 * rows;
+        let values: Vec<f32> = (0..n).map(|i| (i as f32).sin()).collect();
+        let grid = DenseGrid::new(spec, values.clone()).unwrap();
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("big.sdfb");
+        write(&p, &grid, &GridMeta::default(), ValueType::F32).unwrap();
+        let bytes = std::fs::read(&p).unwrap();
+        let (body, crc) = bytes.split_at(bytes.len() - 4);
+        assert_eq!(crc, crc32_bitwise(body).to_le_bytes());
+        let (back, _) = read(&p).unwrap();
+        assert!(
+            back.values()
+                .iter()
+                .zip(&values)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+        );
     }
 
     /// The CRC-32 of the zlib / PNG family, bit by bit: the slow twin of crc32fast.
