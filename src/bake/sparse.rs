@@ -458,16 +458,18 @@ pub fn bake_mesh_sparse(
         // brick. (One node per brick made armadillo's band at 1024³ join 4.5 M pairs, nearly
         // all of them between empty neighbours.)
         let mut run_of = vec![u32::MAX; nb];
-        let mut runs = 0u32;
+        // The first brick of each run.
+        let mut run_first: Vec<u32> = Vec::new();
         for (b, r) in run_of.iter_mut().enumerate() {
             if slot_of[b] == u32::MAX {
                 if b % bdims.x as usize == 0 || slot_of[b - 1] != u32::MAX {
-                    runs += 1;
+                    run_first.push(b as u32);
                 }
-                *r = runs - 1;
+                *r = run_first.len() as u32 - 1;
             }
         }
         let run_of = run_of;
+        let runs = run_first.len() as u32;
         let mut label_base = Vec::with_capacity(dense.len());
         let mut total = runs;
         for d in &dense {
@@ -582,18 +584,17 @@ pub fn bake_mesh_sparse(
         drop(joins);
         // Flatten: every node's root, read-only from here on.
         let root_of: Vec<u32> = (0..total).map(|n| find(&mut parent, n)).collect();
-        // One representative per root: an empty brick with the largest bound, else the label
-        // sample farthest from the surface; ties go to the lowest node.
+        // One representative per root: its first empty brick (in brick order: the first brick
+        // of its first run), else the label sample farthest from the surface; ties go to the
+        // lowest node. An empty brick is at least the band from the surface, where a closed
+        // mesh's winding number rounds safely.
         let mut rep: Vec<(f32, Vec3, Option<UVec3>)> =
             vec![(f32::NEG_INFINITY, Vec3::ZERO, None); total as usize];
-        for b in 0..nb {
-            if slot_of[b] == u32::MAX {
-                let r = root_of[run_of[b] as usize] as usize;
-                // Empty bricks are preferred over any band sample: offset by a huge constant.
-                let score = 1e30 + empty_bound[b];
-                if score > rep[r].0 {
-                    rep[r] = (score, region_box(bcoords(b)).center(), None);
-                }
+        for (run, &b) in run_first.iter().enumerate() {
+            let r = root_of[run] as usize;
+            if rep[r].2.is_none() && rep[r].0 == f32::NEG_INFINITY {
+                // Preferred over any band sample.
+                rep[r] = (f32::INFINITY, region_box(bcoords(b as usize)).center(), None);
             }
         }
         for (s, d) in dense.iter().enumerate() {
@@ -889,12 +890,15 @@ pub fn bake_mesh_sparse(
     let sign_seconds = t2.elapsed().as_secs_f64();
     report(3);
 
-    let (band_cells, inside_band_cells) = dense
+    // Counted as every value is read once more, and checked for NaN on the way (which
+    // `SparseGrid::from_parts_nan_checked` then need not scan for).
+    let (band_cells, inside_band_cells, nan) = dense
         .par_iter()
         .zip(band_values.par_chunks(BRICK_SAMPLES))
         .map(|(d, values)| {
             let lo = d.coords * BRICK;
             let size = (((d.coords + UVec3::ONE) * BRICK).min(dims)) - lo;
+            let nan = values.iter().any(|v| v.is_nan());
             let inside = if size == UVec3::splat(BRICK) {
                 values.iter().filter(|&&v| v < 0.0).count() as u64
             } else {
@@ -906,9 +910,16 @@ pub fn bake_mesh_sparse(
                     })
                     .count() as u64
             };
-            ((size.x * size.y * size.z) as u64, inside)
+            ((size.x * size.y * size.z) as u64, inside, nan)
         })
-        .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+        .reduce(|| (0, 0, false), |a, b| (a.0 + b.0, a.1 + b.1, a.2 || b.2));
+    if nan {
+        return Err(Error::InvalidArgument(
+            "the baked band holds a NaN distance: the mesh's coordinates are beyond what f32 \
+             arithmetic can measure"
+                .into(),
+        ));
+    }
     let ndense = dense.len() as u64;
     // Each brick's vectors freed on both cores (one by one they were 20 ms at 1024³).
     dense.into_par_iter().for_each(drop);
@@ -923,7 +934,7 @@ pub fn bake_mesh_sparse(
             s => s,
         })
         .collect();
-    let grid = SparseGrid::from_parts(SparseParts {
+    let grid = SparseGrid::from_parts_nan_checked(SparseParts {
         spec: *spec,
         band,
         table,

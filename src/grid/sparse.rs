@@ -181,6 +181,18 @@ impl SparseGrid {
     /// A grid from its parts, validated: table size, indices in range, value counts, finite
     /// numbers, band at least [`MIN_BAND`].
     pub fn from_parts(parts: SparseParts) -> Result<Self> {
+        Self::assemble(parts, true)
+    }
+
+    /// [`SparseGrid::from_parts`] for brick values the caller has already found free of NaN
+    /// (a bake, which reads every value as it counts its inside samples): armadillo's band at
+    /// 1024³ spent 12 ms scanning its 132 MB of values a second time. Every other check is
+    /// made.
+    pub(crate) fn from_parts_nan_checked(parts: SparseParts) -> Result<Self> {
+        Self::assemble(parts, false)
+    }
+
+    fn assemble(parts: SparseParts, scan_values: bool) -> Result<Self> {
         let SparseParts {
             spec,
             band,
@@ -240,7 +252,8 @@ impl SparseGrid {
         }
         // Chunks in parallel, the position only for the message.
         let nan = |v: &[f32]| v.par_chunks(1 << 16).any(|c| c.iter().any(|v| v.is_nan()));
-        if (nan(&values) || nan(&empty))
+        debug_assert!(scan_values || !nan(&values));
+        if ((scan_values && nan(&values)) || nan(&empty))
             && let Some(i) = values.iter().chain(&empty).position(|v| v.is_nan())
         {
             return Err(Error::InvalidArgument(format!(
