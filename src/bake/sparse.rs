@@ -557,9 +557,48 @@ pub fn bake_mesh_sparse(
                                 let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
                                 let stride = [1usize, BRICK as usize, (BRICK * BRICK) as usize];
                                 let top = (BRICK as usize - 1) * stride[axis];
+                                let (nu, nv) = (
+                                    size_b[u].min(size_n[u]) as usize,
+                                    size_b[v].min(size_n[v]) as usize,
+                                );
+                                if let (Some((xa, la)), Some((xb, lb))) = (ka.0, kb.0) {
+                                    // Two dense bricks (nearly every walk): the same pairs
+                                    // as below, from the slices directly (slots masked into
+                                    // range, which they always are, so that no lookup is
+                                    // checked).
+                                    const M: usize = BRICK_SAMPLES - 1;
+                                    let (xa, la): (&[f32; BRICK_SAMPLES], &[u16; BRICK_SAMPLES]) = (
+                                        xa.try_into().expect("a brick"),
+                                        la.try_into().expect("a brick"),
+                                    );
+                                    let (xb, lb): (&[f32; BRICK_SAMPLES], &[u16; BRICK_SAMPLES]) = (
+                                        xb.try_into().expect("a brick"),
+                                        lb.try_into().expect("a brick"),
+                                    );
+                                    let mut last = (u16::MAX, u16::MAX);
+                                    for iv in 0..nv {
+                                        for iu in 0..nu {
+                                            let sb = (iu * stride[u] + iv * stride[v]) & M;
+                                            let sa = (top + sb) & M;
+                                            let pair = (la[sa], lb[sb]);
+                                            if pair != last
+                                                && pair.0 != u16::MAX
+                                                && pair.1 != u16::MAX
+                                                && free(xa[sa], xb[sb])
+                                            {
+                                                out.push((
+                                                    ka.1 + u32::from(pair.0),
+                                                    kb.1 + u32::from(pair.1),
+                                                ));
+                                                last = pair;
+                                            }
+                                        }
+                                    }
+                                    continue;
+                                }
                                 let face_start = out.len();
-                                for iv in 0..size_b[v].min(size_n[v]) as usize {
-                                    for iu in 0..size_b[u].min(size_n[u]) as usize {
+                                for iv in 0..nv {
+                                    for iu in 0..nu {
                                         let slot_b = iu * stride[u] + iv * stride[v];
                                         let (va, na) = at(&ka, top + slot_b);
                                         let (vb, nb2) = at(&kb, slot_b);
@@ -594,7 +633,11 @@ pub fn bake_mesh_sparse(
             let r = root_of[run] as usize;
             if rep[r].2.is_none() && rep[r].0 == f32::NEG_INFINITY {
                 // Preferred over any band sample.
-                rep[r] = (f32::INFINITY, region_box(bcoords(b as usize)).center(), None);
+                rep[r] = (
+                    f32::INFINITY,
+                    region_box(bcoords(b as usize)).center(),
+                    None,
+                );
             }
         }
         for (s, d) in dense.iter().enumerate() {
