@@ -301,7 +301,12 @@ pub fn bake_with_progress(
             method: opts.sign,
             ..SignOptions::default()
         };
-        let sdf = MeshSdf::for_queries(mesh, sign, spec.num_samples());
+        let sdf = if opts.band.is_some() {
+            // A closed mesh's band builds no winding tree either.
+            MeshSdf::for_band(mesh, sign, spec.num_samples())
+        } else {
+            MeshSdf::for_queries(mesh, sign, spec.num_samples())
+        };
         let prepare = tp.elapsed().as_secs_f64();
         Ok(match opts.band {
             Some(band) => {

@@ -98,6 +98,10 @@ pub struct SparseBakeStats {
 const CORNER_MARGIN: f64 = 0.1;
 /// Relative margin of the free-edge test (as in the dense bake).
 const FREE_MARGIN: f32 = 1e-4;
+/// At most this many winding numbers of a closed mesh's band are taken exactly (O(triangles)
+/// each) rather than by a winding tree built for them: the tree costs about as much as 16
+/// exact evaluations (armadillo: 21 ms against 1.3 ms each), whatever the mesh's size.
+const FEW_WINDINGS: usize = 16;
 /// Bricks per edge of a bound group.
 const GROUP: u32 = 4;
 /// Empty bricks within this many bricks of a dense one get an exact centre distance: 32
@@ -664,11 +668,22 @@ pub fn bake_mesh_sparse(
             .copied()
             .filter(|&r| rep[r as usize].2.is_none())
             .collect();
+        // A few winding numbers are taken exactly (a field prepared for a band,
+        // `MeshSdf::for_band`, has no winding tree for a closed mesh); more, by the tree, built
+        // for them in parallel first.
+        let wind = |p: Vec3, stack: &mut Vec<u32>| {
+            if method == SignMethod::FastWinding && !sdf.winding_tree_built() {
+                sdf.winding_number_exact(p)
+            } else {
+                winding(sdf, method, p, 0.0, stack)
+            }
+        };
+        if open_space.len() > FEW_WINDINGS {
+            sdf.build_winding_tree();
+        }
         let w_open: Vec<f64> = open_space
             .par_iter()
-            .map_init(Vec::new, |stack, &r| {
-                winding(sdf, method, rep[r as usize].1, 0.0, stack).round()
-            })
+            .map_init(Vec::new, |stack, &r| wind(rep[r as usize].1, stack).round())
             .collect();
         evaluations += open_space.len() as u64;
         let mut root_w: Vec<Option<f64>> = vec![None; total as usize];
@@ -741,9 +756,15 @@ pub fn bake_mesh_sparse(
                 Some((r, s, via))
             })
             .collect();
+        // Pockets on the surface (their representative's distance is 0) are outside whatever
+        // their winding number: none is evaluated.
+        let own = |&(r, _, via): &Pocket| matches!(via, Via::Own) && rep[r as usize].0 > 0.0;
+        if pockets.iter().filter(|p| own(p)).count() > FEW_WINDINGS {
+            sdf.build_winding_tree();
+        }
         let w_pocket: Vec<f64> = pockets
             .par_iter()
-            .map_init(Vec::new, |stack, &(_, s, via)| {
+            .map_init(Vec::new, |stack, &(r, s, via)| {
                 let ps = spec.position(s.x, s.y, s.z);
                 match via {
                     Via::Known(w) => w,
@@ -755,11 +776,12 @@ pub fn bake_mesh_sparse(
                         root_w[rt as usize].expect("known")
                             + segment_change_among(sdf, &d.near_tris, ps, pt) as f64
                     }
-                    Via::Own => winding(sdf, method, ps, 0.0, stack),
+                    Via::Own if rep[r as usize].0 > 0.0 => wind(ps, stack),
+                    Via::Own => 0.0,
                 }
             })
             .collect();
-        evaluations += pockets.iter().filter(|p| matches!(p.2, Via::Own)).count() as u64;
+        evaluations += pockets.iter().filter(|p| own(p)).count() as u64;
         let mut root_inside = vec![false; total as usize];
         for (&r, &w) in open_space.iter().zip(&w_open) {
             root_inside[r as usize] = w > 0.5;
@@ -1601,5 +1623,49 @@ mod tests {
             }
             assert_eq!(fast, slow, "{bdims} r {r}");
         }
+    }
+
+    /// A band baked from [`MeshSdf::for_band`] against one from [`MeshSdf::for_queries`] (whose
+    /// winding tree is built): the same grid, bit for bit.
+    fn band_as_with_a_tree(mesh: &crate::mesh::TriMesh, spec: &GridSpec) -> MeshSdf {
+        let options = crate::query::SignOptions::default();
+        let band = MeshSdf::for_band(mesh, options, spec.num_samples());
+        let tree = MeshSdf::for_queries(mesh, options, spec.num_samples());
+        assert!(tree.winding_tree_built());
+        let (a, sa) = bake_mesh_sparse(&band, spec, 3.0, None).unwrap();
+        let (b, sb) = bake_mesh_sparse(&tree, spec, 3.0, None).unwrap();
+        assert_eq!(sa.winding_evaluations, sb.winding_evaluations);
+        let bits = |g: &SparseGrid| {
+            let v = g.brick_values().iter().chain(g.empty_bounds());
+            v.map(|x| x.to_bits()).collect::<Vec<_>>()
+        };
+        assert_eq!(a.brick_table(), b.brick_table());
+        assert_eq!(bits(&a), bits(&b));
+        band
+    }
+
+    #[test]
+    fn a_closed_band_takes_its_few_winding_numbers_exactly_and_builds_no_tree() {
+        let mesh = crate::mesh::shapes::icosphere(1.0, 3).unwrap();
+        let spec = GridSpec::new(Vec3::splat(-1.5), 0.02, UVec3::splat(151)).unwrap();
+        let sdf = band_as_with_a_tree(&mesh, &spec);
+        assert!(!sdf.winding_tree_built(), "two regions need no tree");
+    }
+
+    #[test]
+    fn a_closed_band_with_many_regions_builds_its_tree_first() {
+        // 27 balls, each hollow enough to hold empty bricks: 28 regions of free space.
+        let ball = crate::mesh::shapes::icosphere(0.4, 2).unwrap();
+        let balls: Vec<_> = (0..27)
+            .map(|i| {
+                let o = Vec3::new((i % 3) as f32, (i / 3 % 3) as f32, (i / 9) as f32);
+                ball.map_positions(|p| p + o).unwrap()
+            })
+            .collect();
+        let mesh = crate::mesh::TriMesh::concat(&balls.iter().collect::<Vec<_>>()).unwrap();
+        let spec = GridSpec::new(Vec3::splat(-0.6), 0.02, UVec3::splat(161)).unwrap();
+        let sdf = band_as_with_a_tree(&mesh, &spec);
+        assert!(sdf.is_closed());
+        assert!(sdf.winding_tree_built(), "more than {FEW_WINDINGS} regions");
     }
 }

@@ -261,9 +261,9 @@ fn run_sparse(
     progress.phase("building the BVH and winding data");
     let (grid, stats, prepare) = with_threads(args.threads, || -> sdfbake::Result<_> {
         let tp = Instant::now();
-        // As for dense bakes: the cut winding tree waits for a sign pass that needs it (an
-        // open mesh's band corners; a closed mesh's band evaluates a handful).
-        let sdf = MeshSdf::for_queries(
+        // The cut winding tree waits for a sign pass that needs it (an open mesh's band
+        // corners); a closed mesh's band evaluates a handful exactly, and builds none.
+        let sdf = MeshSdf::for_band(
             m,
             SignOptions {
                 method: args.sign,

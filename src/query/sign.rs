@@ -299,7 +299,7 @@ impl MeshSdf {
     /// Prepares `mesh` with explicit options.
     #[must_use]
     pub fn with_options(mesh: &TriMesh, options: SignOptions) -> MeshSdf {
-        prepare_beside(mesh, mesh.bounds(), options, false, true, |_, _| ()).0
+        prepare_beside(mesh, mesh.bounds(), options, Defer::Nothing, true, |_, _| ()).0
     }
 
     /// [`MeshSdf::with_options`] for a grid bake or a one-shot batch query, which evaluate few
@@ -321,7 +321,27 @@ impl MeshSdf {
     #[must_use]
     pub fn for_queries(mesh: &TriMesh, options: SignOptions, queries: u64) -> MeshSdf {
         let oriented = oriented_boxes_pay(mesh, queries);
-        prepare_beside(mesh, mesh.bounds(), options, true, oriented, |_, _| ()).0
+        prepare_beside(mesh, mesh.bounds(), options, Defer::Cut, oriented, |_, _| ()).0
+    }
+
+    /// [`MeshSdf::for_queries`] for a narrow-band bake
+    /// ([`bake_mesh_sparse`](crate::bake::bake_mesh_sparse)). A closed mesh's band evaluates
+    /// a handful of winding numbers (one per region of free space: 2 for armadillo at 1024³),
+    /// which the bake takes exactly, so no winding tree is built unless it asks for one
+    /// ([`MeshSdf::build_winding_tree`]): 21 ms of armadillo's 90 ms preparation. An open
+    /// mesh is prepared as [`MeshSdf::for_queries`] prepares it.
+    #[must_use]
+    pub fn for_band(mesh: &TriMesh, options: SignOptions, queries: u64) -> MeshSdf {
+        let oriented = oriented_boxes_pay(mesh, queries);
+        prepare_beside(
+            mesh,
+            mesh.bounds(),
+            options,
+            Defer::CutAndClosedTree,
+            oriented,
+            |_, _| (),
+        )
+        .0
     }
 
     /// Builds the cut winding tree that [`MeshSdf::for_bake`] deferred (nothing otherwise):
@@ -650,7 +670,7 @@ impl MeshSdf {
         let bounds = mesh.bounds();
         let order = batch_order(points, bounds);
         let oriented = oriented_boxes_pay(mesh, points.len() as u64);
-        let (sdf, blocks) = prepare_beside(mesh, bounds, options, true, oriented, |bvh, packed| {
+        let (sdf, blocks) = prepare_beside(mesh, bounds, options, Defer::Cut, oriented, |bvh, packed| {
             distance_blocks(bvh, packed, bounds, points, &order)
         });
         sdf.sign_blocks(points, blocks, distances, winding);
@@ -763,14 +783,26 @@ impl MeshSdf {
 ///
 /// `bounds` are the given mesh's (the repair keeps the positions); `oriented` fits the mesh
 /// tree's oriented boxes ([`MeshBvh::from_tree`]).
+/// What a preparation leaves for first use.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Defer {
+    /// Nothing: every winding tree is built.
+    Nothing,
+    /// The cut winding tree ([`MeshSdf::for_bake`]).
+    Cut,
+    /// The cut tree, and a closed mesh's winding tree too ([`MeshSdf::for_band`]).
+    CutAndClosedTree,
+}
+
 fn prepare_beside<T: Send>(
     given: &TriMesh,
     bounds: Aabb,
     options: SignOptions,
-    defer_cut: bool,
+    defer: Defer,
     oriented: bool,
     after_tree: impl FnOnce(&MeshBvh, &[PackedTri]) -> T + Send,
 ) -> (MeshSdf, T) {
+    let defer_cut = defer != Defer::Nothing;
     let raw = given.triangle_corners();
     let (((mesh, orient, topology, pseudo, caps), flipped, bvh, packed, (after, mesh_fast)), plan) =
         rayon::join(
@@ -818,7 +850,9 @@ fn prepare_beside<T: Send>(
                 // (serial merges up the tree among them) beside `after_tree`'s work. Not where
                 // the capped paths will sign (they need no winding tree of the mesh).
                 let capped = matches!(caps, Some(Some(_)));
-                let (after, mesh_fast) = if defer_cut && !capped {
+                let closed_later =
+                    defer == Defer::CutAndClosedTree && topology.unbalanced_edges == 0;
+                let (after, mesh_fast) = if defer_cut && !capped && !closed_later {
                     let (a, f) = rayon::join(
                         || after_tree(&bvh, &packed),
                         || FastWinding::over_mesh_tree(&bvh),
