@@ -70,6 +70,7 @@ use crate::grid::sparse::{
 };
 use crate::query::bvh::BOUND_SLACK;
 use crate::query::closest_point_triangle::closest_point_triangle;
+use crate::query::packet::Candidates;
 use crate::query::ray_triangle::RayShear;
 use crate::query::{MeshSdf, SignMethod};
 
@@ -363,7 +364,7 @@ pub fn bake_mesh_sparse(
                     values,
                     &labels,
                     &label_best,
-                    &near_tris,
+                    scratch.candidate_set(),
                 )
             } else {
                 Vec::new()
@@ -1219,7 +1220,7 @@ fn label_vias(
     values: &[f32],
     labels: &[u16],
     label_best: &[(u16, f32)],
-    near_tris: &[u32],
+    near: &Candidates,
 ) -> Vec<LabelVia> {
     let mut out = Vec::new();
     let h = spec.voxel_size;
@@ -1245,9 +1246,9 @@ fn label_vias(
                 continue;
             }
             let (ps, pt) = (lo + o, lo + t);
-            let crossings = segment_change_among(
+            let crossings = segment_change_in(
                 sdf,
-                near_tris,
+                near,
                 spec.position(ps.x, ps.y, ps.z),
                 spec.position(pt.x, pt.y, pt.z),
             );
@@ -1278,6 +1279,23 @@ fn segment_change_among(sdf: &MeshSdf, tris: &[u32], a: Vec3, b: Vec3) -> i32 {
             sum += s;
         }
     }
+    sum
+}
+
+/// [`segment_change_among`] over candidates with their boxes
+/// ([`Candidates::meeting`]): the same triangles crossed, so the same sum.
+fn segment_change_in(sdf: &MeshSdf, near: &Candidates, a: Vec3, b: Vec3) -> i32 {
+    let bvh = sdf.bvh();
+    let shear = RayShear::new(a, b - a);
+    let mut sum = 0;
+    near.meeting(a.min(b), a.max(b), |t| {
+        let [p, q, r] = bvh.tris[t as usize];
+        if let Some((tt, s)) = shear.crossing(p, q, r)
+            && tt < 1.0
+        {
+            sum += s;
+        }
+    });
     sum
 }
 
@@ -1574,6 +1592,8 @@ mod tests {
                     let (pa, pb) = (spec.position(a.x, a.y, a.z), spec.position(b.x, b.y, b.z));
                     let among = segment_change_among(&sdf, &cands, pa, pb);
                     assert_eq!(among, sdf.segment_winding_change(pa, pb, &mut stack));
+                    let boxed = segment_change_in(&sdf, scratch.candidate_set(), pa, pb);
+                    assert_eq!(boxed, among, "by the candidates' boxes");
                     crossing += usize::from(among != 0);
                     segments += 1;
                 }

@@ -54,6 +54,11 @@ impl UnsignedScratch {
     pub fn candidates(&self) -> impl Iterator<Item = u32> + '_ {
         self.cands.triangles()
     }
+
+    /// The same candidates with their boxes.
+    pub fn candidate_set(&self) -> &Candidates {
+        &self.cands
+    }
 }
 
 /// Computes the unsigned distance of every sample in the box `lo..hi` (sample coordinates,

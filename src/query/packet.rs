@@ -533,6 +533,35 @@ impl Candidates {
     pub fn triangles(&self) -> impl Iterator<Item = u32> + '_ {
         self.t.iter().copied().filter(|&t| t != u32::MAX)
     }
+
+    /// Calls `f` with each candidate (tree order, in order) whose box meets the box `lo..=hi`:
+    /// none of its minima above `hi` and none of its maxima below `lo` (touching counts).
+    /// Sixteen boxes to a vector test; padding never meets anything.
+    pub fn meeting(&self, lo: Vec3, hi: Vec3, mut f: impl FnMut(u32)) {
+        for base in (0..self.t.len()).step_by(LANES) {
+            // How far apart along the worst axis: positive exactly when some minimum is above
+            // `hi` or some maximum below `lo` (a difference of floats is 0 only when they are
+            // equal, and padding's infinities give +inf), in a form that vectorises.
+            let mut gap = [f32::NEG_INFINITY; LANES];
+            for a in 0..3 {
+                let (cmin, cmax) = (
+                    &self.min[a][base..base + LANES],
+                    &self.max[a][base..base + LANES],
+                );
+                for l in 0..LANES {
+                    gap[l] = max(gap[l], max(cmin[l] - hi[a], lo[a] - cmax[l]));
+                }
+            }
+            let mut meet = 0u32;
+            for (l, &g) in gap.iter().enumerate() {
+                meet |= u32::from(g <= 0.0) << l;
+            }
+            while meet != 0 {
+                f(self.t[base + meet.trailing_zeros() as usize]);
+                meet &= meet - 1;
+            }
+        }
+    }
 }
 
 /// A candidate is skipped for a packet only when its box lies this much (squared, relative)

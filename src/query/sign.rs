@@ -299,7 +299,15 @@ impl MeshSdf {
     /// Prepares `mesh` with explicit options.
     #[must_use]
     pub fn with_options(mesh: &TriMesh, options: SignOptions) -> MeshSdf {
-        prepare_beside(mesh, mesh.bounds(), options, Defer::Nothing, true, |_, _| ()).0
+        prepare_beside(
+            mesh,
+            mesh.bounds(),
+            options,
+            Defer::Nothing,
+            true,
+            |_, _| (),
+        )
+        .0
     }
 
     /// [`MeshSdf::with_options`] for a grid bake or a one-shot batch query, which evaluate few
@@ -321,7 +329,15 @@ impl MeshSdf {
     #[must_use]
     pub fn for_queries(mesh: &TriMesh, options: SignOptions, queries: u64) -> MeshSdf {
         let oriented = oriented_boxes_pay(mesh, queries);
-        prepare_beside(mesh, mesh.bounds(), options, Defer::Cut, oriented, |_, _| ()).0
+        prepare_beside(
+            mesh,
+            mesh.bounds(),
+            options,
+            Defer::Cut,
+            oriented,
+            |_, _| (),
+        )
+        .0
     }
 
     /// [`MeshSdf::for_queries`] for a narrow-band bake
@@ -670,9 +686,14 @@ impl MeshSdf {
         let bounds = mesh.bounds();
         let order = batch_order(points, bounds);
         let oriented = oriented_boxes_pay(mesh, points.len() as u64);
-        let (sdf, blocks) = prepare_beside(mesh, bounds, options, Defer::Cut, oriented, |bvh, packed| {
-            distance_blocks(bvh, packed, bounds, points, &order)
-        });
+        let (sdf, blocks) = prepare_beside(
+            mesh,
+            bounds,
+            options,
+            Defer::Cut,
+            oriented,
+            |bvh, packed| distance_blocks(bvh, packed, bounds, points, &order),
+        );
         sdf.sign_blocks(points, blocks, distances, winding);
         sdf
     }
