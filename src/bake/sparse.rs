@@ -392,8 +392,25 @@ pub fn bake_mesh_sparse(
         let hi = region_box(((gc + UVec3::ONE) * GROUP).min(bdims) - UVec3::ONE);
         lo.union(&hi).center()
     };
-    let centres: Vec<Vec3> = (0..ngroups).into_par_iter().map(group_center).collect();
-    let group_d = unsigned_at(sdf, &centres);
+    // Queried in blocks of 4 x 2 x 2 groups, as the near bricks below: sixteen consecutive
+    // groups along x spanned the whole grid, and packets that spread pay for it.
+    let group_order = block_order(ngroups, |g| {
+        UVec3::new(
+            g as u32 % gdims.x,
+            (g as u32 / gdims.x) % gdims.y,
+            g as u32 / (gdims.x * gdims.y),
+        )
+    });
+    let centres: Vec<Vec3> = group_order
+        .par_iter()
+        .map(|&g| group_center(g as usize))
+        .collect();
+    let ordered_d = unsigned_at(sdf, &centres);
+    let mut group_d = vec![0.0f32; ngroups];
+    for (&g, &d) in group_order.iter().zip(&ordered_d) {
+        group_d[g as usize] = d;
+    }
+    drop((centres, ordered_d, group_order));
     // Centre bounds: exact for empty bricks within NEAR bricks of a dense one (where renderers'
     // shadow and occlusion samples land), from the group's exact distance farther out; never
     // below what activation guarantees (no triangle within band + half diagonal of the centre).
@@ -404,17 +421,7 @@ pub fn bake_mesh_sparse(
         .filter(|&b| near[b as usize] && slot_of[b as usize] == u32::MAX)
         .collect();
     // Queried in blocks of 4 x 2 x 2 bricks, so that a packet's centres lie together.
-    let mut keyed: Vec<(u64, u32)> = near_ids
-        .par_iter()
-        .enumerate()
-        .map(|(i, &b)| {
-            let c = bcoords(b as usize);
-            let block = u64::from(c.z / 2) << 42 | u64::from(c.y / 2) << 21 | u64::from(c.x / 4);
-            (block << 3 | u64::from(c.z % 2 * 2 + c.y % 2), i as u32)
-        })
-        .collect();
-    keyed.par_sort_unstable();
-    let order: Vec<u32> = keyed.into_iter().map(|(_, i)| i).collect();
+    let order = block_order(near_ids.len(), |i| bcoords(near_ids[i] as usize));
     let near_centres: Vec<Vec3> = order
         .par_iter()
         .map(|&i| region_box(bcoords(near_ids[i as usize] as usize)).center())
@@ -1297,6 +1304,22 @@ fn segment_change_in(sdf: &MeshSdf, near: &Candidates, a: Vec3, b: Vec3) -> i32 
         }
     });
     sum
+}
+
+/// The indices `0..n` of lattice cells at `coords(i)` (in lattice order, x fastest) ordered by
+/// blocks of 4 x 2 x 2 cells, the blocks and the cells in each in lattice order: sixteen
+/// consecutive ones lie together, as a packet query wants its points.
+fn block_order(n: usize, coords: impl Fn(usize) -> UVec3 + Sync) -> Vec<u32> {
+    let mut keyed: Vec<(u64, u32)> = (0..n as u32)
+        .into_par_iter()
+        .map(|i| {
+            let c = coords(i as usize);
+            let block = u64::from(c.z / 2) << 42 | u64::from(c.y / 2) << 21 | u64::from(c.x / 4);
+            (block << 3 | u64::from(c.z % 2 * 2 + c.y % 2), i)
+        })
+        .collect();
+    keyed.par_sort_unstable();
+    keyed.into_iter().map(|(_, i)| i).collect()
 }
 
 /// The bricks within `r` bricks (per axis, a cube) of a brick set in `bits`, in brick order:
