@@ -28,6 +28,18 @@ use crate::query::{MeshSdf, QueryScratch};
 /// bunny, the engine; beetle even), the same values.
 pub const PACKET: UVec3 = UVec3::new(2, 4, 2);
 
+/// Each lane's offset within its packet along x, y, z: x fastest over [`PACKET`].
+const LANE_OFFSETS: [[usize; 3]; LANES] = {
+    let mut o = [[0; 3]; LANES];
+    let (px, py) = (PACKET.x as usize, PACKET.y as usize);
+    let mut l = 0;
+    while l < LANES {
+        o[l] = [l % px, (l / px) % py, l / (px * py)];
+        l += 1;
+    }
+    o
+};
+
 /// Samples per tile along x, y, z (a multiple of [`PACKET`]): one band brick.
 pub const TILE: UVec3 = UVec3::new(8, 8, 8);
 
@@ -130,19 +142,10 @@ fn limited_box(
         c.extend((lo[ax]..hi[ax]).map(|i| spec.origin[ax] + spec.voxel_size * i as f32));
     }
     let last = size - UVec3::ONE;
-    // Each lane's offset within the packet, per axis.
-    let lane = |l: usize| {
-        let l = l as u32;
-        UVec3::new(
-            l % PACKET.x,
-            (l / PACKET.x) % PACKET.y,
-            l / (PACKET.x * PACKET.y),
-        )
-    };
-    let offsets: [UVec3; LANES] = std::array::from_fn(lane);
     let (sx, sxy) = (size.x as usize, (size.x * size.y) as usize);
     let whole: [usize; LANES] = std::array::from_fn(|l| {
-        offsets[l].x as usize + sx * offsets[l].y as usize + sxy * offsets[l].z as usize
+        let [x, y, z] = LANE_OFFSETS[l];
+        x + sx * y + sxy * z
     });
     for UVec3 { x: i, y: j, z: k } in steps(UVec3::ZERO, size, PACKET) {
         let mut pk = PointPacket::default();
@@ -156,14 +159,16 @@ fn limited_box(
                 &scratch.axes[2][k as usize..k as usize + PACKET.z as usize],
             );
             for l in 0..LANES {
-                pk.x[l] = ax[offsets[l].x as usize];
-                pk.y[l] = ay[offsets[l].y as usize];
-                pk.z[l] = az[offsets[l].z as usize];
+                let [x, y, z] = LANE_OFFSETS[l];
+                pk.x[l] = ax[x];
+                pk.y[l] = ay[y];
+                pk.z[l] = az[z];
                 idx[l] = base + whole[l];
             }
         } else {
             for (l, ix) in idx.iter_mut().enumerate() {
-                let o = UVec3::new(i, j, k) + offsets[l];
+                let [x, y, z] = LANE_OFFSETS[l];
+                let o = UVec3::new(i + x as u32, j + y as u32, k + z as u32);
                 let UVec3 { x, y, z } = o.min(last);
                 pk.x[l] = scratch.axes[0][x as usize];
                 pk.y[l] = scratch.axes[1][y as usize];
