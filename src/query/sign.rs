@@ -791,6 +791,17 @@ impl MeshSdf {
     }
 }
 
+/// What a preparation leaves for first use.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Defer {
+    /// Nothing: every winding tree is built.
+    Nothing,
+    /// The cut winding tree ([`MeshSdf::for_bake`]).
+    Cut,
+    /// The cut tree, and a closed mesh's winding tree too ([`MeshSdf::for_band`]).
+    CutAndClosedTree,
+}
+
 /// The parts of a [`MeshSdf`], built side by side from the mesh as given:
 /// - the orientation repair, then the topology and, for [`SignMethod::PseudoNormal`], the
 ///   pseudo-normals of the repaired mesh;
@@ -803,18 +814,8 @@ impl MeshSdf {
 ///   over the mesh tree when nothing was cut.
 ///
 /// `bounds` are the given mesh's (the repair keeps the positions); `oriented` fits the mesh
-/// tree's oriented boxes ([`MeshBvh::from_tree`]).
-/// What a preparation leaves for first use.
-#[derive(Clone, Copy, PartialEq, Eq)]
-enum Defer {
-    /// Nothing: every winding tree is built.
-    Nothing,
-    /// The cut winding tree ([`MeshSdf::for_bake`]).
-    Cut,
-    /// The cut tree, and a closed mesh's winding tree too ([`MeshSdf::for_band`]).
-    CutAndClosedTree,
-}
-
+/// tree's oriented boxes ([`MeshBvh::from_tree`]); `defer` says which winding trees wait for
+/// first use.
 fn prepare_beside<T: Send>(
     given: &TriMesh,
     bounds: Aabb,
