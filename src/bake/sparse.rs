@@ -134,10 +134,6 @@ enum Via {
 /// one-voxel segment from the label's farthest sample to it).
 type LabelVia = (u16, u16, u16, i32);
 
-/// One side of a brick face during the joins: a dense brick's values and labels and its first
-/// label node, or (no values) an empty brick's run node.
-type FaceSide<'a> = (Option<(&'a [f32], &'a [u16])>, u32);
-
 /// A dense brick during the bake: its coordinates and, for closed meshes, the local free-space
 /// label of each real sample. Its samples (`BRICK`³ slots) live in the bake's one band buffer,
 /// at the brick's slot, so the finished grid takes them without a copy.
@@ -341,8 +337,7 @@ pub fn bake_mesh_sparse(
                 let mut boxv = vec![0.0f32; (size.x * size.y * size.z) as usize];
                 unsigned_box(sdf, spec, (lo, hi), &mut boxv, None, limit, scratch);
                 for l in 0..BRICK_SAMPLES as u32 {
-                    let o = UVec3::new(l % BRICK, (l / BRICK) % BRICK, l / (BRICK * BRICK))
-                        .min(size - UVec3::ONE);
+                    let o = slot_coords(l as usize).min(size - UVec3::ONE);
                     values[l as usize] = boxv[(o.x + size.x * (o.y + size.y * o.z)) as usize];
                 }
             }
@@ -352,7 +347,7 @@ pub fn bake_mesh_sparse(
                 (Vec::new(), Vec::new(), f32::INFINITY)
             };
             let near_tris: Vec<u32> = if closed {
-                scratch.candidates().collect()
+                scratch.candidate_set().triangles().collect()
             } else {
                 Vec::new()
             };
@@ -538,31 +533,7 @@ pub fn bake_mesh_sparse(
                                     continue;
                                 }
                                 // Walk the shared face: sample at local index BRICK-1 in `b`,
-                                // 0 in `nbi`. Each side's values and labels are looked up once.
-                                let side = |s: u32, b: usize| {
-                                    if s == u32::MAX {
-                                        (None, run_of[b])
-                                    } else {
-                                        let at = s as usize * BRICK_SAMPLES;
-                                        let d = &dense[s as usize];
-                                        (
-                                            Some((
-                                                &band_values[at..at + BRICK_SAMPLES],
-                                                &d.labels[..],
-                                            )),
-                                            label_base[s as usize],
-                                        )
-                                    }
-                                };
-                                let at = |side: &FaceSide<'_>, slot: usize| match side.0 {
-                                    None => (f32::INFINITY, Some(side.1)),
-                                    Some((values, labels)) => (
-                                        values[slot],
-                                        (labels[slot] != u16::MAX)
-                                            .then(|| side.1 + u32::from(labels[slot])),
-                                    ),
-                                };
-                                let (ka, kb) = (side(sa, b), side(sb, nbi));
+                                // 0 in `nbi`.
                                 let lo_b = c * BRICK;
                                 let size_b = (((c + UVec3::ONE) * BRICK).min(dims)) - lo_b;
                                 let size_n = (((nc + UVec3::ONE) * BRICK).min(dims)) - nc * BRICK;
@@ -573,52 +544,66 @@ pub fn bake_mesh_sparse(
                                     size_b[u].min(size_n[u]) as usize,
                                     size_b[v].min(size_n[v]) as usize,
                                 );
-                                if let (Some((xa, la)), Some((xb, lb))) = (ka.0, kb.0) {
-                                    // Two dense bricks (nearly every walk): the same pairs
-                                    // as below, from the slices directly (slots masked into
-                                    // range, which they always are, so that no lookup is
-                                    // checked).
-                                    const M: usize = BRICK_SAMPLES - 1;
-                                    let (xa, la): (&[f32; BRICK_SAMPLES], &[u16; BRICK_SAMPLES]) = (
-                                        xa.try_into().expect("a brick"),
-                                        la.try_into().expect("a brick"),
-                                    );
-                                    let (xb, lb): (&[f32; BRICK_SAMPLES], &[u16; BRICK_SAMPLES]) = (
-                                        xb.try_into().expect("a brick"),
-                                        lb.try_into().expect("a brick"),
-                                    );
-                                    let mut last = (u16::MAX, u16::MAX);
+                                if sa == u32::MAX || sb == u32::MAX {
+                                    // One side empty: every edge to an empty brick's samples
+                                    // is free (they lie at least the band from the surface),
+                                    // so each label on the dense side's face joins the run,
+                                    // once per stretch of equal labels.
+                                    let (s, off, run) = if sa == u32::MAX {
+                                        (sb, 0, run_of[b])
+                                    } else {
+                                        (sa, top, run_of[nbi])
+                                    };
+                                    let (labels, base) =
+                                        (&dense[s as usize].labels, label_base[s as usize]);
+                                    let mut last = u16::MAX;
                                     for iv in 0..nv {
                                         for iu in 0..nu {
-                                            let sb = (iu * stride[u] + iv * stride[v]) & M;
-                                            let sa = (top + sb) & M;
-                                            let pair = (la[sa], lb[sb]);
-                                            if pair != last
-                                                && pair.0 != u16::MAX
-                                                && pair.1 != u16::MAX
-                                                && free(xa[sa], xb[sb])
-                                            {
-                                                out.push((
-                                                    ka.1 + u32::from(pair.0),
-                                                    kb.1 + u32::from(pair.1),
-                                                ));
-                                                last = pair;
+                                            let l = labels[off + iu * stride[u] + iv * stride[v]];
+                                            if l != u16::MAX && l != last {
+                                                let n = base + u32::from(l);
+                                                out.push(if sa == u32::MAX {
+                                                    (run, n)
+                                                } else {
+                                                    (n, run)
+                                                });
+                                                last = l;
                                             }
                                         }
                                     }
                                     continue;
                                 }
-                                let face_start = out.len();
+                                // Two dense bricks (nearly every walk): both as brick arrays,
+                                // slots masked into range (which they always are) so that no
+                                // lookup is checked.
+                                const M: usize = BRICK_SAMPLES - 1;
+                                let brick = |s: u32| {
+                                    let at = s as usize * BRICK_SAMPLES;
+                                    let xs: &[f32; BRICK_SAMPLES] = band_values
+                                        [at..at + BRICK_SAMPLES]
+                                        .try_into()
+                                        .expect("a brick");
+                                    let ls: &[u16; BRICK_SAMPLES] =
+                                        dense[s as usize].labels[..].try_into().expect("a brick");
+                                    (xs, ls, label_base[s as usize])
+                                };
+                                let ((xa, la, ba), (xb, lb, bb)) = (brick(sa), brick(sb));
+                                let mut last = (u16::MAX, u16::MAX);
                                 for iv in 0..nv {
                                     for iu in 0..nu {
-                                        let slot_b = iu * stride[u] + iv * stride[v];
-                                        let (va, na) = at(&ka, top + slot_b);
-                                        let (vb, nb2) = at(&kb, slot_b);
-                                        if free(va, vb)
-                                            && let (Some(na), Some(nb2)) = (na, nb2)
-                                            && out[face_start..].last() != Some(&(na, nb2))
+                                        let sb = (iu * stride[u] + iv * stride[v]) & M;
+                                        let sa = (top + sb) & M;
+                                        let pair = (la[sa], lb[sb]);
+                                        if pair != last
+                                            && pair.0 != u16::MAX
+                                            && pair.1 != u16::MAX
+                                            && free(xa[sa], xb[sb])
                                         {
-                                            out.push((na, nb2));
+                                            out.push((
+                                                ba + u32::from(pair.0),
+                                                bb + u32::from(pair.1),
+                                            ));
+                                            last = pair;
                                         }
                                     }
                                 }
@@ -643,7 +628,7 @@ pub fn bake_mesh_sparse(
             vec![(f32::NEG_INFINITY, Vec3::ZERO, None); total as usize];
         for (run, &b) in run_first.iter().enumerate() {
             let r = root_of[run] as usize;
-            if rep[r].2.is_none() && rep[r].0 == f32::NEG_INFINITY {
+            if rep[r].0 == f32::NEG_INFINITY {
                 // Preferred over any band sample.
                 rep[r] = (
                     f32::INFINITY,
@@ -657,12 +642,7 @@ pub fn bake_mesh_sparse(
             for (l, &(slot, u)) in d.label_best.iter().enumerate() {
                 let r = root_of[(label_base[s] + l as u32) as usize] as usize;
                 if u > rep[r].0 {
-                    let o = UVec3::new(
-                        slot as u32 % BRICK,
-                        (slot as u32 / BRICK) % BRICK,
-                        slot as u32 / (BRICK * BRICK),
-                    );
-                    let p = lo + o;
+                    let p = lo + slot_coords(usize::from(slot));
                     rep[r] = (u, spec.position(p.x, p.y, p.z), Some(p));
                 }
             }
@@ -744,13 +724,7 @@ pub fn bake_mesh_sparse(
                     }
                 }
                 let mut via = Via::Own;
-                for (axis, dir) in [(0usize, 1i32), (0, -1), (1, 1), (1, -1), (2, 1), (2, -1)] {
-                    let mut t = s.as_ivec3();
-                    t[axis] += dir;
-                    if t.cmplt(glam::IVec3::ZERO).any() || t.cmpge(dims.as_ivec3()).any() {
-                        continue;
-                    }
-                    let t = t.as_uvec3();
+                for t in face_neighbours(s, dims) {
                     if let Some((n, ut)) = sample_node(t)
                         && ut > 0.0
                     {
@@ -895,11 +869,7 @@ pub fn bake_mesh_sparse(
                     slots.clear();
                     points.clear();
                     for (l, v) in values.iter_mut().enumerate() {
-                        let o = UVec3::new(
-                            l as u32 % BRICK,
-                            (l as u32 / BRICK) % BRICK,
-                            l as u32 / (BRICK * BRICK),
-                        );
+                        let o = slot_coords(l);
                         let s = lo + o;
                         if s.cmpge(dims).any() || *v == 0.0 {
                             continue;
@@ -978,8 +948,7 @@ pub fn bake_mesh_sparse(
                 // A brick at the grid's end: its padding slots are not samples.
                 (0..BRICK_SAMPLES as u32)
                     .filter(|&l| {
-                        let o = UVec3::new(l % BRICK, (l / BRICK) % BRICK, l / (BRICK * BRICK));
-                        o.cmplt(size).all() && values[l as usize] < 0.0
+                        slot_coords(l as usize).cmplt(size).all() && values[l as usize] < 0.0
                     })
                     .count() as u64
             };
@@ -1045,7 +1014,7 @@ fn fix_padding(band_values: &mut [f32], dense: &[DenseBrick], dims: UVec3) {
             let lo = d.coords * BRICK;
             let size = (((d.coords + UVec3::ONE) * BRICK).min(dims)) - lo;
             for l in 0..BRICK_SAMPLES as u32 {
-                let o = UVec3::new(l % BRICK, (l / BRICK) % BRICK, l / (BRICK * BRICK));
+                let o = slot_coords(l as usize);
                 let c = o.min(size - UVec3::ONE);
                 if c != o {
                     values[l as usize] = values[(c.x + BRICK * (c.y + BRICK * c.z)) as usize];
@@ -1127,11 +1096,7 @@ fn sign_band_capped(
                 let lo = d.coords * BRICK;
                 let size = (((d.coords + UVec3::ONE) * BRICK).min(dims)) - lo;
                 let slot_pos = |l: usize| {
-                    let o = UVec3::new(
-                        l as u32 % BRICK,
-                        (l as u32 / BRICK) % BRICK,
-                        l as u32 / (BRICK * BRICK),
-                    );
+                    let o = slot_coords(l);
                     (o, lo + o)
                 };
                 // Distance to mesh or caps, clamped at `reach` (clamping keeps free edges free).
@@ -1217,7 +1182,7 @@ fn sign_band_capped(
 /// The ways out of one brick's labels whose farthest sample is within a voxel of the surface:
 /// for each, the first of its six neighbours (+x, -x, +y, -y, +z, -z) inside the brick that
 /// lies in another label, off the surface, and the signed crossings of the segment to it
-/// among `near_tris` (every triangle within the clamp of the brick). A pocket is nearly
+/// among `near` (every triangle within the clamp of the brick). A pocket is nearly
 /// always such a label alone; counting its crossings here, while the brick is at hand,
 /// spared the sign pass a second read of the band (armadillo at 1024³: 286,006 pockets).
 fn label_vias(
@@ -1235,18 +1200,8 @@ fn label_vias(
         if !(u > 0.0 && u < h) {
             continue;
         }
-        let o = UVec3::new(
-            u32::from(slot) % BRICK,
-            (u32::from(slot) / BRICK) % BRICK,
-            u32::from(slot) / (BRICK * BRICK),
-        );
-        for (axis, dir) in [(0usize, 1i32), (0, -1), (1, 1), (1, -1), (2, 1), (2, -1)] {
-            let mut t = o.as_ivec3();
-            t[axis] += dir;
-            if t.cmplt(glam::IVec3::ZERO).any() || t.cmpge(size.as_ivec3()).any() {
-                continue;
-            }
-            let t = t.as_uvec3();
+        let o = slot_coords(usize::from(slot));
+        for t in face_neighbours(o, size) {
             let ts = (t.x + BRICK * (t.y + BRICK * t.z)) as usize;
             let lt = labels[ts];
             if lt == u16::MAX || usize::from(lt) == l || values[ts] <= 0.0 {
@@ -1264,6 +1219,25 @@ fn label_vias(
         }
     }
     out
+}
+
+/// The six face neighbours of `p` (+x, -x, +y, -y, +z, -z, in that order) that lie in
+/// `0..size`.
+fn face_neighbours(p: UVec3, size: UVec3) -> impl Iterator<Item = UVec3> {
+    [(0usize, 1i32), (0, -1), (1, 1), (1, -1), (2, 1), (2, -1)]
+        .into_iter()
+        .filter_map(move |(axis, dir)| {
+            let mut t = p.as_ivec3();
+            t[axis] += dir;
+            (t.cmpge(glam::IVec3::ZERO).all() && t.cmplt(size.as_ivec3()).all())
+                .then(|| t.as_uvec3())
+        })
+}
+
+/// The coordinates within its brick of slot `l` (x fastest).
+fn slot_coords(l: usize) -> UVec3 {
+    let l = l as u32;
+    UVec3::new(l % BRICK, (l / BRICK) % BRICK, l / (BRICK * BRICK))
 }
 
 /// The signed crossings of the segment `a..b` with the tree-order triangles `tris`, as
@@ -1603,7 +1577,7 @@ mod tests {
                 Some(limit),
                 &mut scratch,
             );
-            let cands: Vec<u32> = scratch.candidates().collect();
+            let cands: Vec<u32> = scratch.candidate_set().triangles().collect();
             let mut stack = Vec::new();
             for l in 0..BRICK_SAMPLES as u32 {
                 let o = UVec3::new(l % BRICK, (l / BRICK) % BRICK, l / (BRICK * BRICK));

@@ -61,13 +61,8 @@ pub struct UnsignedScratch {
 }
 
 impl UnsignedScratch {
-    /// The tree-order triangles the last limited [`unsigned_box`] gathered: every triangle
-    /// that comes within the limit of its box of samples.
-    pub fn candidates(&self) -> impl Iterator<Item = u32> + '_ {
-        self.cands.triangles()
-    }
-
-    /// The same candidates with their boxes.
+    /// The triangles the last limited [`unsigned_box`] gathered, with their boxes: every
+    /// triangle that comes within the limit of its box of samples.
     pub fn candidate_set(&self) -> &Candidates {
         &self.cands
     }
