@@ -85,6 +85,31 @@ fn create_temp_in(dir: &Path, target: &Path) -> Result<(PathBuf, File)> {
     ))
 }
 
+/// The file a rename is about to replace, held open (Unix): the rename then only unlinks it,
+/// and the filesystem frees its blocks when the last descriptor closes. `None` where there is
+/// none, or where an open file cannot be renamed over (Windows).
+fn hold_replaced(path: &Path) -> Option<File> {
+    if cfg!(unix) {
+        File::open(path).ok()
+    } else {
+        None
+    }
+}
+
+/// Closes a replaced file on a thread of its own, so that freeing its blocks (20 to 35 ms for
+/// the 143 MB band of armadillo at 1024³ on ext4 with `discard`, inside the rename when
+/// nothing holds the file) overlaps whatever the caller does next instead of delaying the
+/// rename's return. Nothing waits for it: the file is already unlinked, and the kernel frees
+/// it when the descriptor closes, at the latest as the process ends.
+fn release_replaced(file: Option<File>) {
+    if let Some(f) = file {
+        // Where no thread can be started, the failed spawn drops `f` (and closes it) here.
+        let _ = std::thread::Builder::new()
+            .name("sdfbake-release".into())
+            .spawn(move || drop(f));
+    }
+}
+
 /// Writes a file atomically: `write` fills a buffered temporary file in the same directory as
 /// `path`; on success the file is flushed, synced to disk and renamed over `path`. On any error
 /// (from `write`, the flush, the sync or the rename) the temporary file is removed and whatever
@@ -125,7 +150,10 @@ where
             .map_err(|e| Error::io(path, e.into_error()))?;
         file.sync_all().map_err(|e| Error::io(path, e))?;
         drop(file);
-        fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+        let replaced = hold_replaced(path);
+        fs::rename(&tmp, path).map_err(|e| Error::io(path, e))?;
+        release_replaced(replaced);
+        Ok(())
     })();
     match result {
         Ok(()) => {
