@@ -19,7 +19,7 @@ use rayon::prelude::*;
 use super::Progress;
 use super::sign::{SignPath, SignStats, sign_by_winding};
 use super::unsigned::{TILE, UnsignedScratch, unsigned_box};
-use crate::grid::{DenseGrid, GridSpec};
+use crate::grid::{DenseGrid, GridSpec, NO_RANGE, join_ranges, range_of};
 use crate::query::closest_point_triangle::closest_point_triangle;
 use crate::query::{MeshSdf, SignMethod};
 
@@ -34,6 +34,11 @@ pub struct BakeStats {
     pub sign: SignStats,
     /// Samples with a negative value.
     pub inside_samples: u64,
+    /// Samples whose value is NaN: none, unless a bug let one through.
+    pub nan_samples: u64,
+    /// The least and the greatest value (NaN ignored): [`crate::grid::min_max`] of the grid's
+    /// values, taken as they are counted.
+    pub value_range: (f32, f32),
 }
 
 /// Bakes the exact signed distance of `sdf`'s mesh at every sample of `spec`. Deterministic:
@@ -101,7 +106,19 @@ pub fn bake_mesh(
         SignMethod::RayParity => sign_ray_parity(sdf, spec, &mut values),
     };
     let sign_seconds = t1.elapsed().as_secs_f64();
-    let inside_samples = values.par_iter().filter(|&&v| v < 0.0).count() as u64;
+    // Counted, checked for NaN and their range taken in one read (which the CLI then need not
+    // make again).
+    let (inside_samples, nan_samples, value_range) = values
+        .par_chunks(1 << 16)
+        .map(|c| {
+            let inside = c.iter().filter(|&&v| v < 0.0).count() as u64;
+            let nan = c.iter().filter(|v| v.is_nan()).count() as u64;
+            (inside, nan, range_of(c))
+        })
+        .reduce(
+            || (0, 0, NO_RANGE),
+            |a, b| (a.0 + b.0, a.1 + b.1, join_ranges(a.2, b.2)),
+        );
     let grid = DenseGrid::new(*spec, values).expect("values sized from the spec");
     (
         grid,
@@ -110,6 +127,8 @@ pub fn bake_mesh(
             sign_seconds,
             sign,
             inside_samples,
+            nan_samples,
+            value_range,
         },
     )
 }

@@ -63,11 +63,11 @@ use super::sign::{corners_unclear, find, union, winding, windings, windings_at};
 use super::unsigned::{UnsignedScratch, unsigned_at, unsigned_box};
 use crate::aabb::Aabb;
 use crate::error::{Error, Result};
-use crate::grid::GridSpec;
 use crate::grid::sparse::{
     BRICK, BRICK_SAMPLES, EMPTY_FLAG, MIN_BAND, SparseGrid, SparseParts, band_clamp, brick_dims,
     brick_region,
 };
+use crate::grid::{GridSpec, NO_RANGE, join_ranges, min_max, range_of};
 use crate::query::bvh::BOUND_SLACK;
 use crate::query::closest_point_triangle::closest_point_triangle;
 use crate::query::packet::Candidates;
@@ -93,6 +93,10 @@ pub struct SparseBakeStats {
     pub winding_evaluations: u64,
     /// Samples with a negative value among the band cells.
     pub inside_band_cells: u64,
+    /// The least and the greatest value the grid stores (band bricks, their padding and the
+    /// empty bricks' signed bounds): [`crate::grid::min_max`] of its brick values and of its
+    /// empty bounds, taken while the bake reads them anyway.
+    pub value_range: (f32, f32),
 }
 
 /// Winding-number margin around 1/2 for an empty brick's corners.
@@ -933,15 +937,17 @@ pub fn bake_mesh_sparse(
     let sign_seconds = t2.elapsed().as_secs_f64();
     report(3);
 
-    // Counted as every value is read once more, and checked for NaN on the way (which
-    // `SparseGrid::from_parts_nan_checked` then need not scan for).
-    let (band_cells, inside_band_cells, nan) = dense
+    // Counted as every value is read once more, checked for NaN on the way (which
+    // `SparseGrid::from_parts_nan_checked` then need not scan for), and their range taken
+    // (which the CLI then need not scan for: 14 to 20 ms at 1024³).
+    let (band_cells, inside_band_cells, nan, (lo, hi)) = dense
         .par_iter()
         .zip(band_values.par_chunks(BRICK_SAMPLES))
         .map(|(d, values)| {
             let lo = d.coords * BRICK;
             let size = (((d.coords + UVec3::ONE) * BRICK).min(dims)) - lo;
             let nan = values.iter().any(|v| v.is_nan());
+            let range = range_of(values);
             let inside = if size == UVec3::splat(BRICK) {
                 values.iter().filter(|&&v| v < 0.0).count() as u64
             } else {
@@ -952,9 +958,12 @@ pub fn bake_mesh_sparse(
                     })
                     .count() as u64
             };
-            ((size.x * size.y * size.z) as u64, inside, nan)
+            ((size.x * size.y * size.z) as u64, inside, nan, range)
         })
-        .reduce(|| (0, 0, false), |a, b| (a.0 + b.0, a.1 + b.1, a.2 || b.2));
+        .reduce(
+            || (0, 0, false, NO_RANGE),
+            |a, b| (a.0 + b.0, a.1 + b.1, a.2 || b.2, join_ranges(a.3, b.3)),
+        );
     if nan {
         return Err(Error::InvalidArgument(
             "the baked band holds a NaN distance: the mesh's coordinates are beyond what f32 \
@@ -976,6 +985,7 @@ pub fn bake_mesh_sparse(
             s => s,
         })
         .collect();
+    let value_range = join_ranges((lo, hi), min_max(&empty));
     let grid = SparseGrid::from_parts_nan_checked(SparseParts {
         spec: *spec,
         band,
@@ -995,6 +1005,7 @@ pub fn bake_mesh_sparse(
             band_cells,
             winding_evaluations: evaluations,
             inside_band_cells,
+            value_range,
         },
     ))
 }

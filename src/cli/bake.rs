@@ -159,10 +159,10 @@ pub fn run(args: Args) -> Result<Outcome> {
     let seconds = t0.elapsed().as_secs_f64();
     progress.phase("writing the grid");
 
-    let (min, max) = grid.min_max();
+    let (min, max) = stats.value_range;
     // Distances beyond the f32 range are legitimately infinite (meshes ~1e19 away); NaN would
     // be a bug, and is caught before anything is written.
-    if min.is_nan() || max.is_nan() || grid.values().iter().any(|v| v.is_nan()) {
+    if stats.nan_samples > 0 {
         bail!("the bake produced NaN values (a bug, please report it)");
     }
     let meta = grid_meta(&args, &m);
@@ -278,11 +278,7 @@ fn run_sparse(
     })??;
     let seconds = t0.elapsed().as_secs_f64();
     progress.phase("writing the grid");
-    let (min, max) = {
-        let (a, b) = sdfbake::grid::min_max(grid.brick_values());
-        let (c, d) = sdfbake::grid::min_max(grid.empty_bounds());
-        (a.min(c), b.max(d))
-    };
+    let (min, max) = stats.value_range;
     let memory_bytes = grid.bytes();
     let grid = AnyGrid::Sparse(grid);
     let written = write_grid(&args.output, &grid, &grid_meta(args, m), format, value_type)?;

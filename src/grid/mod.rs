@@ -430,20 +430,29 @@ pub fn finite_corners(c: [f32; 8], h: f32) -> [f32; 8] {
     out
 }
 
+/// The range of no values: [`join_ranges`] with it changes nothing.
+pub(crate) const NO_RANGE: (f32, f32) = (f32::INFINITY, f32::NEG_INFINITY);
+
+/// The range covering two ranges (NaN ignored, as [`min_max`] ignores it).
+pub(crate) fn join_ranges((lo, hi): (f32, f32), (l, h): (f32, f32)) -> (f32, f32) {
+    (if l < lo { l } else { lo }, if h > hi { h } else { hi })
+}
+
 /// The least and the greatest of `values` (NaN ignored; infinities for none), in parallel
 /// chunks that compile to vector compares: a serial fold over armadillo's band at 1024
 /// (33 M values) took a quarter of a second after the bake.
 #[must_use]
 pub fn min_max(values: &[f32]) -> (f32, f32) {
     use rayon::prelude::*;
-    let join = |(lo, hi): (f32, f32), (l, h): (f32, f32)| {
-        (if l < lo { l } else { lo }, if h > hi { h } else { hi })
-    };
-    let none = (f32::INFINITY, f32::NEG_INFINITY);
     values
         .par_chunks(1 << 16)
-        .map(|c| c.iter().fold(none, |a, &v| join(a, (v, v))))
-        .reduce(|| none, join)
+        .map(range_of)
+        .reduce(|| NO_RANGE, join_ranges)
+}
+
+/// [`min_max`] on one thread, for short slices and the chunks of long ones.
+pub(crate) fn range_of(values: &[f32]) -> (f32, f32) {
+    values.iter().fold(NO_RANGE, |a, &v| join_ranges(a, (v, v)))
 }
 
 /// `max(0, min boundary value - h / sqrt 2)`: a lower bound on the distance from any point of

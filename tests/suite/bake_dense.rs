@@ -90,6 +90,19 @@ fn bundled_bunny_bakes_exactly_at_64() {
     let sdf = MeshSdf::new(&m, SignMethod::FastWinding);
     let (grid, stats) = bake_mesh(&sdf, &spec_for(&m, 64), None);
     assert!(stats.inside_samples > 0);
+    // The counts and range taken on the way, against a fresh read of the values.
+    let v = grid.values();
+    assert_eq!(
+        stats.inside_samples,
+        v.iter().filter(|&&x| x < 0.0).count() as u64
+    );
+    assert_eq!(stats.nan_samples, 0);
+    let serial = v
+        .iter()
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
+    assert_eq!(stats.value_range, serial);
     // A closed mesh: free-space regions, one winding number per block of them (the others by
     // crossings from it): 153 for 1,209 regions; before, one per region.
     assert!(sdf.is_closed());

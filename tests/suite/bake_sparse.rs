@@ -99,6 +99,14 @@ fn compare_counting(name: &str, m: &TriMesh, res: u32, band: f32) -> ((SparseGri
     );
     // Every sample within the band is stored.
     assert_eq!(stats.band_cells, band_checked);
+    // The range the bake took on the way is the stored values' range, taken afresh.
+    let (a, b) = sdfbake::grid::min_max(sparse.brick_values());
+    let (c, e) = sdfbake::grid::min_max(sparse.empty_bounds());
+    assert_eq!(
+        stats.value_range,
+        (a.min(c), b.max(e)),
+        "{name}: value range"
+    );
     if !over.is_empty() {
         // Upper bounds from the samples nearest the surface: within 1.74 voxels (a sample
         // next to the foot of the perpendicular, both within half a cell diagonal) wherever

@@ -112,6 +112,10 @@ fn band_bake_writes_a_sparse_native_file_equal_to_the_library_bake() {
         panic!("expected a sparse grid")
     };
     assert_eq!(got.parts().table, want.parts().table);
+    let (lo, hi) = sdfbake::grid::min_max(got.brick_values());
+    let (elo, ehi) = sdfbake::grid::min_max(got.empty_bounds());
+    assert_eq!(j["min"].as_f64().unwrap(), f64::from(lo.min(elo)));
+    assert_eq!(j["max"].as_f64().unwrap(), f64::from(hi.max(ehi)));
     assert!(
         got.parts()
             .values

@@ -393,7 +393,20 @@ fn hex(bytes: &[u8]) -> String {
 /// Checks that every value can be stored as `value_type` and read back as a usable grid: no
 /// NaN, and for f16 no finite value beyond the f16 range. Names the first bad sample.
 fn check_values(path: &Path, grid: &DenseGrid, value_type: ValueType) -> Result<()> {
+    use rayon::prelude::*;
     let spec = grid.spec();
+    let f16_max = half::f16::MAX.to_f32();
+    let is_bad =
+        |v: f32| v.is_nan() || (value_type == ValueType::F16 && v.is_finite() && v.abs() > f16_max);
+    // In parallel chunks, each a fold without early exit (vector compares); the sample is
+    // found and named only if there is one.
+    let any_bad = grid
+        .values()
+        .par_chunks(1 << 16)
+        .any(|c| c.iter().fold(false, |bad, &v| bad | is_bad(v)));
+    if !any_bad {
+        return Ok(());
+    }
     for (n, &v) in grid.values().iter().enumerate() {
         let bad = if v.is_nan() {
             Some("is NaN".to_string())
