@@ -157,6 +157,54 @@ struct DenseBrick {
     vias: Vec<LabelVia>,
 }
 
+/// What a bake reports of a dense brick's signed values: its samples, those inside, whether
+/// any slot is NaN, and the range over its slots.
+#[derive(Clone, Copy)]
+struct BrickTally {
+    cells: u64,
+    inside: u64,
+    nan: bool,
+    range: (f32, f32),
+}
+
+impl BrickTally {
+    const NONE: BrickTally = BrickTally {
+        cells: 0,
+        inside: 0,
+        nan: false,
+        range: NO_RANGE,
+    };
+
+    /// The tally of the brick at brick coordinates `coords` of a grid of `dims` samples.
+    fn of(values: &[f32], coords: UVec3, dims: UVec3) -> BrickTally {
+        let lo = coords * BRICK;
+        let size = (((coords + UVec3::ONE) * BRICK).min(dims)) - lo;
+        let inside = if size == UVec3::splat(BRICK) {
+            values.iter().filter(|&&v| v < 0.0).count() as u64
+        } else {
+            // A brick at the grid's end: its padding slots are not samples.
+            (0..BRICK_SAMPLES as u32)
+                .filter(|&l| slot_coords(l as usize).cmplt(size).all() && values[l as usize] < 0.0)
+                .count() as u64
+        };
+        BrickTally {
+            cells: (size.x * size.y * size.z) as u64,
+            inside,
+            nan: values.iter().any(|v| v.is_nan()),
+            range: range_of(values),
+        }
+    }
+
+    fn join(self, o: BrickTally) -> BrickTally {
+        BrickTally {
+            cells: self.cells + o.cells,
+            inside: self.inside + o.inside,
+            nan: self.nan || o.nan,
+            range: join_ranges(self.range, o.range),
+        }
+    }
+}
+
 /// Bakes `sdf`'s mesh into a narrow-band grid on `spec` with a band of `band` voxels (at least
 /// [`MIN_BAND`]). Deterministic for any thread count. Signs by the mesh's method when it is a
 /// winding-number method; pseudo-normal and ray-parity signs are for dense bakes and are refused.
@@ -464,6 +512,8 @@ pub fn bake_mesh_sparse(
     // 3. Signs.
     let t2 = Instant::now();
     let mut empty_inside = vec![false; nb];
+    // The band's tally, where the sign pass takes it.
+    let mut tallied = None;
     if closed {
         // Nodes: one per run of empty bricks along x, then every local label of every dense
         // brick. (One node per brick made armadillo's band at 1024³ join 4.5 M pairs, nearly
@@ -777,16 +827,18 @@ pub fn bake_mesh_sparse(
             let u = rep[r as usize].0;
             root_inside[r as usize] = u > 0.0 && w > 0.5;
         }
-        for b in 0..nb {
-            if slot_of[b] == u32::MAX {
-                empty_inside[b] = root_inside[root_of[run_of[b] as usize] as usize];
-            }
-        }
-        band_values
+        empty_inside
+            .par_iter_mut()
+            .enumerate()
+            .filter(|&(b, _)| slot_of[b] == u32::MAX)
+            .for_each(|(b, e)| *e = root_inside[root_of[run_of[b] as usize] as usize]);
+        // Flipped, then tallied while the brick is at hand (its padding slots are final: the
+        // closed path leaves them as signed here).
+        let tally = band_values
             .par_chunks_mut(BRICK_SAMPLES)
             .zip(dense.par_iter_mut())
             .zip(label_base.par_iter())
-            .for_each(|((values, d), &base)| {
+            .map(|((values, d), &base)| {
                 let inside = |l: u16| root_inside[root_of[(base + u32::from(l)) as usize] as usize];
                 let lo = d.coords * BRICK;
                 let full = ((d.coords + UVec3::ONE) * BRICK).min(dims) - lo == UVec3::splat(BRICK);
@@ -805,7 +857,10 @@ pub fn bake_mesh_sparse(
                 }
                 // Labels are done with: free them before the grid is assembled.
                 d.labels = Vec::new();
-            });
+                BrickTally::of(values, d.coords, dims)
+            })
+            .reduce(|| BrickTally::NONE, BrickTally::join);
+        tallied = Some(tally);
     } else if let Some(n) = (method == SignMethod::FastWinding)
         .then(|| sdf.caps())
         .flatten()
@@ -937,33 +992,21 @@ pub fn bake_mesh_sparse(
     let sign_seconds = t2.elapsed().as_secs_f64();
     report(3);
 
-    // Counted as every value is read once more, checked for NaN on the way (which
-    // `SparseGrid::from_parts_nan_checked` then need not scan for), and their range taken
-    // (which the CLI then need not scan for: 14 to 20 ms at 1024³).
-    let (band_cells, inside_band_cells, nan, (lo, hi)) = dense
-        .par_iter()
-        .zip(band_values.par_chunks(BRICK_SAMPLES))
-        .map(|(d, values)| {
-            let lo = d.coords * BRICK;
-            let size = (((d.coords + UVec3::ONE) * BRICK).min(dims)) - lo;
-            let nan = values.iter().any(|v| v.is_nan());
-            let range = range_of(values);
-            let inside = if size == UVec3::splat(BRICK) {
-                values.iter().filter(|&&v| v < 0.0).count() as u64
-            } else {
-                // A brick at the grid's end: its padding slots are not samples.
-                (0..BRICK_SAMPLES as u32)
-                    .filter(|&l| {
-                        slot_coords(l as usize).cmplt(size).all() && values[l as usize] < 0.0
-                    })
-                    .count() as u64
-            };
-            ((size.x * size.y * size.z) as u64, inside, nan, range)
-        })
-        .reduce(
-            || (0, 0, false, NO_RANGE),
-            |a, b| (a.0 + b.0, a.1 + b.1, a.2 || b.2, join_ranges(a.3, b.3)),
-        );
+    // Counted, checked for NaN (which `SparseGrid::from_parts_nan_checked` then need not scan
+    // for) and their range taken (which the CLI then need not scan for: 14 to 20 ms at
+    // 1024³): in the closed path's flips, else as every value is read once more.
+    let BrickTally {
+        cells: band_cells,
+        inside: inside_band_cells,
+        nan,
+        range: (lo, hi),
+    } = tallied.unwrap_or_else(|| {
+        dense
+            .par_iter()
+            .zip(band_values.par_chunks(BRICK_SAMPLES))
+            .map(|(d, values)| BrickTally::of(values, d.coords, dims))
+            .reduce(|| BrickTally::NONE, BrickTally::join)
+    });
     if nan {
         return Err(Error::InvalidArgument(
             "the baked band holds a NaN distance: the mesh's coordinates are beyond what f32 \
