@@ -1015,8 +1015,9 @@ pub fn bake_mesh_sparse(
         ));
     }
     let ndense = dense.len() as u64;
-    // Each brick's vectors freed on both cores (one by one they were 20 ms at 1024³).
-    dense.into_par_iter().for_each(drop);
+    // Each brick's vectors freed beside the assembly and whatever the caller does next (on
+    // both cores they were 12 to 16 ms at 1024³, one by one 20 ms).
+    rayon::spawn(move || drop(dense));
     let mut empty = Vec::with_capacity(nb - ndense as usize);
     let table: Vec<u32> = (0..nb)
         .map(|b| match slot_of[b] {
