@@ -104,10 +104,11 @@ pub fn parse_obj(bytes: &[u8]) -> Result<(TriMesh, LoadReport)> {
 /// The OBJ text with only what a mesh needs, line for line (so line numbers still match the
 /// file): `vt`, `vn` and `vp` lines become empty, `v` lines lose their vertex colours (three
 /// values after x y z; a single weight `w` is kept), and every face, line and point element
-/// keeps only the position index of each corner (`7/3/2` becomes `7`).
+/// keeps only the position index of each corner (`7/3/2` becomes `7`). Text with nothing to
+/// remove comes back as it is.
 #[must_use]
 pub fn geometry_only(text: &str) -> String {
-    geometry_and_counts(text).0
+    geometry_and_counts(text).0.into_owned()
 }
 
 /// Texts longer than this are prepared in halves side by side.
@@ -115,9 +116,50 @@ const SPLIT_ABOVE: usize = 1 << 20;
 
 /// [`geometry_only`] and the counts of `p` and `l` element lines (which tobj drops silently
 /// when told to ignore them), in one pass over the text, its halves side by side (split after
-/// a newline, so both see whole lines).
-fn geometry_and_counts(text: &str) -> (String, usize, usize) {
-    geometry_and_counts_above(text, SPLIT_ABOVE)
+/// a newline, so both see whole lines). Text that is geometry already ([`is_geometry`]: most
+/// scans) is passed on as it is: copying armadillo's 4 MB line by line took 12 to 20 ms.
+fn geometry_and_counts(text: &str) -> (std::borrow::Cow<'_, str>, usize, usize) {
+    if is_geometry(text, SPLIT_ABOVE) {
+        return (std::borrow::Cow::Borrowed(text), 0, 0);
+    }
+    let (g, points, lines) = geometry_and_counts_above(text, SPLIT_ABOVE);
+    (std::borrow::Cow::Owned(g), points, lines)
+}
+
+/// Whether [`geometry_only`] would keep every line's words as they are (it may only change
+/// the spaces between them and the line ends, which tobj splits away): no texture coordinate,
+/// normal or parameter line, no point or line element, no vertex with a colour and no face
+/// corner with more than a position. Halves side by side above `split_above` bytes.
+fn is_geometry(text: &str, split_above: usize) -> bool {
+    let mid = text.len() / 2;
+    if text.len() > split_above
+        && let Some(nl) = text.as_bytes()[mid..].iter().position(|&b| b == b'\n')
+        && mid + nl + 1 < text.len()
+    {
+        let (a, b) = text.split_at(mid + nl + 1);
+        let (x, y) = rayon::join(
+            || is_geometry(a, split_above),
+            || is_geometry(b, split_above),
+        );
+        return x && y;
+    }
+    text.lines().all(|line| {
+        let t = line.trim_start();
+        if t.starts_with("p ")
+            || t.starts_with("p\t")
+            || t.starts_with("l ")
+            || t.starts_with("l\t")
+        {
+            return false;
+        }
+        let mut words = line.split_whitespace();
+        match words.next() {
+            Some("vt" | "vn" | "vp" | "p" | "l") => false,
+            Some("v") => words.count() != 6,
+            Some("f") => !line.contains('/'),
+            _ => true,
+        }
+    })
 }
 
 /// [`geometry_and_counts`] splitting texts longer than `split_above`.
@@ -364,6 +406,66 @@ mod tests {
                 whole,
                 "split above {split}"
             );
+        }
+    }
+
+    /// Text taken as geometry already is what the preparation makes of it, word for word on
+    /// every line (tobj splits the spaces away), with no points or lines to count; each thing
+    /// the preparation removes makes the text not geometry. Whole and in halves alike.
+    #[test]
+    fn text_passed_on_as_it_is_reads_as_its_prepared_geometry() {
+        let words = |t: &str| -> Vec<Vec<String>> {
+            t.lines()
+                .map(|l| l.split_whitespace().map(str::to_owned).collect())
+                .collect()
+        };
+        let plain = "# a scan\r\nmtllib x.mtl\no part\nv 0 0 0\nv\t1  0 0 1\nv 0 1 0\n\
+                     usemtl m\ns off\nf 1 2 3\nf  3 2 1 \ng\nv 2 2 2 \u{a0}\n";
+        let mut text = String::new();
+        for _ in 0..50 {
+            text.push_str(plain);
+        }
+        for split in [usize::MAX, 64, 500] {
+            assert!(is_geometry(&text, split), "split above {split}");
+        }
+        let (g, points, lines) = geometry_and_counts_above(&text, usize::MAX);
+        assert_eq!((points, lines), (0, 0));
+        assert_eq!(words(&g), words(&text));
+        for extra in [
+            "vt 0.5 0.5\n",
+            "vn 0 0 1\n",
+            "vp 0.5\n",
+            "v 0 0 0 1 0 0\n",
+            "f 1/1 2/2 3/3\n",
+            "f 1//1 2//2 3//3\n",
+            "p 1\n",
+            "l 1 2\n",
+            "  l\t1 2\n",
+        ] {
+            let mut t = text.clone();
+            let at = t.len() / 3 * 2;
+            let at = at + t[at..].find('\n').unwrap() + 1;
+            t.insert_str(at, extra);
+            for split in [usize::MAX, 64] {
+                assert!(!is_geometry(&t, split), "{extra:?}, split above {split}");
+            }
+        }
+        // And the corpus's OBJ files, where present: prepared or passed on, the same words.
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/meshes");
+        let Ok(entries) = std::fs::read_dir(&dir) else {
+            eprintln!("skipped the corpus part: {} is missing", dir.display());
+            return;
+        };
+        for e in entries.flatten() {
+            let p = e.path();
+            if p.extension().is_some_and(|x| x == "obj") {
+                let text = String::from_utf8_lossy(&std::fs::read(&p).unwrap()).into_owned();
+                if is_geometry(&text, SPLIT_ABOVE) {
+                    let (g, points, lines) = geometry_and_counts_above(&text, SPLIT_ABOVE);
+                    assert_eq!((points, lines), (0, 0), "{}", p.display());
+                    assert_eq!(words(&g), words(&text), "{}", p.display());
+                }
+            }
         }
     }
 
