@@ -23,6 +23,7 @@
 
 use super::TriMesh;
 use super::topology::{has_no_area, is_degenerate, weld_exact, welded_triangles};
+use rayon::slice::ParallelSliceMut;
 
 /// What [`orient_outward`] did.
 #[derive(Clone, Debug, Default, PartialEq, Eq, serde::Serialize)]
@@ -64,7 +65,7 @@ pub fn orient_outward(mesh: &TriMesh) -> (TriMesh, OrientReport) {
             half.push((key, (t * 3 + k) as u32));
         }
     }
-    half.sort_unstable();
+    half.par_sort_unstable();
     // For each half-edge id (t * 3 + k): the run [lo, hi) of its edge in `half`.
     let mut run = vec![(0u32, 0u32); nt * 3];
     let mut i = 0;
