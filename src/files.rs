@@ -89,7 +89,10 @@ fn create_temp_in(dir: &Path, target: &Path) -> Result<(PathBuf, File)> {
 /// and the filesystem frees its blocks when the last descriptor closes. `None` where there is
 /// none, or where an open file cannot be renamed over (Windows).
 fn hold_replaced(path: &Path) -> Option<File> {
-    if cfg!(unix) {
+    // Regular files only: opening a named pipe would wait for a writer, and a symbolic link's
+    // target is not what the rename replaces.
+    let regular = fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_file());
+    if cfg!(unix) && regular {
         File::open(path).ok()
     } else {
         None
@@ -206,6 +209,21 @@ mod tests {
         assert!(e.to_string().contains("does not exist"), "{e}");
         let e = check_writable(d.path()).unwrap_err();
         assert!(e.to_string().contains("directory"), "{e}");
+    }
+
+    /// A named pipe at the output path is replaced like any file, without waiting for a
+    /// writer (the replaced file is held open only when it is a regular file).
+    #[cfg(unix)]
+    #[test]
+    fn write_atomic_replaces_a_named_pipe_without_opening_it() {
+        use std::os::unix::ffi::OsStrExt;
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("pipe");
+        let c = std::ffi::CString::new(p.as_os_str().as_bytes()).unwrap();
+        // SAFETY: a NUL-terminated path that outlives the call.
+        assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
+        write_atomic(&p, |w| w.write_all(b"data").map_err(|e| Error::io(&p, e))).unwrap();
+        assert_eq!(fs::read(&p).unwrap(), b"data");
     }
 
     #[test]
