@@ -512,9 +512,8 @@ pub fn bake_mesh_sparse(
     // 3. Signs.
     let t2 = Instant::now();
     let mut empty_inside = vec![false; nb];
-    // The band's tally, where the sign pass takes it.
-    let mut tallied = None;
-    if closed {
+    // The band's tally, where the sign pass takes it (the closed path).
+    let tallied = if closed {
         // Nodes: one per run of empty bricks along x, then every local label of every dense
         // brick. (One node per brick made armadillo's band at 1024³ join 4.5 M pairs, nearly
         // all of them between empty neighbours.)
@@ -860,7 +859,7 @@ pub fn bake_mesh_sparse(
                 BrickTally::of(values, d.coords, dims)
             })
             .reduce(|| BrickTally::NONE, BrickTally::join);
-        tallied = Some(tally);
+        Some(tally)
     } else if let Some(n) = (method == SignMethod::FastWinding)
         .then(|| sdf.caps())
         .flatten()
@@ -880,6 +879,7 @@ pub fn bake_mesh_sparse(
         empty_inside = corner_inside;
         evaluations += n;
         fix_padding(&mut band_values, &dense, dims);
+        None
     } else {
         empty_inside = corner_inside;
         // Carried from the brick's nearest corner where that decides (as the dense bake's
@@ -988,7 +988,8 @@ pub fn bake_mesh_sparse(
             .collect();
         evaluations += counts.iter().sum::<u64>();
         fix_padding(&mut band_values, &dense, dims);
-    }
+        None
+    };
     let sign_seconds = t2.elapsed().as_secs_f64();
     report(3);
 

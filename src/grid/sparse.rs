@@ -291,7 +291,7 @@ impl SparseGrid {
         if !table_is_a_bijection(&table, ndense, empty.len()) {
             table_fault(&table, ndense, empty.len())?;
         }
-        // Chunks in parallel, the position only for the message.        // Chunks in parallel, the position only for the message.
+        // Chunks in parallel, the position only for the message.
         let nan = |v: &[f32]| v.par_chunks(1 << 16).any(|c| c.iter().any(|v| v.is_nan()));
         debug_assert!(scan_values || !nan(&values));
         if ((scan_values && nan(&values)) || nan(&empty))

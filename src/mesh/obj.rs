@@ -144,14 +144,8 @@ fn is_geometry(text: &str, split_above: usize) -> bool {
         return x && y;
     }
     text.lines().all(|line| {
-        let t = line.trim_start();
-        if t.starts_with("p ")
-            || t.starts_with("p\t")
-            || t.starts_with("l ")
-            || t.starts_with("l\t")
-        {
-            return false;
-        }
+        // A point or line element (what the preparation counts) begins with the word `p` or
+        // `l`: refused below with the rest.
         let mut words = line.split_whitespace();
         match words.next() {
             Some("vt" | "vn" | "vp" | "p" | "l") => false,

@@ -407,29 +407,24 @@ fn check_values(path: &Path, grid: &DenseGrid, value_type: ValueType) -> Result<
     if !any_bad {
         return Ok(());
     }
-    for (n, &v) in grid.values().iter().enumerate() {
-        let bad = if v.is_nan() {
-            Some("is NaN".to_string())
-        } else if value_type == ValueType::F16 && v.is_finite() && v.abs() > half::f16::MAX.to_f32()
-        {
-            Some(format!(
-                "is {v}, beyond the f16 range (±65504); store as f32"
-            ))
-        } else {
-            None
-        };
-        if let Some(why) = bad {
-            let c = spec.coords(n);
-            return Err(Error::InvalidArgument(format!(
-                "{}: cannot write the grid: sample [{}, {}, {}] {why}",
-                path.display(),
-                c.x,
-                c.y,
-                c.z
-            )));
-        }
-    }
-    Ok(())
+    // The first bad sample, named.
+    let Some(n) = grid.values().iter().position(|&v| is_bad(v)) else {
+        return Ok(());
+    };
+    let v = grid.values()[n];
+    let why = if v.is_nan() {
+        "is NaN".to_string()
+    } else {
+        format!("is {v}, beyond the f16 range (±65504); store as f32")
+    };
+    let c = spec.coords(n);
+    Err(Error::InvalidArgument(format!(
+        "{}: cannot write the grid: sample [{}, {}, {}] {why}",
+        path.display(),
+        c.x,
+        c.y,
+        c.z
+    )))
 }
 
 /// Readers call this on decoded values: a NaN sample makes a file unusable, so it is refused with
